@@ -1,0 +1,7 @@
+"""Online one-step-ahead robust LPV-MPC, Theorem 1 (15)-(18) with the coupling constraint (50).
+
+* :mod:`camt_mpc.online.problem`   -- the per-step LMI problem, its scaling and numpy
+  verification, and its standard (LMI) form shared by all solvers;
+* :mod:`camt_mpc.online.reference` -- the CVXPY + Clarabel reference solver;
+* :mod:`camt_mpc.online.controller` -- the MPC controller: retry, hold and fallback policy.
+"""
