@@ -12,6 +12,7 @@ against it.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -111,12 +112,15 @@ class CvxpyClarabelSolver:
             par.value = v
         t0 = time.perf_counter()
         try:
-            self._problem.solve(
-                solver=cp.CLARABEL, warm_start=False,
-                tol_gap_abs=self.tol.clarabel_tol_gap, tol_gap_rel=self.tol.clarabel_tol_gap,
-                tol_feas=self.tol.clarabel_tol_feas, max_iter=self.tol.clarabel_max_iter,
-                chordal_decomposition_enable=False,
-            )
+            with warnings.catch_warnings():
+                # the status (optimal_inaccurate) is recorded and the point verified anyway
+                warnings.simplefilter("ignore", UserWarning)
+                self._problem.solve(
+                    solver=cp.CLARABEL, warm_start=False,
+                    tol_gap_abs=self.tol.clarabel_tol_gap, tol_gap_rel=self.tol.clarabel_tol_gap,
+                    tol_feas=self.tol.clarabel_tol_feas, max_iter=self.tol.clarabel_max_iter,
+                    chordal_decomposition_enable=False,
+                )
         except cp.SolverError as err:
             return RawSolution(f"error: {err}", None, -1, time.perf_counter() - t0)
         dt = time.perf_counter() - t0

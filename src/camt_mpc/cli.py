@@ -1,0 +1,151 @@
+"""Command line: ``camt-mpc design | reproduce | simulate | bench``.
+
+Bad input (a malformed scenario file, an unknown option, a value out of range) prints one line
+naming the problem and exits with code 2, without a traceback; nothing already written is
+touched. An uncertified design or a failing solver exits with code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from camt_mpc.errors import CamtMpcError, ConfigError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        sys.stderr.write(f"camt-mpc: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="camt-mpc", description="Observer-based LPV-MPC of a CAMT drivetrain "
+                "(Akbari et al., IEEE Access 2021), reproduced.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    d = sub.add_parser("design", help="offline observer design (Theorem 2) and epsilon")
+    d.add_argument("--config", help="scenario TOML file ([vehicle], [[road]], [observer])")
+    d.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    r = sub.add_parser("reproduce", help="reproduce Section IV: scenarios, baseline, claims")
+    r.add_argument("--scenario", choices=("1", "2", "all"), default="all")
+    r.add_argument("--out", default="results", help="output folder (default ./results)")
+    r.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None,
+                   help="online solver (default: the scenario's, ipm)")
+    r.add_argument("--no-figures", action="store_true")
+    s = sub.add_parser("simulate", help="run a scenario file: proposed and baseline")
+    s.add_argument("scenario", help="scenario TOML file, or scenario1 / scenario2")
+    s.add_argument("--out", default=None, help="output folder (default ./results/NAME)")
+    s.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
+    s.add_argument("--no-figures", action="store_true")
+    b = sub.add_parser("bench", help="replay recorded online problems through every solver")
+    b.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    b.add_argument("--steps", type=int, default=None,
+                   help="number of recorded problems to replay (default: all)")
+    b.add_argument("--paths", default=None,
+                   help="comma-separated subset of reference,clarabel,ipm")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``camt-mpc`` console script; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "design":
+            return _design(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
+        if args.command == "simulate":
+            return _simulate(args)
+        if args.command == "bench":
+            return _bench(args)
+    except ConfigError as err:
+        sys.stderr.write(f"camt-mpc: error: {err}\n")
+        return 2
+    except CamtMpcError as err:
+        sys.stderr.write(f"camt-mpc: failed: {err}\n")
+        return 1
+    return 2  # pragma: no cover
+
+
+def _design(args: argparse.Namespace) -> int:
+    from camt_mpc.design import design_report
+    from camt_mpc.scenario import ScenarioConfig, load_scenario
+
+    cfg = load_scenario(args.config) if args.config else ScenarioConfig()
+    report = design_report(cfg)
+    if args.json:
+        print(json.dumps(report, allow_nan=False))
+    else:
+        print(format_design(report))
+    return 0 if report["certified"] else 1
+
+
+def format_design(rep: dict) -> str:
+    """Human-readable design summary."""
+    lines = [f"theta box          : {rep['theta_bounds']}",
+             f"gamma (L2 gain)    : {rep['gamma']:.6g}",
+             f"epsilon (1/s)      : {rep['epsilon']}",
+             f"F* (u = +F x)      : {rep['F_star']}",
+             f"certified          : {rep['certified']}",
+             f"max eig (41)       : {rep['certificate_max_eig']}",
+             f"observer max Re    : {rep['observer_poles_max_real']:.6g}"]
+    for j, L in enumerate(rep["L"], start=1):
+        lines.append(f"L_{j}                : [{', '.join(f'{v:.6g}' for v in L)}]")
+    if "observer_poles" in rep:
+        lines.append(f"observer poles     : {rep['observer_poles']}")
+    return "\n".join(lines)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from camt_mpc.reproduce import reproduce
+
+    scen = ("1", "2") if args.scenario == "all" else (args.scenario,)
+    rep = reproduce(scen, args.out, solver=args.solver, figures=not args.no_figures)
+    print(rep.claims_table())
+    print(f"results written to {rep.out_dir}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from camt_mpc.reproduce import simulate_file
+    from camt_mpc.scenario import SHIPPED_SCENARIOS, load_scenario
+
+    cfg = load_scenario(args.scenario)  # validate before anything is written
+    out = args.out or str(Path("results") / cfg.name)
+    if args.scenario not in SHIPPED_SCENARIOS and not Path(args.scenario).exists():
+        raise ConfigError("scenario", args.scenario, "an existing TOML file")
+    pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures)
+    for kind, res in pair.items():
+        m = res.metrics()
+        print(f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
+              f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
+              f"max|u|={m['max_abs_u_Nm']:.4g} N m  fallbacks={m['mpc_fallback_steps']}")
+    print(f"results written to {out}")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from camt_mpc.bench import format_bench_table, recorded_bench
+
+    if args.steps is not None and args.steps <= 0:
+        raise ConfigError("--steps", args.steps, "a positive integer")
+    paths = None
+    if args.paths:
+        paths = [p.strip() for p in args.paths.split(",")]
+        for p in paths:
+            if p not in ("reference", "clarabel", "ipm"):
+                raise ConfigError("--paths", p, "reference, clarabel or ipm")
+    res = recorded_bench(steps=args.steps, paths=paths, progress=not args.json)
+    if args.json:
+        print(json.dumps(res, allow_nan=False))
+    else:
+        print(format_bench_table(res))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

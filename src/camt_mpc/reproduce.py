@@ -1,0 +1,182 @@
+"""The paper reproduction pipeline: scenarios 1 and 2, proposed vs baseline [4], claims, figures.
+
+``reproduce()`` runs, per scenario, the proposed observer-based LPV-MPC and the baseline, plus
+the two extra scenario-2 runs the claims need (recomputed Theorem 2 observer gains; the
+polytope box [0, 0.9]), evaluates every claim of the note's section 7 and writes::
+
+    OUT/scenario1/{proposed,baseline}/{trajectory.csv, mpc_steps.csv, metrics.json, config.json}
+    OUT/scenario2/{proposed,baseline,proposed_design_L,proposed_box09}/...
+    OUT/figures/fig5.{png,pdf}, fig6.{png,pdf}, fig7.{png,pdf}
+    OUT/claims.json, OUT/claims.txt
+
+Everything is first written into a staging folder next to OUT and moved into place only when
+the whole run succeeded, so a failure never corrupts an existing OUT.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from camt_mpc.claims import Claim, evaluate_claims, format_claims_table
+from camt_mpc.results import SimulationResult, atomic_write_json, atomic_write_text, versions
+from camt_mpc.scenario import PAPER_L, ScenarioConfig, load_scenario
+from camt_mpc.simulate import build, simulate
+
+Reporter = Callable[[str, float], None]
+
+
+@dataclass
+class Reproduction:
+    """Outcome of :func:`reproduce`: the runs (by key), the claims and where they were written."""
+
+    runs: dict[str, SimulationResult]
+    claims: list[Claim]
+    out_dir: Path | None
+
+    def claims_table(self) -> str:
+        """Printable claims table."""
+        return format_claims_table(self.claims)
+
+
+def terminal_progress(label: str, frac: float) -> None:
+    """Progress bar on stderr, only when stderr is a terminal."""
+    if not sys.stderr.isatty():
+        return
+    n = int(30 * frac)
+    end = "\n" if frac >= 1.0 else ""
+    sys.stderr.write(f"\r{label:32} [{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}%{end}")
+    sys.stderr.flush()
+
+
+def _run(config: ScenarioConfig, kind: str, label: str, solver: str | None,
+         report: Reporter | None) -> SimulationResult:
+    setup = build(config)
+    prog = None if report is None else (lambda f: report(label, f))
+    return simulate(setup, kind, solver=solver, progress=prog)
+
+
+def run_scenario_pair(config: ScenarioConfig, solver: str | None = None,
+                      report: Reporter | None = None) -> dict[str, SimulationResult]:
+    """Proposed and baseline runs of one scenario."""
+    return {kind: _run(config, kind, f"{config.name} {kind}", solver, report)
+            for kind in ("proposed", "baseline")}
+
+
+def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None = "results",
+              solver: str | None = None, report: Reporter | None = terminal_progress,
+              figures: bool = True) -> Reproduction:
+    """Run the reproduction of Section IV and (optionally) write every artefact.
+
+    Parameters
+    ----------
+    scenarios : sequence of {"1", "2"}
+        Which scenarios to run.
+    out_dir : path or None
+        Output folder (``None``: do not write).
+    solver : str, optional
+        Online solver override (``"ipm"``, ``"reference"``, ``"clarabel"``).
+    report : callable, optional
+        Progress callback ``(label, fraction)``.
+    figures : bool
+        Also draw Figs. 5-7.
+    """
+    from camt_mpc.design import certify_observer_gains
+
+    runs: dict[str, SimulationResult] = {}
+    configs = {s: load_scenario(f"scenario{s}") for s in scenarios}
+    for s, cfg in configs.items():
+        pair = run_scenario_pair(cfg, solver, report)
+        runs[f"s{s}_proposed"], runs[f"s{s}_baseline"] = pair["proposed"], pair["baseline"]
+        if s == "2":
+            cfg_d = replace(cfg, observer=replace(cfg.observer, gains="design"))
+            runs["s2_proposed_design_L"] = _run(cfg_d, "proposed", "scenario2 proposed, L=thm2",
+                                                solver, report)
+            cfg_b = replace(cfg, observer=replace(cfg.observer, gains="design",
+                                                  theta_bounds=(0.0, 0.9)))
+            runs["s2_proposed_box09"] = _run(cfg_b, "proposed", "scenario2 proposed, box[0,.9]",
+                                             solver, report)
+    first = next(iter(configs.values()))
+    setup = build(replace(first, observer=replace(first.observer, gains="paper")))
+    cert = certify_observer_gains(setup.model, np.array(PAPER_L))
+    certificate = {"certified": bool(cert.certified),
+                   "max_eig_41": float(np.max(cert.certificate_max_eig))}
+    claims = evaluate_claims(runs, setup.model, certificate)
+    result = Reproduction(runs, claims, None)
+    if out_dir is not None:
+        result.out_dir = write_reproduction(result, Path(out_dir), figures)
+    return result
+
+
+def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Path:
+    """Write all artefacts to a staging folder, then move them into ``out``."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
+    try:
+        layout = {
+            "s1_proposed": "scenario1/proposed", "s1_baseline": "scenario1/baseline",
+            "s2_proposed": "scenario2/proposed", "s2_baseline": "scenario2/baseline",
+            "s2_proposed_design_L": "scenario2/proposed_design_L",
+            "s2_proposed_box09": "scenario2/proposed_box09",
+        }
+        for key, res in rep.runs.items():
+            res.save(stage / layout[key])
+        claims = {"claims": [c.to_dict() for c in rep.claims],
+                  "passed": sum(c.passed for c in rep.claims), "total": len(rep.claims),
+                  "versions": versions()}
+        atomic_write_json(stage / "claims.json", claims)
+        atomic_write_text(stage / "claims.txt", rep.claims_table() + "\n")
+        if figures:
+            from camt_mpc.plotting import figure5, figure6, figure7, save_figure
+
+            (stage / "figures").mkdir(exist_ok=True)
+            if "s1_proposed" in rep.runs:
+                save_figure(figure5(rep.runs["s1_proposed"], rep.runs["s1_baseline"]),
+                            stage / "figures", "fig5")
+            if "s2_proposed" in rep.runs:
+                save_figure(figure6(rep.runs["s2_proposed"], rep.runs["s2_baseline"]),
+                            stage / "figures", "fig6")
+                save_figure(figure7(rep.runs["s2_proposed"], rep.runs["s2_baseline"]),
+                            stage / "figures", "fig7")
+        merge_into(stage, out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return out
+
+
+def merge_into(stage: Path, out: Path) -> None:
+    """Move every file of ``stage`` to the same relative place under ``out`` (os.replace)."""
+    for src in sorted(stage.rglob("*")):
+        if src.is_file():
+            dst = out / src.relative_to(stage)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            src.replace(dst)
+
+
+def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | None = None,
+                  report: Reporter | None = terminal_progress, figures: bool = True
+                  ) -> dict[str, SimulationResult]:
+    """Run proposed and baseline on a user scenario file and write the results."""
+    cfg = load_scenario(path)
+    pair = run_scenario_pair(cfg, solver, report)
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
+        try:
+            for kind, res in pair.items():
+                res.save(stage / kind)
+            if figures:
+                from camt_mpc.plotting import figure5, save_figure
+
+                save_figure(figure5(pair["proposed"], pair["baseline"]), stage, "comparison")
+            merge_into(stage, out)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+    return pair

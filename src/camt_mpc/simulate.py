@@ -1,0 +1,257 @@
+"""Hybrid closed loop: continuous plant and observer, sampled controller with zero-order hold.
+
+The nonlinear plant (2)-(3) and the observer (28) are integrated *together* with fixed-step RK4
+(step ``dt_s``, 1 ms by default). The MPC samples ``xhat(kT)`` every ``T``, applies
+``u(k) = sat(F(k-1) xhat(k))`` over ``[kT, (k+1)T)`` and computes ``F(k)`` for the next sample,
+as in (14). The baseline [4] acts continuously on the true state (or sampled with its own
+period). The motor torque is ``T_m = T_m* + u``.
+
+A reference change at a sample instant switches ``(omega_w*, T_m*, z*)`` and shifts the
+observer's error coordinates ``xhat <- xhat - (z*_new - z*_old)``, so that the estimated
+absolute state is continuous. Road conditions are constant over each RK4 step (their switch
+times are on the grid). Optional white measurement noise on y uses a seeded generator.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from camt_mpc.baseline import StateFeedbackBaseline
+from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
+from camt_mpc.observer import LPVObserver
+from camt_mpc.online.controller import LPVMPCController
+from camt_mpc.online.problem import OnlineProblemSettings
+from camt_mpc.plant import CAMTPlant, rhs_with_conditions
+from camt_mpc.results import SimulationResult
+from camt_mpc.scenario import PAPER_L, ScenarioConfig
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+
+ProgressFn = Callable[[float], None]
+
+
+@dataclass
+class ClosedLoopSetup:
+    """Everything a run needs, built from a scenario (see :func:`build`).
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+    plant : CAMTPlant
+    model : PolytopicErrorModel
+    observer : LPVObserver
+    observer_source : str
+        ``"paper (51)"``, ``"theorem2"`` or ``"explicit"``.
+    eps : float or None
+        The epsilon used in (50).
+    design : object or None
+        The offline :class:`camt_mpc.design.ObserverDesign` when one was computed.
+    """
+
+    config: ScenarioConfig
+    plant: CAMTPlant
+    model: PolytopicErrorModel
+    observer: LPVObserver
+    observer_source: str
+    eps: float | None
+    design: object | None = None
+
+    def online_settings(self) -> OnlineProblemSettings:
+        """Online problem settings of the scenario."""
+        c = self.config.controller
+        R = c.R_weight if c.R_weight is not None else 1.0 / c.u_max**2
+        return OnlineProblemSettings(
+            T=c.T, u_max=[c.u_max], w_max=[c.w_max], L_weight=np.diag(c.L_weight_diag),
+            R_weight=np.array([[R]]), alpha=c.alpha, eps=self.eps, q_min=c.q_min,
+            state_scale=c.state_scale)
+
+    def make_controller(self, kind: str, solver: str | None = None,
+                        tol: Tolerances = DEFAULT_TOLERANCES
+                        ) -> LPVMPCController | StateFeedbackBaseline:
+        """``"proposed"`` (the LPV-MPC) or ``"baseline"`` ([4])."""
+        c = self.config.controller
+        if kind == "proposed":
+            budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
+            return LPVMPCController(self.model, self.online_settings(), solver or c.solver,
+                                    alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
+                                    time_budget_s=budget, tol=tol)
+        if kind == "baseline":
+            b = self.config.baseline
+            return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,
+                                         b.period_s)
+        raise ValueError(f"unknown controller kind {kind!r}")
+
+
+def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> ClosedLoopSetup:
+    """Build plant, polytopic model, observer and epsilon from a scenario."""
+    plant = CAMTPlant(config.vehicle, config.road)
+    box = ParameterBox(*config.observer.theta_bounds)
+    model = PolytopicErrorModel.from_vehicle(config.vehicle, box)
+    k_a_nom = config.vehicle.k_a(config.road.nominal)
+    design = None
+    obs = config.observer
+    if obs.gains == "paper":
+        L, source = np.array(PAPER_L), "paper (51)"
+    elif obs.gains == "explicit":
+        L, source = np.array(obs.L), "explicit"
+    else:
+        from camt_mpc.design import theorem2
+
+        design = theorem2(model, tol)
+        L, source = np.asarray(design.L), "theorem2"
+    eps = config.controller.eps
+    if eps == "design":
+        from camt_mpc.design import design_epsilon
+
+        eps_res = design_epsilon(model, np.asarray(L), tol=tol)
+        eps = float(eps_res.epsilon)
+    return ClosedLoopSetup(config, plant, model, LPVObserver(model, L, k_a_nom), source,
+                           eps, design)
+
+
+def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None = None,
+             progress: ProgressFn | None = None, tol: Tolerances = DEFAULT_TOLERANCES
+             ) -> SimulationResult:
+    """Run one closed loop and return its :class:`~camt_mpc.results.SimulationResult`.
+
+    Parameters
+    ----------
+    setup : ClosedLoopSetup
+        From :func:`build`.
+    kind : str
+        ``"proposed"`` or ``"baseline"``.
+    solver : str, optional
+        Override the scenario's online solver (``"ipm"``, ``"reference"``, ``"clarabel"``).
+    progress : callable, optional
+        Called with the completed fraction in [0, 1] now and then.
+    """
+    cfg = setup.config
+    sim = cfg.simulation
+    ctrl = setup.make_controller(kind, solver, tol)
+    v = cfg.vehicle
+    road = cfg.road
+    nominal = road.nominal
+    obs = setup.observer
+    model = setup.model
+    dt = sim.dt_s
+    T = cfg.controller.T
+    n_steps = int(round(sim.t_end_s / dt))
+    per_sample = int(round(T / dt))
+    if isinstance(ctrl, StateFeedbackBaseline) and ctrl.period_s > 0:
+        per_base = int(round(ctrl.period_s / dt))
+    else:
+        per_base = 0
+    rng = np.random.default_rng(sim.seed)
+    noise = sim.noise_std
+
+    ss: SteadyState = steady_state(v, nominal, cfg.reference.at(0.0))
+    z = np.array(cfg.initial.state, dtype=float)
+    xhat = np.array(cfg.initial.estimate, dtype=float)
+    u_hold = np.zeros(model.m)
+    n_rec = n_steps + 1
+    rec = {name: np.empty(n_rec) for name in _RECORD_FIELDS}
+    t0_wall = time.perf_counter()
+    last_report = -1.0
+
+    def total_rhs(t_mid: float, s: np.ndarray, u_of: Callable[[np.ndarray], np.ndarray],
+                  y_noise: float, ss_: SteadyState) -> np.ndarray:
+        zz, xh = s[:3], s[3:]
+        u = u_of(zz)
+        T_m = ss_.T_m + float(u[0])
+        dz = rhs_with_conditions(v, cond, zz, T_m)
+        y = np.array([zz[1] - ss_.omega_w + y_noise])
+        dxh = obs.rhs(xh, u, y, ss_.omega_w)
+        return np.concatenate([dz, dxh])
+
+    for n in range(n_steps + 1):
+        t = n * dt
+        if n % per_sample == 0:
+            k = n // per_sample
+            w_ref = cfg.reference.at(t)
+            if w_ref != ss.omega_w:
+                new = steady_state(v, nominal, w_ref)
+                shift = new.z - ss.z
+                xhat = xhat - shift
+                ctrl.shift_reference(shift)
+                ss = new
+            if isinstance(ctrl, LPVMPCController) and n < n_steps:
+                u_hold = ctrl.step(k, t, xhat)
+        y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
+        if isinstance(ctrl, StateFeedbackBaseline):
+            if per_base == 0:
+                def u_of(zz: np.ndarray, _ss: SteadyState = ss) -> np.ndarray:
+                    return ctrl.law(zz - _ss.z)
+            else:
+                if n % per_base == 0:
+                    u_hold = ctrl.law(z - ss.z)
+
+                def u_of(zz: np.ndarray, _u: np.ndarray = u_hold) -> np.ndarray:
+                    return _u
+        else:
+            def u_of(zz: np.ndarray, _u: np.ndarray = u_hold) -> np.ndarray:
+                return _u
+        cond = road.at(t + 0.5 * dt)
+        u_now = u_of(z)
+        _record(rec, n, t, z, xhat, ss, u_now, v, road.at(t), nominal, obs)
+        if n == n_steps:
+            break
+        s = np.concatenate([z, xhat])
+        k1 = total_rhs(t, s, u_of, y_noise, ss)
+        k2 = total_rhs(t, s + 0.5 * dt * k1, u_of, y_noise, ss)
+        k3 = total_rhs(t, s + 0.5 * dt * k2, u_of, y_noise, ss)
+        k4 = total_rhs(t, s + dt * k3, u_of, y_noise, ss)
+        s = s + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        z, xhat = s[:3], s[3:]
+        if progress is not None and (n / n_steps) - last_report >= 0.05:
+            last_report = n / n_steps
+            progress(last_report)
+    if progress is not None:
+        progress(1.0)
+    wall = time.perf_counter() - t0_wall
+    records = list(getattr(ctrl, "records", []))
+    info = {
+        "controller": kind,
+        "solver": (ctrl.solver_name if isinstance(ctrl, LPVMPCController) else None),
+        "observer_gains": setup.observer_source,
+        "observer_L": np.asarray(obs.L)[:, :, 0].tolist(),
+        "eps": setup.eps,
+        "theta_bounds": list(model.box.lo + model.box.hi),
+        "baseline_K": (ctrl.K[0].tolist() if isinstance(ctrl, StateFeedbackBaseline) else None),
+        "wall_time_s": wall,
+    }
+    return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
+                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])))
+
+
+_RECORD_FIELDS = (
+    "t", "omega_m", "omega_w", "phi", "omega_m_ref", "omega_w_ref", "phi_ref",
+    "x1", "x2", "x3", "xhat1", "xhat2", "xhat3", "u", "T_m", "T_m_ref", "theta", "theta_hat",
+    "w_eff", "T_road", "est_err_norm",
+)
+
+
+def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: np.ndarray,
+            ss: SteadyState, u: np.ndarray, v, cond, nominal, obs: LPVObserver) -> None:
+    x = z - ss.z
+    ka = v.k_a(cond)
+    rec["t"][n] = t
+    rec["omega_m"][n], rec["omega_w"][n], rec["phi"][n] = z
+    rec["omega_m_ref"][n], rec["omega_w_ref"][n], rec["phi_ref"][n] = ss.z[0], ss.z[1], ss.z[2]
+    rec["x1"][n], rec["x2"][n], rec["x3"][n] = x
+    rec["xhat1"][n], rec["xhat2"][n], rec["xhat3"][n] = xhat
+    rec["u"][n] = float(u[0])
+    rec["T_m"][n] = ss.T_m + float(u[0])
+    rec["T_m_ref"][n] = ss.T_m
+    rec["theta"][n] = ka * (z[1] + ss.omega_w)
+    rec["theta_hat"][n] = obs.theta_hat(x[1], ss.omega_w)
+    rec["w_eff"][n] = (v.w_load(cond) - ss.w_nominal) + (ka - ss.k_a) * ss.omega_w**2
+    rec["T_road"][n] = ka * z[1] * abs(z[1]) + v.w_load(cond)
+    e = x - xhat
+    rec["est_err_norm"][n] = math.sqrt(float(e @ e))
+
+
+__all__ = ["ClosedLoopSetup", "build", "simulate", "CAMTPlant"]

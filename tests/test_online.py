@@ -1,0 +1,116 @@
+"""Online MPC problem, verification and the controller's fallback policy (issue 3, item 1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import X0_ERR, online_settings
+
+from camt_mpc.online.controller import LPVMPCController
+from camt_mpc.online.problem import OnlineProblem, gain_from_solution, lmi_blocks, verify
+from camt_mpc.online.reference import CvxpyClarabelSolver, RawSolution
+
+
+def test_reference_matches_note_at_x0(paper_model):
+    """Note 6.4: ub = 200, alpha = 0.05, eps = -0.26, no floor -> gamma ~ 39056."""
+    prob = OnlineProblem.from_model(paper_model, online_settings(ub=200.0, q_min=0.0))
+    xs = prob.scaling.x_to_scaled(X0_ERR)
+    raw = CvxpyClarabelSolver(prob).solve(xs, np.zeros((1, 3)))
+    assert raw.solved
+    check = verify(prob, xs, np.zeros((1, 3)), raw.z)
+    assert check.ok, check.reason
+    gamma = prob.scaling.gamma_to_physical(prob.unpack(raw.z)[3])
+    assert gamma == pytest.approx(39056, rel=2e-3)
+    F = prob.scaling.F_to_physical(gain_from_solution(prob, raw.z))[0]
+    assert F == pytest.approx([-0.236, -20.85, 24.9], rel=2e-2)
+    # the closed loop A_j + B F of the online gain is stable at both vertices
+    for A in paper_model.A_vertices:
+        assert np.max(np.linalg.eigvals(A + paper_model.B @ F[None, :]).real) < 0
+
+
+def test_lmi_form_reproduces_blocks(paper_problem):
+    rng = np.random.default_rng(3)
+    xs, Fs = rng.normal(size=3), rng.normal(size=(1, 3))
+    F0, Fi = paper_problem.lmi_form(xs, Fs)
+    z = rng.normal(size=paper_problem.n_vars)
+    for b, G in enumerate(lmi_blocks(paper_problem, xs, Fs, z)):
+        assert np.allclose(F0[b] + np.tensordot(z, Fi[b], axes=1), G)
+        assert np.allclose(G, G.T)
+    assert paper_problem.block_sizes() == [G.shape[0] for G in F0]
+
+
+def test_verify_rejects_tampered_solution(paper_problem):
+    xs = paper_problem.scaling.x_to_scaled(X0_ERR)
+    raw = CvxpyClarabelSolver(paper_problem).solve(xs, np.zeros((1, 3)))
+    assert verify(paper_problem, xs, np.zeros((1, 3)), raw.z).ok
+    bad = raw.z.copy()
+    bad[-2] *= 0.5  # halve gamma: (16) must fail
+    rep = verify(paper_problem, xs, np.zeros((1, 3)), bad)
+    assert not rep.ok and rep.worst_block.startswith("(16)")
+    nan = raw.z.copy()
+    nan[0] = np.nan
+    assert not verify(paper_problem, xs, np.zeros((1, 3)), nan).ok
+
+
+class _TamperingSolver:
+    """Returns 'optimal' with a corrupted point (gamma halved) on the first `bad` calls."""
+
+    name = "tamper"
+
+    def __init__(self, inner, bad: int, counter: list[int]) -> None:
+        self.inner, self.bad, self.counter = inner, bad, counter
+
+    def solve(self, xs, Fs_prev) -> RawSolution:
+        raw = self.inner.solve(xs, Fs_prev)
+        self.counter[0] += 1
+        if self.counter[0] <= self.bad and raw.z is not None:
+            z = raw.z.copy()
+            z[-2] *= 0.5
+            return RawSolution("optimal", z, raw.iterations, raw.solve_time_s)
+        return raw
+
+
+def _controller(paper_model, bad: int) -> LPVMPCController:
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference",
+                            alpha_retries=2, gain_hold=False)
+    counter = [0]  # shared by all attempts: the first `bad` solves are corrupted
+    ctrl._attempts = [(a, p, _TamperingSolver(s, bad, counter)) for a, p, s in ctrl._attempts]
+    return ctrl
+
+
+def test_controller_retries_then_accepts(paper_model):
+    ctrl = _controller(paper_model, bad=1)
+    u = ctrl.step(0, 0.0, X0_ERR)
+    rec = ctrl.records[-1]
+    assert rec.branch == "solved" and rec.attempts == 2
+    assert rec.alpha == pytest.approx(0.025)
+    assert np.all(np.abs(u) <= 100.0)
+
+
+def test_controller_falls_back_and_keeps_previous_gain(paper_model):
+    ctrl = _controller(paper_model, bad=10**6)
+    F_before = ctrl.F.copy()
+    u = ctrl.step(0, 0.0, X0_ERR)
+    rec = ctrl.records[-1]
+    assert rec.branch == "fallback" and rec.attempts == 3
+    assert rec.status.startswith("unverified")
+    assert np.array_equal(ctrl.F, F_before)
+    assert np.array_equal(u, np.zeros(1))  # F(-1) = 0
+
+
+def test_controller_saturates_and_guards_nan(paper_model):
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference", gain_hold=False)
+    ctrl.F = np.array([[-100.0, 0.0, 0.0]])
+    u = ctrl.step(0, 0.0, X0_ERR)  # F xhat = +4937 N m
+    assert u[0] == pytest.approx(100.0)
+    assert ctrl.records[-1].u_unsat > 100.0
+    u = ctrl.step(1, 0.01, np.array([np.nan, 0.0, 0.0]))
+    assert u[0] == 0.0 and ctrl.records[-1].branch == "nan_guard"
+
+
+def test_gain_hold_inside_terminal_ellipsoid(paper_model):
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference", gain_hold=True)
+    ctrl.step(0, 0.0, X0_ERR)
+    assert ctrl.records[-1].branch == "solved"
+    ctrl.step(1, 0.01, 0.5 * X0_ERR)  # inside Q(0): (17) guaranteed x(1|0) in X_f
+    assert ctrl.records[-1].branch == "held"
