@@ -47,6 +47,10 @@ class StateFeedbackBaseline:
         """Saturated input for true error state ``x`` (physical units)."""
         return np.clip(self.K @ np.asarray(x, dtype=float), -self.u_max, self.u_max)
 
+    def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Simulator interface: the baseline uses the true error state ``x``."""
+        return self.law(x)
+
     def reset(self) -> None:
         """Stateless; present for the common controller interface."""
 

@@ -65,6 +65,15 @@ def _time_to_fraction(r: SimulationResult, frac: float) -> float:
     return float(t[above[-1] + 1])
 
 
+def _tone_amplitude(t: np.ndarray, x: np.ndarray, f: float) -> float:
+    """Least-squares amplitude of a tone at ``f`` (Hz) in ``x(t)`` beside a quadratic trend."""
+    tt = t - t[0]
+    w = 2 * np.pi * f
+    basis = np.column_stack([np.ones_like(tt), tt, tt**2, np.sin(w * tt), np.cos(w * tt)])
+    coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
+    return float(np.hypot(coef[3], coef[4]))
+
+
 def _extrema_count(x: np.ndarray) -> int:
     dx = np.diff(x)
     dx = dx[np.abs(dx) > 1e-9 * max(1.0, float(np.max(np.abs(x))))]
@@ -169,21 +178,28 @@ def evaluate_claims(runs: Mapping[str, SimulationResult], model, observer_certif
                           "settling_time_motor_speed_s": mb["settling_time_motor_speed_s"]},
                          mb["iae_motor_speed"] < mp["iae_motor_speed"]))
 
+        K = np.atleast_2d(rb.info["baseline_K"])
+        f_osc = float(np.max(np.abs(np.linalg.eigvals(model.A_vertices[-1] + model.B @ K).imag))
+                      / (2 * np.pi))
+
         def osc(r: SimulationResult) -> dict:
-            d = {}
+            d: dict[str, Any] = {"frequency_Hz": f_osc}
+            t = _window(r, "t", 1.5)
             for i in (1, 2, 3):
                 x = _window(r, f"x{i}", 1.5)
+                d[f"amp_x{i}_at_f"] = _tone_amplitude(t, x, f_osc)
                 d[f"p2p_x{i}_after_1p5s"] = float(np.ptp(x))
                 d[f"extrema_x{i}_after_1p5s"] = _extrema_count(x)
             return d
         op, ob = osc(rp), osc(rb)
         out.append(Claim("S1-5", "[4] oscillates in all states; the proposed method does not.",
-                         "peak-to-peak of every x_i on [1.5 s, t_end]: baseline > 10 x proposed",
-                         op, ob, all(ob[f"p2p_x{i}_after_1p5s"] > 10 * op[f"p2p_x{i}_after_1p5s"]
+                         "amplitude of the baseline's closed-loop tone (f from eig(A + B K)) in "
+                         "every x_i on [1.5 s, t_end]: baseline > 10 x proposed",
+                         op, ob, all(ob[f"amp_x{i}_at_f"] > 10 * op[f"amp_x{i}_at_f"]
                                      for i in (1, 2, 3))))
         ratio = mb["max_abs_Tm_Nm"] / mp["max_abs_Tm_Nm"]
-        u0 = float(np.atleast_2d(rb.info["baseline_K"]) @ np.array(
-            [rb.data["x1"][0], rb.data["x2"][0], rb.data["x3"][0]]))
+        u0 = float((np.atleast_2d(rb.info["baseline_K"]) @ np.array(
+            [rb.data["x1"][0], rb.data["x2"][0], rb.data["x3"][0]]))[0])
         out.append(Claim("S1-6", "The control amplitude of [4] is about twice the proposed one.",
                          "max |T_m| ratio baseline / proposed in [1.5, 2.5]",
                          {"max_abs_Tm_Nm": mp["max_abs_Tm_Nm"], "max_abs_u_Nm": mp["max_abs_u_Nm"]},

@@ -129,7 +129,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from camt_mpc.bench import format_bench_table, recorded_bench
+    from camt_mpc.bench import format_bench_table
+    from camt_mpc.replay import recorded_bench
 
     if args.steps is not None and args.steps <= 0:
         raise ConfigError("--steps", args.steps, "a positive integer")

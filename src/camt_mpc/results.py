@@ -156,7 +156,7 @@ def compute_metrics(result: SimulationResult) -> dict[str, Any]:
     ``osc_p2p_wheel_speed`` (peak-to-peak of x2 over the last 40 % of the run, rad/s),
     ``final_abs_wheel_speed_err`` (rad/s), ``estimation_error_final``, ``theta_outside_box_s``,
     ``mpc_steps``, ``mpc_solved_steps``, ``mpc_held_steps``, ``mpc_infeasible_steps``,
-    ``mpc_fallback_steps``, ``mpc_retry_steps``, ``mpc_nan_guard_steps``,
+    ``mpc_fallback_steps``, ``mpc_time_limit_steps``, ``mpc_retry_steps``, ``mpc_nan_guard_steps``,
     ``mpc_coupling_active_steps``, ``u_unsat_exceed_steps``, ``solve_time_ms``
     (``median``, ``p90``, ``p99``, ``max`` over the solved or attempted steps).
     """
@@ -203,6 +203,7 @@ def compute_metrics(result: SimulationResult) -> dict[str, Any]:
         "mpc_held_steps": sum(1 for r in recs if r.branch == "held"),
         "mpc_infeasible_steps": infeasible,
         "mpc_fallback_steps": sum(1 for r in recs if r.branch == "fallback"),
+        "mpc_time_limit_steps": sum(1 for r in recs if r.status == "time_limit"),
         "mpc_retry_steps": sum(1 for r in recs if r.attempts > 1),
         "mpc_nan_guard_steps": sum(1 for r in recs if r.branch == "nan_guard"),
         "mpc_coupling_active_steps": sum(1 for r in recs if r.coupling_active),

@@ -18,10 +18,12 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from camt_mpc.baseline import StateFeedbackBaseline
+from camt_mpc.errors import ConfigError
 from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
 from camt_mpc.observer import LPVObserver
 from camt_mpc.online.controller import LPVMPCController
@@ -32,6 +34,31 @@ from camt_mpc.scenario import PAPER_L, ScenarioConfig
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 ProgressFn = Callable[[float], None]
+
+
+class Controller(Protocol):
+    """The interface every controller offers to the simulator (MPC, baseline, peers).
+
+    ``period_s > 0``: :meth:`control` is called at the sample instants and its output held
+    (zero-order hold); ``period_s == 0``: it is called at every RK4 stage (continuous feedback,
+    ``k = -1``). Optional attributes ``records`` (per-sample log) and ``problem_log`` are
+    collected into the result when present.
+    """
+
+    name: str
+    period_s: float
+
+    def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Input u (N m) from the estimate ``xhat`` and the true error state ``x``."""
+        ...
+
+    def reset(self) -> None:
+        """Return to the initial internal state."""
+        ...
+
+    def shift_reference(self, dx: np.ndarray) -> None:
+        """The error coordinates jumped by ``-dx`` (reference change)."""
+        ...
 
 
 @dataclass
@@ -70,8 +97,7 @@ class ClosedLoopSetup:
             state_scale=c.state_scale)
 
     def make_controller(self, kind: str, solver: str | None = None,
-                        tol: Tolerances = DEFAULT_TOLERANCES
-                        ) -> LPVMPCController | StateFeedbackBaseline:
+                        tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
         """``"proposed"`` (the LPV-MPC) or ``"baseline"`` ([4])."""
         c = self.config.controller
         if kind == "proposed":
@@ -113,7 +139,8 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
                            eps, design)
 
 
-def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None = None,
+def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
+             solver: str | None = None,
              progress: ProgressFn | None = None, tol: Tolerances = DEFAULT_TOLERANCES
              ) -> SimulationResult:
     """Run one closed loop and return its :class:`~camt_mpc.results.SimulationResult`.
@@ -122,8 +149,8 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
     ----------
     setup : ClosedLoopSetup
         From :func:`build`.
-    kind : str
-        ``"proposed"`` or ``"baseline"``.
+    kind : str or Controller
+        ``"proposed"``, ``"baseline"``, or any object implementing :class:`Controller`.
     solver : str, optional
         Override the scenario's online solver (``"ipm"``, ``"reference"``, ``"clarabel"``).
     progress : callable, optional
@@ -131,7 +158,11 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
     """
     cfg = setup.config
     sim = cfg.simulation
-    ctrl = setup.make_controller(kind, solver, tol)
+    if isinstance(kind, str):
+        ctrl = setup.make_controller(kind, solver, tol)
+    else:
+        ctrl, kind = kind, kind.name
+    ctrl.reset()
     v = cfg.vehicle
     road = cfg.road
     nominal = road.nominal
@@ -141,10 +172,6 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
     T = cfg.controller.T
     n_steps = int(round(sim.t_end_s / dt))
     per_sample = int(round(T / dt))
-    if isinstance(ctrl, StateFeedbackBaseline) and ctrl.period_s > 0:
-        per_base = int(round(ctrl.period_s / dt))
-    else:
-        per_base = 0
     rng = np.random.default_rng(sim.seed)
     noise = sim.noise_std
 
@@ -152,25 +179,30 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
     z = np.array(cfg.initial.state, dtype=float)
     xhat = np.array(cfg.initial.estimate, dtype=float)
     u_hold = np.zeros(model.m)
-    n_rec = n_steps + 1
-    rec = {name: np.empty(n_rec) for name in _RECORD_FIELDS}
+    rec = {name: np.empty(n_steps + 1) for name in _RECORD_FIELDS}
     t0_wall = time.perf_counter()
     last_report = -1.0
+    continuous = ctrl.period_s == 0
+    per_ctrl = 0 if continuous else int(round(ctrl.period_s / dt))
+    if not continuous and abs(per_ctrl * dt - ctrl.period_s) > 1e-9:
+        raise ConfigError("controller period", ctrl.period_s,
+                          f"a multiple of simulation.dt_s = {dt} s")
 
-    def total_rhs(t_mid: float, s: np.ndarray, u_of: Callable[[np.ndarray], np.ndarray],
-                  y_noise: float, ss_: SteadyState) -> np.ndarray:
+    def u_at(zz: np.ndarray, xh: np.ndarray) -> np.ndarray:
+        if continuous:
+            return ctrl.control(-1, t, xh, zz - ss.z)
+        return u_hold
+
+    def total_rhs(s: np.ndarray) -> np.ndarray:
         zz, xh = s[:3], s[3:]
-        u = u_of(zz)
-        T_m = ss_.T_m + float(u[0])
-        dz = rhs_with_conditions(v, cond, zz, T_m)
-        y = np.array([zz[1] - ss_.omega_w + y_noise])
-        dxh = obs.rhs(xh, u, y, ss_.omega_w)
-        return np.concatenate([dz, dxh])
+        u = u_at(zz, xh)
+        dz = rhs_with_conditions(v, cond, zz, ss.T_m + float(u[0]))
+        y = np.array([zz[1] - ss.omega_w + y_noise])
+        return np.concatenate([dz, obs.rhs(xh, u, y, ss.omega_w)])
 
     for n in range(n_steps + 1):
         t = n * dt
         if n % per_sample == 0:
-            k = n // per_sample
             w_ref = cfg.reference.at(t)
             if w_ref != ss.omega_w:
                 new = steady_state(v, nominal, w_ref)
@@ -178,32 +210,18 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
                 xhat = xhat - shift
                 ctrl.shift_reference(shift)
                 ss = new
-            if isinstance(ctrl, LPVMPCController) and n < n_steps:
-                u_hold = ctrl.step(k, t, xhat)
+        if not continuous and n % per_ctrl == 0 and n < n_steps:
+            u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
         y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
-        if isinstance(ctrl, StateFeedbackBaseline):
-            if per_base == 0:
-                def u_of(zz: np.ndarray, _ss: SteadyState = ss) -> np.ndarray:
-                    return ctrl.law(zz - _ss.z)
-            else:
-                if n % per_base == 0:
-                    u_hold = ctrl.law(z - ss.z)
-
-                def u_of(zz: np.ndarray, _u: np.ndarray = u_hold) -> np.ndarray:
-                    return _u
-        else:
-            def u_of(zz: np.ndarray, _u: np.ndarray = u_hold) -> np.ndarray:
-                return _u
         cond = road.at(t + 0.5 * dt)
-        u_now = u_of(z)
-        _record(rec, n, t, z, xhat, ss, u_now, v, road.at(t), nominal, obs)
+        _record(rec, n, t, z, xhat, ss, u_at(z, xhat), v, road.at(t), obs)
         if n == n_steps:
             break
         s = np.concatenate([z, xhat])
-        k1 = total_rhs(t, s, u_of, y_noise, ss)
-        k2 = total_rhs(t, s + 0.5 * dt * k1, u_of, y_noise, ss)
-        k3 = total_rhs(t, s + 0.5 * dt * k2, u_of, y_noise, ss)
-        k4 = total_rhs(t, s + dt * k3, u_of, y_noise, ss)
+        k1 = total_rhs(s)
+        k2 = total_rhs(s + 0.5 * dt * k1)
+        k3 = total_rhs(s + 0.5 * dt * k2)
+        k4 = total_rhs(s + dt * k3)
         s = s + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         z, xhat = s[:3], s[3:]
         if progress is not None and (n / n_steps) - last_report >= 0.05:
@@ -215,12 +233,12 @@ def simulate(setup: ClosedLoopSetup, kind: str = "proposed", solver: str | None 
     records = list(getattr(ctrl, "records", []))
     info = {
         "controller": kind,
-        "solver": (ctrl.solver_name if isinstance(ctrl, LPVMPCController) else None),
+        "solver": getattr(ctrl, "solver_name", None),
         "observer_gains": setup.observer_source,
         "observer_L": np.asarray(obs.L)[:, :, 0].tolist(),
         "eps": setup.eps,
         "theta_bounds": list(model.box.lo + model.box.hi),
-        "baseline_K": (ctrl.K[0].tolist() if isinstance(ctrl, StateFeedbackBaseline) else None),
+        "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
         "wall_time_s": wall,
     }
     return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
@@ -235,7 +253,7 @@ _RECORD_FIELDS = (
 
 
 def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: np.ndarray,
-            ss: SteadyState, u: np.ndarray, v, cond, nominal, obs: LPVObserver) -> None:
+            ss: SteadyState, u: np.ndarray, v, cond, obs: LPVObserver) -> None:
     x = z - ss.z
     ka = v.k_a(cond)
     rec["t"][n] = t

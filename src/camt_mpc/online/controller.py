@@ -12,8 +12,9 @@ At sample k the controller receives the observer's estimate ``xhat(kT)`` and
    * **solved** -- the problem of :mod:`camt_mpc.online.problem` is solved and the solution is
      verified in numpy (:func:`~camt_mpc.online.problem.verify`); only a verified, finite gain
      is accepted;
-   * **retry** -- if the solve fails, is infeasible, runs out of its time budget or does not
-     verify, it is retried with alpha/2, alpha/4, ... (``alpha_retries`` times);
+   * **retry** -- if the solve fails, is infeasible or does not verify, it is retried with
+     alpha/2, alpha/4, ... (``alpha_retries`` times); a solve that runs out of its time budget
+     is not retried (the sample's time is spent);
    * **fallback** -- if every attempt fails, ``F(k) = F(k-1)`` and the step is counted.
 
 Every step is recorded (:class:`MPCStepRecord`). Nothing unverified and nothing non-finite ever
@@ -202,6 +203,10 @@ class LPVMPCController:
     def shift_reference(self, dx: np.ndarray) -> None:
         """Hook for a reference change (the error coordinates jump); the gain is kept."""
 
+    def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Simulator interface: the MPC sees only the estimate (``x`` is ignored)."""
+        return self.step(k, t, xhat)
+
     def step(self, k: int, t: float, xhat: np.ndarray) -> np.ndarray:
         """One sample: return the saturated input u(k) (N m) and compute F(k).
 
@@ -240,6 +245,8 @@ class LPVMPCController:
             raw = solver.solve(xs, Fs_prev)
             total += raw.solve_time_s
             status, iters = raw.status, raw.iterations
+            if raw.status == "time_limit":
+                break  # the step's time budget is spent: keep F(k-1), no retry
             if not raw.status.startswith("optimal") or raw.z is None:
                 continue
             check = verify(prob, xs, Fs_prev, raw.z, self.tol)
@@ -261,7 +268,7 @@ class LPVMPCController:
                 _coupling_active(prob, xs, Fs_prev, raw.z), float(u_unsat[0]), float(u[0]),
                 tuple(self.F[0])))
             return u
-        self.records.append(MPCStepRecord(k, t, "fallback", status, len(self._attempts), np.nan,
+        self.records.append(MPCStepRecord(k, t, "fallback", status, attempt, np.nan,
                                           iters, 1e3 * total, np.nan, np.nan, viol, False,
                                           float(u_unsat[0]), float(u[0]), tuple(self.F[0])))
         return u

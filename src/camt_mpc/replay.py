@@ -1,0 +1,70 @@
+"""Record the online problems of the real closed loops, for replay benchmarks (``camt-mpc bench``).
+
+Scenarios 1 and 2 are run with the proposed controller, the reference solver and the gain hold
+switched off, so that every sample poses an online problem; the scaled per-step data
+``(xhat_s(k), F_s(k-1))`` of each solve are collected in order. Replaying them through several
+solvers gives the identical sequence of problems to every path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.scenario import load_scenario
+from camt_mpc.simulate import build, simulate
+
+
+def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scenario2"),
+                                solver: str = "reference"
+                                ) -> tuple[OnlineProblem, list[tuple[np.ndarray, np.ndarray]]]:
+    """Run the closed loops without gain hold and return the problem and its per-step data.
+
+    Returns
+    -------
+    prob : OnlineProblem
+        The (shared) nominal-alpha online problem of the scenarios.
+    problems : list of (xs, Fs_prev)
+        Scaled state estimate and previous gain of every solve, in order.
+    """
+    problems: list[tuple[np.ndarray, np.ndarray]] = []
+    prob = None
+    for name in scenarios:
+        cfg = load_scenario(name)
+        cfg = replace(cfg, controller=replace(cfg.controller, gain_hold=False))
+        res = simulate(build(cfg), "proposed", solver=solver)
+        problems.extend(res.problem_log)
+        if prob is None:
+            setup = build(cfg)
+            prob = OnlineProblem.from_model(setup.model, setup.online_settings())
+    assert prob is not None
+    return prob, problems
+
+
+def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
+                   progress: bool = True) -> dict:
+    """Record the closed-loop problems and replay them through every solver path.
+
+    Parameters
+    ----------
+    steps : int, optional
+        Replay only the first ``steps`` recorded problems.
+    paths : list of str, optional
+        Subset of ``["reference", "clarabel", "ipm"]``.
+    progress : bool
+        Print a line to stderr while recording.
+    """
+    import sys
+
+    from camt_mpc.bench import run_bench
+
+    if progress:
+        sys.stderr.write("recording the scenario 1 and 2 closed loops (reference solver)...\n")
+    prob, problems = record_closed_loop_problems()
+    if steps is not None:
+        problems = problems[:steps]
+    res = run_bench(prob, problems, paths=paths)
+    res["source"] = "scenario1+scenario2 closed loops, gain hold off, reference solver"
+    return res
