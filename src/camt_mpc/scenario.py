@@ -129,11 +129,16 @@ class ObserverConfig:
         Explicit gains, one per vertex, when ``gains = "explicit"``.
     theta_bounds : tuple of float
         Box ``[theta_lo, theta_hi]`` (N m s/rad) of the polytope; the paper's is +-0.58.
+    refine_gain : float or None
+        For ``gains = "design"``: the second Theorem 2 stage picks the smallest gains with
+        ``gamma <= refine_gain * gamma_min`` (the minimum-gamma point is degenerate, note 6.1);
+        ``None`` (TOML: ``"none"``) keeps the plain minimum-gamma point.
     """
 
     gains: str = "paper"
     L: tuple[tuple[float, ...], ...] | None = None
     theta_bounds: tuple[float, float] = (-0.58, 0.58)
+    refine_gain: float | None = 1.1
 
 
 @dataclass(frozen=True)
@@ -361,7 +366,7 @@ def _controller(d: Mapping[str, Any]) -> ControllerConfig:
 
 
 def _observer(d: Mapping[str, Any]) -> ObserverConfig:
-    check_keys("observer", d, ("gains", "L", "theta_bounds"))
+    check_keys("observer", d, ("gains", "L", "theta_bounds", "refine_gain"))
     gains = d.get("gains", "paper")
     if gains not in ("paper", "design", "explicit"):
         raise ConfigError("observer.gains", gains, "\"paper\", \"design\" or \"explicit\"")
@@ -378,7 +383,14 @@ def _observer(d: Mapping[str, Any]) -> ObserverConfig:
     tb = _vector("observer.theta_bounds", d.get("theta_bounds", [-0.58, 0.58]), 2)
     if not tb[1] > tb[0]:
         raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
-    return ObserverConfig(gains, L, (tb[0], tb[1]))
+    rg = d.get("refine_gain", ObserverConfig.refine_gain)
+    if rg == "none":
+        rg = None
+    elif rg is not None:
+        rg = check_real("observer.refine_gain", rg)
+        if not rg > 1:
+            raise ConfigError("observer.refine_gain", rg, "a number > 1, or \"none\"")
+    return ObserverConfig(gains, L, (tb[0], tb[1]), rg)
 
 
 def _baseline(d: Mapping[str, Any]) -> BaselineConfig:

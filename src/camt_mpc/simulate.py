@@ -127,7 +127,7 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
     else:
         from camt_mpc.design import theorem2
 
-        design = theorem2(model, tol)
+        design = theorem2(model, tol, refine_gain=obs.refine_gain)
         L, source = np.asarray(design.L), "theorem2"
     eps = config.controller.eps
     if eps == "design":
