@@ -1,4 +1,4 @@
-"""Command line: ``camt-mpc design | reproduce | simulate | bench``.
+"""Command line: ``camt-mpc design | reproduce | simulate | bench | campaign``.
 
 Bad input (a malformed scenario file, an unknown option, a value out of range) prints one line
 naming the problem and exits with code 2, without a traceback; nothing already written is
@@ -45,6 +45,14 @@ def _parser() -> argparse.ArgumentParser:
                    help="number of recorded problems to replay (default: all)")
     b.add_argument("--paths", default=None,
                    help="comma-separated subset of reference,clarabel,ipm")
+    c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)")
+    c.add_argument("--base", default="scenario2", help="base scenario (name or TOML file)")
+    c.add_argument("--runs", type=int, default=40)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--t-end", type=float, default=None, help="horizon override (s)")
+    c.add_argument("--jobs", type=int, default=2, help="worker processes")
+    c.add_argument("--out", default="results/campaign")
+    c.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
     return p
 
 
@@ -60,6 +68,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "bench":
             return _bench(args)
+        if args.command == "campaign":
+            return _campaign(args)
     except ConfigError as err:
         sys.stderr.write(f"camt-mpc: error: {err}\n")
         return 2
@@ -145,6 +155,28 @@ def _bench(args: argparse.Namespace) -> int:
         print(json.dumps(res, allow_nan=False))
     else:
         print(format_bench_table(res))
+    return 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    from camt_mpc.campaign import CampaignSpec, run_campaign, save_campaign, summarise
+    from camt_mpc.scenario import load_scenario
+
+    if args.jobs < 1:
+        raise ConfigError("--jobs", args.jobs, "an integer >= 1")
+    spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end)
+    load_scenario(spec.base)  # validate before any work
+
+    def prog(i: int, n: int) -> None:
+        if sys.stderr.isatty():
+            sys.stderr.write(f"\rcampaign {i}/{n}")
+            sys.stderr.flush()
+    rows = run_campaign(spec, solver=args.solver, jobs=args.jobs, progress=prog)
+    out = save_campaign(spec, rows, args.out)
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    print(json.dumps(summarise(rows), indent=2, allow_nan=False))
+    print(f"results written to {out}")
     return 0
 
 

@@ -1,7 +1,9 @@
 """Scenario configuration: TOML files -> validated dataclasses (the do-mpc "settings" style).
 
 A scenario file has the sections ``[scenario]``, ``[vehicle]`` (fields of
-:class:`~camt_mpc.params.VehicleParams`), ``[[road]]`` (piecewise-constant
+:class:`~camt_mpc.params.VehicleParams`: the nominal vehicle the design uses), an optional
+``[plant]`` (the same fields, overriding ``[vehicle]`` for the simulated plant only: model
+mismatch), ``[[road]]`` (piecewise-constant
 :class:`~camt_mpc.params.RoadConditions` with ``t_start_s``), ``[reference]``, ``[initial]``,
 ``[controller]``, ``[observer]``, ``[baseline]`` and ``[simulation]``. Every key is optional
 (the defaults are the paper's values and the errata note's recommendations); unknown keys are
@@ -196,9 +198,21 @@ class ScenarioConfig:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    plant: VehicleParams | None = None
+
+    @property
+    def true_vehicle(self) -> VehicleParams:
+        """The simulated vehicle: ``plant`` when given (model mismatch), else ``vehicle``."""
+        return self.plant if self.plant is not None else self.vehicle
 
     def to_dict(self) -> dict[str, Any]:
         """The fully resolved configuration as plain data (JSON/TOML-able)."""
+        out = self._to_dict()
+        if self.plant is not None:
+            out["plant"] = self.plant.to_dict()
+        return out
+
+    def _to_dict(self) -> dict[str, Any]:
         return {
             "scenario": {"name": self.name, "description": self.description},
             "vehicle": self.vehicle.to_dict(),
@@ -212,8 +226,8 @@ class ScenarioConfig:
         }
 
 
-SECTIONS = ("scenario", "vehicle", "road", "reference", "initial", "controller", "observer",
-            "baseline", "simulation")
+SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
+            "observer", "baseline", "simulation")
 
 
 def shipped_path(name: str) -> Path:
@@ -266,6 +280,10 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
     if not isinstance(desc, str):
         raise ConfigError("scenario.description", desc, "a string")
     vehicle = VehicleParams.from_dict(data.get("vehicle", {}), "vehicle")
+    plant = None
+    if "plant" in data:
+        check_keys("plant", data["plant"], [f.name for f in fields(VehicleParams)])
+        plant = VehicleParams.from_dict({**vehicle.to_dict(), **data["plant"]}, "plant")
     road = (RoadSchedule.from_list(data["road"], "road") if "road" in data
             else RoadSchedule.constant())
     ref = _reference(data.get("reference", {}))
@@ -281,7 +299,7 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
     if base.period_s > 0 and not _on_grid(base.period_s, sim.dt_s):
         raise ConfigError("baseline.period_s", base.period_s,
                           f"0 (continuous) or a multiple of simulation.dt_s = {sim.dt_s} s")
-    return ScenarioConfig(name, desc, vehicle, road, ref, ini, ctrl, obs, base, sim)
+    return ScenarioConfig(name, desc, vehicle, road, ref, ini, ctrl, obs, base, sim, plant)
 
 
 # ----------------------------------------------------------------------------- sections

@@ -4,7 +4,9 @@ The nonlinear plant (2)-(3) and the observer (28) are integrated *together* with
 (step ``dt_s``, 1 ms by default). The MPC samples ``xhat(kT)`` every ``T``, applies
 ``u(k) = sat(F(k-1) xhat(k))`` over ``[kT, (k+1)T)`` and computes ``F(k)`` for the next sample,
 as in (14). The baseline [4] acts continuously on the true state (or sampled with its own
-period). The motor torque is ``T_m = T_m* + u``.
+period). The motor torque is ``T_m = T_m* + u``. A ``[plant]`` section of the scenario makes the
+simulated vehicle differ from the nominal one the controller and observer are built on (model
+mismatch, for robustness studies).
 
 A reference change at a sample instant switches ``(omega_w*, T_m*, z*)`` and shifts the
 observer's error coordinates ``xhat <- xhat - (z*_new - z*_old)``, so that the estimated
@@ -114,7 +116,7 @@ class ClosedLoopSetup:
 
 def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> ClosedLoopSetup:
     """Build plant, polytopic model, observer and epsilon from a scenario."""
-    plant = CAMTPlant(config.vehicle, config.road)
+    plant = CAMTPlant(config.true_vehicle, config.road)
     box = ParameterBox(*config.observer.theta_bounds)
     model = PolytopicErrorModel.from_vehicle(config.vehicle, box)
     k_a_nom = config.vehicle.k_a(config.road.nominal)
@@ -163,7 +165,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     else:
         ctrl, kind = kind, kind.name
     ctrl.reset()
-    v = cfg.vehicle
+    v = cfg.vehicle            # what the controller and observer assume
+    vp = cfg.true_vehicle      # what the plant is (differs under a [plant] override)
     road = cfg.road
     nominal = road.nominal
     obs = setup.observer
@@ -196,7 +199,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     def total_rhs(s: np.ndarray) -> np.ndarray:
         zz, xh = s[:3], s[3:]
         u = u_at(zz, xh)
-        dz = rhs_with_conditions(v, cond, zz, ss.T_m + float(u[0]))
+        dz = rhs_with_conditions(vp, cond, zz, ss.T_m + float(u[0]))
         y = np.array([zz[1] - ss.omega_w + y_noise])
         return np.concatenate([dz, obs.rhs(xh, u, y, ss.omega_w)])
 
@@ -214,7 +217,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
             u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
         y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
         cond = road.at(t + 0.5 * dt)
-        _record(rec, n, t, z, xhat, ss, u_at(z, xhat), v, road.at(t), obs)
+        _record(rec, n, t, z, xhat, ss, u_at(z, xhat), vp, road.at(t), obs)
         if n == n_steps:
             break
         s = np.concatenate([z, xhat])
