@@ -139,7 +139,7 @@ def evaluate_claims(runs: Mapping[str, SimulationResult], model, observer_certif
     if "s1_proposed" in runs and "s1_baseline" in runs:
         rp, rb = runs["s1_proposed"], runs["s1_baseline"]
         mp, mb = met["s1_proposed"], met["s1_baseline"]
-        band = SETTLING_BAND * rp.config.reference.steps[-1][1]
+        band = SETTLING_BAND * rp.config.reference.final_value
         t_end = rp.data["t"][-1]
 
         def s11(m: dict) -> dict:
@@ -237,7 +237,7 @@ def evaluate_claims(runs: Mapping[str, SimulationResult], model, observer_certif
     if "s2_proposed" in runs and "s2_baseline" in runs:
         rp, rb = runs["s2_proposed"], runs["s2_baseline"]
         mp, mb = met["s2_proposed"], met["s2_baseline"]
-        t_step = rp.config.reference.steps[-1][0]
+        t_step = rp.config.reference.last_change_s
 
         def s21(m: dict) -> dict:
             return {"settling_time_wheel_speed_s": m["settling_time_wheel_speed_s"],

@@ -57,21 +57,28 @@ class SteadyState:
         return np.array([self.omega_m, self.omega_w, self.phi])
 
 
-def steady_state(vehicle: VehicleParams, road: RoadConditions, omega_w_ref: float) -> SteadyState:
+def steady_state(vehicle: VehicleParams, road: RoadConditions, omega_w_ref: float,
+                 accel_ref: float = 0.0) -> SteadyState:
     """Steady state (5) for wheel-speed reference ``omega_w_ref`` (rad/s), corrected phi* (E2).
 
-    ``road`` supplies the (nominal) k_a and w* the controller assumes.
+    ``road`` supplies the (nominal) k_a and w* the controller assumes. ``accel_ref``
+    (rad/s^2, default 0 as in the paper) adds the rigid-body acceleration feed-forward used for
+    drive cycles (an extension, not in the paper): ``T_m* += (J_mg i + J_v / i) accel`` and
+    ``phi* += J_v accel / k_f`` (the shaft transmits the vehicle's inertial torque).
     """
     check_real("reference.omega_w_ref", omega_w_ref)
+    check_real("reference.accel_ref", accel_ref)
     k_a = vehicle.k_a(road)
     w_star = vehicle.w_load(road)
     i = vehicle.i
     drag = k_a * omega_w_ref * abs(omega_w_ref)
+    inertial = vehicle.J_v * accel_ref
     return SteadyState(
         omega_w=float(omega_w_ref),
         omega_m=i * omega_w_ref,
-        phi=(drag + w_star) / vehicle.k_f,
-        T_m=vehicle.c_m * i * omega_w_ref + drag / i + w_star / i,
+        phi=(drag + w_star + inertial) / vehicle.k_f,
+        T_m=(vehicle.c_m * i * omega_w_ref + (drag + inertial) / i + w_star / i
+             + vehicle.J_mg * i * accel_ref),
         w_nominal=w_star,
         k_a=k_a,
     )

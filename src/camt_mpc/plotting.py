@@ -74,6 +74,11 @@ def _states_figure(prop: SimulationResult, base: SimulationResult, with_input: b
     return fig
 
 
+def comparison_figure(prop: SimulationResult, base: SimulationResult, title: str):
+    """States and input of the proposed controller against the baseline, any scenario."""
+    return _states_figure(prop, base, True, title)
+
+
 def figure5(prop: SimulationResult, base: SimulationResult):
     """Fig. 5: scenario 1, states (a)-(c) and control input (d)."""
     return _states_figure(prop, base, True, "Scenario 1: closed-loop CAMT (cf. Fig. 5)")

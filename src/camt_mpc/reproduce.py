@@ -173,9 +173,11 @@ def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | No
             for kind, res in pair.items():
                 res.save(stage / kind)
             if figures:
-                from camt_mpc.plotting import figure5, save_figure
+                from camt_mpc.plotting import comparison_figure, save_figure
 
-                save_figure(figure5(pair["proposed"], pair["baseline"]), stage, "comparison")
+                save_figure(comparison_figure(pair["proposed"], pair["baseline"],
+                                              f"{cfg.name}: proposed vs ref. [4]"),
+                            stage, "comparison")
             merge_into(stage, out)
         finally:
             shutil.rmtree(stage, ignore_errors=True)

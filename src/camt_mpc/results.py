@@ -164,7 +164,7 @@ def compute_metrics(result: SimulationResult) -> dict[str, Any]:
     cfg = result.config
     t = d["t"]
     dt = cfg.simulation.dt_s
-    t_last_ref = cfg.reference.steps[-1][0]
+    t_last_ref = cfg.reference.last_change_s
     after = t >= t_last_ref - 1e-12
     tail = t >= t[-1] - 0.4 * (t[-1] - t[0]) - 1e-12
     box_lo, box_hi = cfg.observer.theta_bounds
@@ -192,6 +192,8 @@ def compute_metrics(result: SimulationResult) -> dict[str, Any]:
         "osc_p2p_motor_speed": float(np.ptp(d["x1"][tail])),
         "osc_p2p_twist": float(np.ptp(d["x3"][tail])),
         "final_abs_wheel_speed_err": float(abs(d["x2"][-1])),
+        "rms_wheel_speed_err": float(np.sqrt(np.mean(d["x2"] ** 2))),
+        "max_abs_wheel_speed_err_after_1s": float(np.max(np.abs(d["x2"][t >= min(1.0, t[-1])]))),
         "final_abs_motor_speed_err": float(abs(d["x1"][-1])),
         "final_abs_twist_err": float(abs(d["x3"][-1])),
         "estimation_error_final": float(d["est_err_norm"][-1]),

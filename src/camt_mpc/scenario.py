@@ -7,10 +7,12 @@ mismatch), ``[[road]]`` (piecewise-constant
 :class:`~camt_mpc.params.RoadConditions` with ``t_start_s``), ``[reference]``, ``[initial]``,
 ``[controller]``, ``[observer]``, ``[baseline]`` and ``[simulation]``. Every key is optional
 (the defaults are the paper's values and the errata note's recommendations); unknown keys are
-errors. ``[scenario] base = "scenario1"`` starts from a shipped scenario and overrides it.
+errors. ``[scenario] base = "scenario1"`` starts from a shipped scenario and overrides it
+(tables key by key; ``[reference]`` and the ``[[road]]`` list are replaced as a whole).
 
-Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s) and
-``scenario2`` (step 18 -> 25 rad/s at t = 2 s).
+Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
+``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
+cycle, an extension).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from typing import Any
 from camt_mpc.errors import ConfigError
 from camt_mpc.params import RoadSchedule, VehicleParams, check_keys, check_real
 
-SHIPPED_SCENARIOS = ("scenario1", "scenario2")
+SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
 
 PAPER_L = ((135.2528, 483.3522, -0.0569), (127.6370, 461.3938, -0.0469))
 """Observer gains (51) of the paper, one tuple per vertex (L_1 at theta_lo)."""
@@ -38,17 +40,77 @@ PAPER_K = (-15.7996, 11.2555, 444.4310)
 
 @dataclass(frozen=True)
 class ReferenceConfig:
-    """Wheel-speed reference: ``steps`` is a tuple of ``(t_start_s, omega_w_ref_rad_s)``."""
+    """Wheel-speed reference omega_w*(t).
+
+    Either piecewise-constant ``steps`` (the paper's scenarios), or a drive ``cycle`` (an
+    extension): ``omega_w*(t) = speed_scale v(t + cycle_offset_s) / r_w``.
+
+    Attributes
+    ----------
+    steps : tuple of (float, float)
+        ``(t_start_s, omega_w_ref_rad_s)`` pairs.
+    cycle : str or None
+        Name of a shipped drive cycle (:data:`camt_mpc.cycles.CYCLES`).
+    cycle_offset_s : float
+        Where in the cycle the simulation starts (s).
+    speed_scale : float
+        Factor on the cycle's speeds (-).
+    accel_feedforward : bool
+        Add the acceleration term to T_m* and phi* (:func:`camt_mpc.lpv.steady_state`).
+    wheel_radius_m : float
+        r_w used to turn speed into wheel speed (taken from ``[vehicle]``).
+    """
 
     steps: tuple[tuple[float, float], ...] = ((0.0, 18.0),)
+    cycle: str | None = None
+    cycle_offset_s: float = 0.0
+    speed_scale: float = 1.0
+    accel_feedforward: bool = True
+    wheel_radius_m: float = 0.281
+
+    def _cycle(self):
+        from camt_mpc.cycles import load_cycle
+
+        return _cached_cycle(self.cycle, load_cycle)
 
     def at(self, t: float) -> float:
         """Reference omega_w* (rad/s) in force at time t (s)."""
+        if self.cycle is not None:
+            v = self._cycle().speed(t + self.cycle_offset_s)
+            return self.speed_scale * v / self.wheel_radius_m
         val = self.steps[0][1]
         for t_k, v in self.steps:
             if t >= t_k - 1e-12:
                 val = v
         return val
+
+    def accel_at(self, t: float) -> float:
+        """Reference acceleration (rad/s^2) used for feed-forward (0 for steps)."""
+        if self.cycle is None or not self.accel_feedforward:
+            return 0.0
+        a = self._cycle().acceleration(t + self.cycle_offset_s)
+        return self.speed_scale * a / self.wheel_radius_m
+
+    @property
+    def last_change_s(self) -> float:
+        """Time of the last step (0 for a cycle, which changes all the time)."""
+        return 0.0 if self.cycle is not None else self.steps[-1][0]
+
+    @property
+    def final_value(self) -> float:
+        """Last step value (rad/s); for a cycle, the reference at the cycle's end."""
+        if self.cycle is not None:
+            return self.at(self._cycle().duration_s - self.cycle_offset_s)
+        return self.steps[-1][1]
+
+
+_CYCLE_CACHE: dict[str, Any] = {}
+
+
+def _cached_cycle(name: str, loader: Any) -> Any:
+    if name not in _CYCLE_CACHE:
+        _CYCLE_CACHE[name] = loader(name)
+    return _CYCLE_CACHE[name]
 
 
 @dataclass(frozen=True)
@@ -217,7 +279,7 @@ class ScenarioConfig:
             "scenario": {"name": self.name, "description": self.description},
             "vehicle": self.vehicle.to_dict(),
             "road": self.road.to_list(),
-            "reference": {"omega_w": [list(s) for s in self.reference.steps]},
+            "reference": _reference_dict(self.reference),
             "initial": {k: list(v) for k, v in asdict(self.initial).items()},
             "controller": _plain(asdict(self.controller)),
             "observer": _plain(asdict(self.observer)),
@@ -264,9 +326,8 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
         if _depth > 0:
             raise ConfigError("scenario.base", head["base"], "a shipped scenario (no chains)")
         base_name = head["base"]
-        if base_name not in SHIPPED_SCENARIOS:
-            raise ConfigError("scenario.base", base_name,
-                              f"one of {', '.join(SHIPPED_SCENARIOS)}")
+        if base_name not in ("scenario1", "scenario2"):
+            raise ConfigError("scenario.base", base_name, "scenario1 or scenario2")
         base = tomllib.loads(shipped_path(base_name).read_text(encoding="utf-8"))
         merged = _deep_merge(base, {k: v for k, v in data.items()})
         merged["scenario"] = {k: v for k, v in merged.get("scenario", {}).items() if k != "base"}
@@ -286,12 +347,20 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
         plant = VehicleParams.from_dict({**vehicle.to_dict(), **data["plant"]}, "plant")
     road = (RoadSchedule.from_list(data["road"], "road") if "road" in data
             else RoadSchedule.constant())
-    ref = _reference(data.get("reference", {}))
+    ref = _reference(data.get("reference", {}), vehicle.r_w)
     ini = _initial(data.get("initial", {}))
     ctrl = _controller(data.get("controller", {}))
     obs = _observer(data.get("observer", {}))
     base = _baseline(data.get("baseline", {}))
     sim = _simulation(data.get("simulation", {}), ctrl.T)
+    if ref.cycle is not None:
+        from camt_mpc.cycles import load_cycle
+
+        left = load_cycle(ref.cycle).duration_s - ref.cycle_offset_s
+        if sim.t_end_s > left + 1e-9:
+            raise ConfigError("simulation.t_end_s", sim.t_end_s,
+                              f"<= {left:g} s (what is left of cycle {ref.cycle} after the "
+                              f"offset)")
     for k, (t, _) in enumerate(ref.steps):
         if not _on_grid(t, ctrl.T):
             raise ConfigError(f"reference.omega_w[{k}][0]", t,
@@ -303,8 +372,28 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
 
 
 # ----------------------------------------------------------------------------- sections
-def _reference(d: Mapping[str, Any]) -> ReferenceConfig:
-    check_keys("reference", d, ("omega_w",))
+def _reference(d: Mapping[str, Any], r_w: float) -> ReferenceConfig:
+    check_keys("reference", d, ("omega_w", "cycle", "cycle_offset_s", "speed_scale",
+                                "accel_feedforward"))
+    if "cycle" in d:
+        from camt_mpc.cycles import CYCLES
+
+        if "omega_w" in d:
+            raise ConfigError("reference.omega_w", d["omega_w"],
+                              "absent when reference.cycle is given (one or the other)")
+        if d["cycle"] not in CYCLES:
+            raise ConfigError("reference.cycle", d["cycle"], f"one of {', '.join(CYCLES)}")
+        off = check_real("reference.cycle_offset_s", d.get("cycle_offset_s", 0.0),
+                         nonnegative=True)
+        scale = check_real("reference.speed_scale", d.get("speed_scale", 1.0), positive=True)
+        ff = d.get("accel_feedforward", True)
+        if not isinstance(ff, bool):
+            raise ConfigError("reference.accel_feedforward", ff, "true or false")
+        return ReferenceConfig(cycle=d["cycle"], cycle_offset_s=off, speed_scale=scale,
+                               accel_feedforward=ff, wheel_radius_m=r_w)
+    for key in ("cycle_offset_s", "speed_scale", "accel_feedforward"):
+        if key in d:
+            raise ConfigError(f"reference.{key}", d[key], "only with reference.cycle")
     raw = d.get("omega_w", [[0.0, 18.0]])
     if isinstance(raw, int | float) and not isinstance(raw, bool):
         raw = [[0.0, raw]]
@@ -324,7 +413,7 @@ def _reference(d: Mapping[str, Any]) -> ReferenceConfig:
             raise ConfigError(f"reference.omega_w[{k}][0]", t, "strictly increasing times")
         t_prev = t
         steps.append((t, w))
-    return ReferenceConfig(tuple(steps))
+    return ReferenceConfig(tuple(steps), wheel_radius_m=r_w)
 
 
 def _initial(d: Mapping[str, Any]) -> InitialConfig:
@@ -454,14 +543,25 @@ def _on_grid(t: float, step: float) -> bool:
     return abs(r - round(r)) < 1e-6
 
 
+_REPLACED_WHOLE = ("reference",)
+"""Tables an override replaces as a whole (a step list and a cycle exclude each other)."""
+
+
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = copy.deepcopy(base)
     for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
+        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k not in _REPLACED_WHOLE:
             out[k] = _deep_merge(out[k], v)
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def _reference_dict(r: ReferenceConfig) -> dict[str, Any]:
+    if r.cycle is None:
+        return {"omega_w": [list(s) for s in r.steps]}
+    return {"cycle": r.cycle, "cycle_offset_s": r.cycle_offset_s, "speed_scale": r.speed_scale,
+            "accel_feedforward": r.accel_feedforward, "wheel_radius_m": r.wheel_radius_m}
 
 
 def _plain(d: dict[str, Any]) -> dict[str, Any]:

@@ -178,7 +178,9 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     rng = np.random.default_rng(sim.seed)
     noise = sim.noise_std
 
-    ss: SteadyState = steady_state(v, nominal, cfg.reference.at(0.0))
+    ref = cfg.reference
+    ss: SteadyState = steady_state(v, nominal, ref.at(0.0), ref.accel_at(0.0))
+    a_cur = ref.accel_at(0.0)
     z = np.array(cfg.initial.state, dtype=float)
     xhat = np.array(cfg.initial.estimate, dtype=float)
     u_hold = np.zeros(model.m)
@@ -206,9 +208,10 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     for n in range(n_steps + 1):
         t = n * dt
         if n % per_sample == 0:
-            w_ref = cfg.reference.at(t)
-            if w_ref != ss.omega_w:
-                new = steady_state(v, nominal, w_ref)
+            w_ref, a_ref = ref.at(t), ref.accel_at(t)
+            if w_ref != ss.omega_w or a_ref != a_cur:
+                new = steady_state(v, nominal, w_ref, a_ref)
+                a_cur = a_ref
                 shift = new.z - ss.z
                 xhat = xhat - shift
                 ctrl.shift_reference(shift)
