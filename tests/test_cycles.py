@@ -17,7 +17,8 @@ from camt_mpc.simulate import build, simulate
 def test_cycles_load_with_documented_statistics():
     udds = load_cycle("udds")
     assert udds.duration_s == 1369
-    dist_km = float(np.trapezoid(udds.speed_mps, udds.time_s)) / 1e3
+    v, t = udds.speed_mps, udds.time_s
+    dist_km = float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t))) / 1e3
     assert dist_km == pytest.approx(11.99, abs=0.01)           # SOURCES.md
     for name in CYCLES:
         c = load_cycle(name)
