@@ -1,0 +1,48 @@
+"""Benchmark the online solvers (reference CVXPY+Clarabel, Clarabel API, tailored IPM).
+
+Replays an identical closed-loop-like sequence of online problems (``synthetic_problems``)
+through every path, interleaved per problem, and prints the table and the JSON result.
+Not part of the test suite. Example::
+
+    python benchmarks/bench_online_solvers.py --steps 400 --json bench.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from camt_mpc.bench import format_bench_table, run_bench, synthetic_problems
+from camt_mpc.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+from camt_mpc.params import VehicleParams
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--paths", nargs="*", default=None)
+    ap.add_argument("--json", default=None, help="write the result dict to this file")
+    args = ap.parse_args()
+    ub = 100.0
+    model = PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(-0.58, 0.58))
+    st = OnlineProblemSettings(T=0.01, u_max=[ub], w_max=[10.0],
+                               L_weight=np.diag([1 / 50**2, 1 / 5**2, 1 / 0.01**2]),
+                               R_weight=np.array([[1 / ub**2]]), alpha=0.05, eps=-0.26,
+                               q_min=0.01)
+    prob = OnlineProblem.from_model(model, st)
+    problems = synthetic_problems(prob, args.steps, seed=args.seed)
+    res = run_bench(prob, problems, paths=args.paths, repeats=args.repeats)
+    print(format_bench_table(res))
+    print(json.dumps(res, indent=2))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

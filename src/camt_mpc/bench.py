@@ -1,0 +1,244 @@
+"""Benchmark of the online solvers on an identical sequence of online problems (issue 4).
+
+:func:`run_bench` replays a list of ``(xs, Fs_prev)`` problems through every available solver
+path, interleaved per problem (reference, clarabel, ipm on problem k, then k + 1, ...) so that
+machine drift affects all paths alike, and reports timing percentiles, failures (status not
+``"optimal"`` or a point that fails :func:`camt_mpc.online.problem.verify`), the worst
+verification violation and the worst relative gamma error against the reference path.
+
+:func:`synthetic_problems` generates a realistic closed-loop sequence by simulating the discrete
+LPV error model under the gains of the reference solver; :func:`run_bench` does not care where
+the problems come from (a recorder of the real hybrid loop can feed it the same way).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from camt_mpc.online.problem import OnlineProblem, gain_from_solution, verify
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+
+__all__ = ["ALL_PATHS", "format_bench_table", "make_solver", "run_bench", "synthetic_problems"]
+
+#: Solver paths in replay order.
+ALL_PATHS = ("reference", "clarabel", "ipm")
+
+
+def make_solver(path: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES):
+    """Instantiate the solver of a path name (``"reference"``, ``"clarabel"`` or ``"ipm"``)."""
+    if path == "reference":
+        from camt_mpc.online.reference import CvxpyClarabelSolver
+        return CvxpyClarabelSolver(prob, tol)
+    if path == "clarabel":
+        from camt_mpc.online.clarabel_direct import ClarabelDirectSolver
+        return ClarabelDirectSolver(prob, tol)
+    if path == "ipm":
+        from camt_mpc.online.ipm import InteriorPointSolver
+        return InteriorPointSolver(prob, tol)
+    raise ValueError(f"unknown solver path {path!r}; expected one of {ALL_PATHS}")
+
+
+def _machine_info() -> dict:
+    import numba
+    import numpy
+    import scipy
+    info = {"python": platform.python_version(), "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "numba": numba.__version__}
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    for mod in ("cvxpy", "clarabel"):
+        try:
+            info[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - optional information
+            info[mod] = None
+    return info
+
+
+def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
+              paths: list[str] | None = None, repeats: int = 1,
+              tol: Tolerances = DEFAULT_TOLERANCES) -> dict:
+    """Replay ``problems`` through the solver paths, interleaved per problem.
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    problems : list of (xs, Fs_prev)
+        Scaled states and previous scaled gains, in replay order.
+    paths : list of str, optional
+        Subset of :data:`ALL_PATHS` (default: all that can be constructed; the reference path is
+        always included because it defines the gamma errors).
+    repeats : int
+        Number of timed solves of each problem per path (the median of the repeats is the time
+        of that problem; the first repeat's solution is checked).
+
+    Returns
+    -------
+    dict
+        ``{"paths": {name: {"median_ms", "p90_ms", "p99_ms", "max_ms", "failures",
+        "max_violation", "max_gamma_rel_err", ...}}, "speedup_median", "first_call_ms",
+        "n_problems", "machine"}``. Times are wall times of ``solver.solve`` calls (Python
+        overhead included). ``max_gamma_rel_err`` is over the problems where both the path and
+        the reference return a verified optimal point.
+    """
+    if repeats < 1:
+        raise ValueError("repeats must be >= 1")
+    want = list(ALL_PATHS if paths is None else paths)
+    for p in want:
+        if p not in ALL_PATHS:
+            raise ValueError(f"unknown solver path {p!r}; expected one of {ALL_PATHS}")
+    if "reference" not in want:
+        want.insert(0, "reference")
+    want = [p for p in ALL_PATHS if p in want]
+    solvers: dict[str, object] = {}
+    skipped: dict[str, str] = {}
+    first_call_ms = None
+    for p in want:
+        try:
+            t0 = time.perf_counter()
+            solver = make_solver(p, prob, tol)
+            if p == "ipm":
+                first_call_ms = solver.warmup()
+            else:
+                solver.solve(*problems[0]) if problems else None
+            solvers[p] = solver
+            _ = t0
+        except Exception as err:  # noqa: BLE001 - an unavailable path is reported, not fatal
+            if p == "reference":
+                raise
+            skipped[p] = f"{type(err).__name__}: {err}"
+    names = list(solvers)
+    times = {p: [] for p in names}
+    statuses = {p: [] for p in names}
+    viol = {p: [] for p in names}
+    gammas = {p: [] for p in names}
+    fails = {p: 0 for p in names}
+    for xs, Fs in problems:
+        for p in names:
+            solver = solvers[p]
+            ts = []
+            raw = None
+            for r in range(repeats):
+                t0 = time.perf_counter()
+                out = solver.solve(xs, Fs)
+                ts.append(time.perf_counter() - t0)
+                if r == 0:
+                    raw = out
+            times[p].append(float(np.median(ts)))
+            statuses[p].append(raw.status)
+            ok = raw.status == "optimal" and raw.z is not None
+            g = np.nan
+            v = np.nan
+            if ok:
+                ver = verify(prob, xs, Fs, raw.z, tol)
+                v = float(ver.max_violation)
+                ok = ver.ok
+                g = float(raw.z[-2])
+            if not ok:
+                fails[p] += 1
+                g = np.nan
+            viol[p].append(v)
+            gammas[p].append(g)
+    ref_g = np.asarray(gammas["reference"], dtype=float)
+    out_paths = {}
+    for p in names:
+        t = np.asarray(times[p]) * 1e3
+        g = np.asarray(gammas[p], dtype=float)
+        both = np.isfinite(g) & np.isfinite(ref_g)
+        rel = np.abs(g[both] - ref_g[both]) / np.maximum(np.abs(ref_g[both]), 1e-300)
+        v = np.asarray(viol[p], dtype=float)
+        uniq, cnt = np.unique(np.asarray(statuses[p], dtype=object).astype(str),
+                              return_counts=True)
+        out_paths[p] = {
+            "median_ms": float(np.median(t)) if t.size else float("nan"),
+            "p90_ms": float(np.percentile(t, 90)) if t.size else float("nan"),
+            "p99_ms": float(np.percentile(t, 99)) if t.size else float("nan"),
+            "max_ms": float(np.max(t)) if t.size else float("nan"),
+            "failures": int(fails[p]),
+            "max_violation": float(np.nanmax(v)) if np.any(np.isfinite(v)) else float("nan"),
+            "max_gamma_rel_err": float(np.max(rel)) if rel.size else float("nan"),
+            "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
+        }
+    ref_med = out_paths["reference"]["median_ms"]
+    ipm_med = out_paths.get("ipm", {}).get("median_ms", float("nan"))
+    return {
+        "paths": out_paths,
+        "speedup_median": float(ref_med / ipm_med) if "ipm" in out_paths else float("nan"),
+        "first_call_ms": first_call_ms,
+        "n_problems": len(problems),
+        "repeats": repeats,
+        "skipped_paths": skipped,
+        "machine": _machine_info(),
+    }
+
+
+def format_bench_table(result: dict) -> str:
+    """Plain-text table of a :func:`run_bench` result."""
+    hdr = (f"{'path':<10} {'median ms':>10} {'p90 ms':>9} {'p99 ms':>9} {'max ms':>9} "
+           f"{'fail':>5} {'max viol':>9} {'gamma err':>10} {'x ref':>7}")
+    lines = [hdr, "-" * len(hdr)]
+    ref = result["paths"].get("reference", {}).get("median_ms", float("nan"))
+    for name, r in result["paths"].items():
+        lines.append(
+            f"{name:<10} {r['median_ms']:>10.3f} {r['p90_ms']:>9.3f} {r['p99_ms']:>9.3f} "
+            f"{r['max_ms']:>9.3f} {r['failures']:>5d} {r['max_violation']:>9.1e} "
+            f"{r['max_gamma_rel_err']:>10.1e} {ref / r['median_ms']:>7.1f}")
+    fc = result.get("first_call_ms")
+    lines.append(f"n_problems = {result['n_problems']}, speedup (median, ref/ipm) = "
+                 f"{result['speedup_median']:.1f}, ipm first call = "
+                 + (f"{fc:.0f} ms" if fc is not None else "n/a"))
+    for name, why in result.get("skipped_paths", {}).items():
+        lines.append(f"skipped {name}: {why}")
+    return "\n".join(lines)
+
+
+def synthetic_problems(prob: OnlineProblem, steps: int, seed: int = 0,
+                       x0_phys: Sequence[float] = (-49.37, -5.0, -0.00812),
+                       w_scale: float = 0.2,
+                       solver_factory: Callable[[OnlineProblem], object] | None = None
+                       ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A closed-loop-like sequence of ``(xs, Fs_prev)`` from the discrete LPV error model.
+
+    Simulates ``x+ = Ab(theta) x + Bb sat(F_prev x) + Eb w`` in scaled coordinates with theta
+    drawn uniformly in the box (random convex weights of the vertices), ``|w| <= w_scale``
+    (``wb`` in the normalised disturbance units of Eb) and the gain updated from the reference
+    solver's solution when it verifies, held otherwise. ``x0_phys`` is the physical initial
+    error state (the CAMT start of the note by default; ignored when its length is not n).
+    """
+    rng = np.random.default_rng(seed)
+    n, m, nw, p = prob.n, prob.m, prob.nw, prob.p
+    if solver_factory is None:
+        from camt_mpc.online.reference import CvxpyClarabelSolver
+        solver = CvxpyClarabelSolver(prob)
+    else:
+        solver = solver_factory(prob)
+    x = (prob.scaling.x_to_scaled(np.asarray(x0_phys, float)) if len(x0_phys) == n
+         else rng.normal(size=n))
+    F = np.zeros((m, n))
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    for _ in range(steps):
+        out.append((x.copy(), F.copy()))
+        raw = solver.solve(x, F)
+        F_new = F
+        if raw.status == "optimal" and raw.z is not None and verify(prob, x, F, raw.z).ok:
+            F_new = gain_from_solution(prob, raw.z)
+        # apply u(k) = sat(F(k-1) x(k)) (scaled input bound 1), then F(k) from step k
+        u = np.clip(F @ x, -1.0, 1.0)
+        rho = rng.dirichlet(np.ones(p))
+        A = np.tensordot(rho, prob.Ab, axes=1)
+        w = rng.uniform(-w_scale, w_scale, size=nw)
+        x = A @ x + prob.Bb @ u + prob.Eb @ w
+        F = F_new
+    return out

@@ -1,0 +1,189 @@
+"""The online problem through Clarabel's own Python API (no CVXPY), built from ``lmi_form``.
+
+Clarabel solves ``min 1/2 x'Px + q'x  s.t.  A x + s = b, s in K``. Every LMI block
+``G_b(z) = F0_b + sum_i z_i Fi_b >= 0`` becomes one ``PSDTriangleConeT(s_b)`` (scalar blocks a
+``NonnegativeConeT(1)``) with ``s = svec(G_b(z))``, i.e. ``b = svec(F0_b)`` and the column i of
+A equal to ``-svec(Fi_b)``. Clarabel's ``svec`` is the *scaled upper triangle, column by column*:
+``[X11, sqrt2 X12, X22, sqrt2 X13, sqrt2 X23, X33, ...]`` (see the ``example_sdp.py`` of the
+Clarabel distribution).
+
+Only ``b`` changes between steps (F0 of the (17) blocks), so the solver object is built once
+with presolve, chordal decomposition and structural-zero dropping off, and every step only
+updates the changed entries of ``b`` (``solver.update(b=(index, values))``); if the installed
+Clarabel refuses data updates, the solver is rebuilt each step.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.reference import RawSolution
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+
+__all__ = ["ClarabelDirectSolver", "svec_upper"]
+
+_SQRT2 = float(np.sqrt(2.0))
+
+
+def svec_upper(X: np.ndarray) -> np.ndarray:
+    """Clarabel's scaled upper-triangular svec of a symmetric matrix (column-major order)."""
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    out = []
+    for j in range(n):
+        for i in range(j + 1):
+            out.append(X[i, j] if i == j else _SQRT2 * 0.5 * (X[i, j] + X[j, i]))
+    return np.asarray(out)
+
+
+def _svec_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    rows, cols = [], []
+    for j in range(n):
+        for i in range(j + 1):
+            rows.append(i)
+            cols.append(j)
+    return np.asarray(rows), np.asarray(cols)
+
+
+class ClarabelDirectSolver:
+    """Clarabel (Python API) solver of :class:`OnlineProblem`; interchangeable with the others.
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    tol : Tolerances
+        ``clarabel_tol_gap``, ``clarabel_tol_feas``, ``clarabel_max_iter`` as in the reference.
+    time_budget_s : float or None
+        Passed to Clarabel's ``time_limit``; an exceeded budget gives ``"time_limit"``.
+    """
+
+    name = "clarabel"
+
+    def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES,
+                 time_budget_s: float | None = None) -> None:
+        import clarabel
+        self._clarabel = clarabel
+        self.prob = prob
+        self.tol = tol
+        self.time_budget_s = time_budget_s
+        N = prob.n_vars
+        F0, Fi = prob.lmi_form(np.zeros(prob.n), np.zeros((prob.m, prob.n)))
+        self._names = prob.block_names()
+        cones, brows, acols = [], [], []
+        self._block_slices = []
+        off = 0
+        for Fb0, Fbi in zip(F0, Fi, strict=True):
+            s = Fb0.shape[0]
+            if s == 1:
+                cones.append(clarabel.NonnegativeConeT(1))
+                b = np.array([Fb0[0, 0]])
+                A = -Fbi[:, 0, 0][None, :]
+            else:
+                cones.append(clarabel.PSDTriangleConeT(s))
+                b = svec_upper(Fb0)
+                A = -np.stack([svec_upper(F) for F in Fbi], axis=1)
+            brows.append(b)
+            acols.append(A)
+            self._block_slices.append(slice(off, off + len(b)))
+            off += len(b)
+        self._b0 = np.concatenate(brows)
+        A = np.vstack(acols)
+        A[np.abs(A) < 1e-300] = 0.0
+        self._A = sp.csc_matrix(A)
+        self._P = sp.csc_matrix((N, N))
+        self._q = prob.objective().astype(float)
+        self._cones = cones
+        # entries of b that depend on (xs, Fs_prev): the v_l of the (17) blocks
+        self._var_idx = self._changing_entries()
+        self._settings = self._make_settings()
+        self._solver = None
+        self._update_ok = True
+        self.rebuilds = 0
+
+    # ------------------------------------------------------------------ setup
+    def _make_settings(self):
+        st = self._clarabel.DefaultSettings()
+        st.verbose = False
+        st.tol_gap_abs = self.tol.clarabel_tol_gap
+        st.tol_gap_rel = self.tol.clarabel_tol_gap
+        st.tol_feas = self.tol.clarabel_tol_feas
+        st.max_iter = int(self.tol.clarabel_max_iter)
+        st.presolve_enable = False
+        st.chordal_decomposition_enable = False
+        st.input_sparse_dropzeros = False
+        if self.time_budget_s is not None:
+            st.time_limit = float(self.time_budget_s)
+        return st
+
+    def _changing_entries(self) -> np.ndarray:
+        rng = np.random.default_rng(7)
+        b1 = self._b_vector(rng.normal(size=self.prob.n), rng.normal(size=(self.prob.m,
+                                                                            self.prob.n)))
+        return np.flatnonzero(b1 != self._b0)
+
+    def _b_vector(self, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
+        F0, _ = self.prob.lmi_form(xs, Fs_prev)
+        return np.concatenate([np.array([f[0, 0]]) if f.shape[0] == 1 else svec_upper(f)
+                               for f in F0])
+
+    def _b_fast(self, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
+        """b for new data: only the (17) blocks are re-evaluated."""
+        b = self._b0.copy()
+        V = self.prob.vertex_images(xs, Fs_prev)
+        nw, n = self.prob.nw, self.prob.n
+        for l in range(self.prob.p):
+            blk = self._names.index(f"(17)_{l + 1}")
+            sl = self._block_slices[blk]
+            s = 1 + nw + n
+            G = np.zeros((s, s))
+            G[0, 1 + nw:] = V[l]
+            G[1 + nw:, 0] = V[l]
+            b[sl] += svec_upper(G)
+        return b
+
+    def _build(self, b: np.ndarray):
+        self.rebuilds += 1
+        return self._clarabel.DefaultSolver(self._P, self._q, self._A, b, self._cones,
+                                            self._settings)
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
+        """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
+        t0 = time.perf_counter()
+        try:
+            xs = np.asarray(xs, dtype=float).reshape(-1)
+            Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
+            b = self._b_fast(xs, Fs_prev)
+            if self._solver is None or not self._update_ok:
+                self._solver = self._build(b)
+            else:
+                try:
+                    idx = self._var_idx
+                    self._solver.update(b=(idx, b[idx]))
+                except Exception:  # noqa: BLE001 - older Clarabel or updates not allowed
+                    self._update_ok = False
+                    self._solver = self._build(b)
+            sol = self._solver.solve()
+        except Exception as err:  # noqa: BLE001
+            self._solver = None
+            return RawSolution(f"error: {type(err).__name__}: {err}", None, -1,
+                               time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        status = str(sol.status)
+        iters = int(getattr(sol, "iterations", -1))
+        if status == "Solved":
+            return RawSolution("optimal", np.asarray(sol.x, dtype=float).copy(), iters, dt)
+        if status == "AlmostSolved":
+            return RawSolution("optimal_inaccurate", np.asarray(sol.x, dtype=float).copy(),
+                               iters, dt)
+        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            return RawSolution("infeasible", None, iters, dt)
+        if status == "MaxTime":
+            return RawSolution("time_limit", None, iters, dt)
+        if status == "MaxIterations":
+            return RawSolution("max_iter", None, iters, dt)
+        return RawSolution(f"error: {status}", None, iters, dt)

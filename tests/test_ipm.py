@@ -1,0 +1,205 @@
+"""Tailored interior-point solver (issue 4) against the CVXPY + Clarabel reference."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, error_matrices
+from camt_mpc.online.clarabel_direct import ClarabelDirectSolver, svec_upper
+from camt_mpc.online.ipm import InteriorPointSolver, warmup
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, verify
+from camt_mpc.online.reference import CvxpyClarabelSolver, RawSolution
+from camt_mpc.params import VehicleParams
+
+X0 = np.array([-49.37, -5.0, -0.00812])
+GAMMA_RTOL = 1e-5
+
+
+def _settings(**kw) -> OnlineProblemSettings:
+    base = dict(T=0.01, u_max=[100.0], w_max=[10.0],
+                L_weight=np.diag([1 / 50**2, 1 / 5**2, 1 / 0.01**2]),
+                R_weight=np.array([[1 / 100.0**2]]), alpha=0.05, eps=-0.26, q_min=0.01)
+    base.update(kw)
+    return OnlineProblemSettings(**base)
+
+
+@pytest.fixture(scope="module")
+def model() -> PolytopicErrorModel:
+    return PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(-0.58, 0.58))
+
+
+@pytest.fixture(scope="module")
+def prob(model) -> OnlineProblem:
+    return OnlineProblem.from_model(model, _settings())
+
+
+@pytest.fixture(scope="module")
+def ipm(prob) -> InteriorPointSolver:
+    s = InteriorPointSolver(prob)
+    s.warmup()
+    return s
+
+
+def _check_against_reference(prob, solver, xs, Fs, ref=None):
+    ref = ref if ref is not None else CvxpyClarabelSolver(prob)
+    rr = ref.solve(xs, Fs)
+    r = solver.solve(xs, Fs)
+    assert isinstance(r, RawSolution)
+    if rr.status == "infeasible":
+        assert r.status == "infeasible"
+        return r, rr
+    assert rr.status in ("optimal", "optimal_inaccurate")
+    assert r.status == "optimal", (r.status, solver.__class__.__name__)
+    assert verify(prob, xs, Fs, r.z).ok
+    assert abs(r.z[-2] - rr.z[-2]) <= GAMMA_RTOL * abs(rr.z[-2])
+    return r, rr
+
+
+def test_nominal_instance(prob, ipm):
+    xs = prob.scaling.x_to_scaled(X0)
+    ipm.reset()
+    r, rr = _check_against_reference(prob, ipm, xs, np.zeros((1, 3)))
+    assert prob.scaling.gamma_to_physical(r.z[-2]) == pytest.approx(79857, rel=1e-4)
+    assert r.solve_time_s < 0.5
+
+
+def test_random_feasible_instances_cold_and_warm(prob):
+    rng = np.random.default_rng(3)
+    ref = CvxpyClarabelSolver(prob)
+    cold = InteriorPointSolver(prob, warm_start=False)
+    warm = InteriorPointSolver(prob)
+    n_opt = 0
+    for _ in range(12):
+        xs = rng.uniform(-1.0, 1.0, size=3) * np.array([1.0, 1.0, 1.0])
+        Fs = rng.normal(scale=0.3, size=(1, 3))
+        for solver in (cold, warm):
+            r, rr = _check_against_reference(prob, solver, xs, Fs, ref)
+            n_opt += r.status == "optimal"
+    assert n_opt >= 12
+
+
+def test_closed_loop_like_sequence(prob):
+    from camt_mpc.bench import synthetic_problems
+    problems = synthetic_problems(prob, 25, seed=1)
+    ref = CvxpyClarabelSolver(prob)
+    solver = InteriorPointSolver(prob)
+    for xs, Fs in problems:
+        _check_against_reference(prob, solver, xs, Fs, ref)
+    assert solver.n_cold_retries <= 3
+
+
+@pytest.mark.parametrize("case", ["large_state", "huge_state", "q_min_too_large", "bad_F_prev"])
+def test_infeasible_instances(model, prob, case):
+    xs = prob.scaling.x_to_scaled(X0)
+    Fs = np.zeros((1, 3))
+    p = prob
+    if case == "large_state":
+        xs = 3.0 * xs          # more than the input bound can steer
+    elif case == "huge_state":
+        xs = 1e3 * xs
+    elif case == "q_min_too_large":
+        p = OnlineProblem.from_model(model, _settings(q_min=100.0))
+    else:
+        Fs = np.array([[5.0, 5.0, 5.0]])
+    assert CvxpyClarabelSolver(p).solve(xs, Fs).status == "infeasible"
+    r = InteriorPointSolver(p).solve(xs, Fs)
+    assert r.status == "infeasible" and r.z is None
+
+
+@pytest.mark.parametrize("case", ["origin_no_floor", "tiny_state_no_floor", "huge_state",
+                                  "tiny_disturbance", "tiny_disturbance_no_floor"])
+def test_hard_instances_never_return_unverified_points(model, case):
+    kw, xs = {}, np.asarray(X0) / np.array([50.0, 5.0, 0.01])
+    if case == "origin_no_floor":
+        kw, xs = {"q_min": 0.0}, np.zeros(3)
+    elif case == "tiny_state_no_floor":
+        kw, xs = {"q_min": 0.0}, 1e-6 * xs
+    elif case == "huge_state":
+        xs = 1e6 * xs
+    elif case == "tiny_disturbance":
+        kw = {"w_max": [1e-6]}
+    else:
+        kw, xs = {"w_max": [1e-6], "q_min": 0.0}, 1e-3 * xs
+    p = OnlineProblem.from_model(model, _settings(**kw))
+    solver = InteriorPointSolver(p)
+    for _ in range(2):            # cold, then warm-started from the first answer
+        r = solver.solve(xs, np.zeros((1, 3)))
+        if r.status == "optimal":
+            assert verify(p, xs, np.zeros((1, 3)), r.z).ok
+        else:
+            assert r.z is None
+            assert r.status in ("infeasible", "max_iter", "time_limit") or \
+                r.status.startswith("error:")
+
+
+def test_time_budget(prob, ipm):
+    xs = prob.scaling.x_to_scaled(X0)
+    solver = InteriorPointSolver(prob, time_budget_s=1e-6)
+    r = solver.solve(xs, np.zeros((1, 3)))
+    assert r.status == "time_limit" and r.z is None
+    generous = InteriorPointSolver(prob, time_budget_s=5.0)
+    assert generous.solve(xs, np.zeros((1, 3))).status == "optimal"
+    with pytest.raises(ValueError):
+        InteriorPointSolver(prob, time_budget_s=0.0)
+
+
+def test_generic_p4_m2_instance():
+    """Two scheduling parameters (p = 4 vertices) and two inputs."""
+    A0, A_th, B, E, C = error_matrices(VehicleParams())
+    A_th2 = np.zeros((3, 3))
+    A_th2[0, 0] = -1.0 / VehicleParams().J_mg
+    B2 = np.hstack([B, np.array([[0.0], [1.0 / VehicleParams().J_v], [0.0]])])
+    box = ParameterBox([-0.58, 0.0], [0.58, 0.05])
+    model = PolytopicErrorModel.from_affine(A0, np.stack([A_th, A_th2]), B2, E, C, box)
+    st = _settings(u_max=[100.0, 200.0], R_weight=np.diag([1 / 100.0**2, 1 / 200.0**2]))
+    p = OnlineProblem.from_model(model, st)
+    assert p.p == 4 and p.m == 2
+    ref = CvxpyClarabelSolver(p)
+    solver = InteriorPointSolver(p)
+    rng = np.random.default_rng(5)
+    xs0 = p.scaling.x_to_scaled(X0)
+    for scale in (1.0, 0.5, 0.1):
+        xs = scale * xs0 + 0.05 * rng.normal(size=3)
+        Fs = 0.1 * rng.normal(size=(2, 3))
+        _check_against_reference(p, solver, xs, Fs, ref)
+
+
+def test_clarabel_direct_agrees_with_reference(prob):
+    assert np.allclose(svec_upper(np.array([[1.0, 2.0], [2.0, 3.0]])),
+                       [1.0, 2.0 * np.sqrt(2.0), 3.0])
+    solver = ClarabelDirectSolver(prob)
+    ref = CvxpyClarabelSolver(prob)
+    xs0 = prob.scaling.x_to_scaled(X0)
+    for xs, Fs in [(xs0, np.zeros((1, 3))), (0.3 * xs0, np.array([[-0.4, -1.7, 0.0]])),
+                   (3.0 * xs0, np.zeros((1, 3)))]:
+        rr = ref.solve(xs, Fs)
+        r = solver.solve(xs, Fs)
+        if rr.status == "infeasible":
+            assert r.status == "infeasible"
+            continue
+        assert r.status in ("optimal", "optimal_inaccurate")
+        assert abs(r.z[-2] - rr.z[-2]) <= GAMMA_RTOL * abs(rr.z[-2])
+    assert solver.rebuilds == 1      # b is updated in place after the first build
+
+
+def test_bench_structure(prob):
+    from camt_mpc.bench import format_bench_table, run_bench
+    xs0 = prob.scaling.x_to_scaled(X0)
+    problems = [(xs0, np.zeros((1, 3))), (0.5 * xs0, np.array([[-0.4, -1.7, 0.0]]))]
+    res = run_bench(prob, problems, paths=["reference", "ipm"])
+    assert set(res["paths"]) == {"reference", "ipm"}
+    for r in res["paths"].values():
+        assert set(["median_ms", "p90_ms", "p99_ms", "max_ms", "failures", "max_violation",
+                    "max_gamma_rel_err"]) <= set(r)
+    assert res["paths"]["ipm"]["failures"] == 0
+    assert res["n_problems"] == 2 and res["speedup_median"] > 1.0
+    assert "ipm" in format_bench_table(res)
+
+
+def test_warmup_function_and_dataclass_replace(prob):
+    assert warmup(prob) > 0.0
+    p2 = dataclasses.replace(prob)
+    assert InteriorPointSolver(p2).solve(np.zeros(3), np.zeros((1, 3))).status == "optimal"
