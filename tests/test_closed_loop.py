@@ -77,3 +77,32 @@ def test_noise_is_seeded():
     cfg2 = replace(cfg, simulation=replace(cfg.simulation, seed=8))
     c = simulate(build(cfg2), "baseline")
     assert not np.array_equal(a.data["xhat2"], c.data["xhat2"])
+
+
+def test_ipm_and_reference_give_the_same_trajectory():
+    """Issue 4: the tailored solver is a drop-in replacement of the CVXPY reference.
+
+    With the default gain hold the loop solves at the first samples and then holds, so the two
+    runs must coincide. (Without the hold the optimal *value* gamma agrees to ~1e-5 at every
+    step, but the minimiser (Q, Y) is not unique and the two solvers pick different points of
+    the optimal face, so the gains drift apart; see the second half of this test.)
+    """
+    cfg = load_scenario("scenario1")
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=1.0))
+    setup = build(cfg)
+    a = simulate(setup, "proposed", solver="ipm")
+    b = simulate(setup, "proposed", solver="reference")
+    assert a.info["solver"] == "ipm" and b.info["solver"] == "reference"
+    assert [r.branch for r in a.mpc_records] == [r.branch for r in b.mpc_records]
+    for key in ("omega_m", "omega_w", "phi"):   # relative to the trajectory's own size
+        assert np.max(np.abs(a.data[key] - b.data[key])) < 1e-5 * np.max(np.abs(b.data[key]))
+
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.1),
+                  controller=replace(cfg.controller, gain_hold=False))
+    setup = build(cfg)
+    a = simulate(setup, "proposed", solver="ipm")
+    b = simulate(setup, "proposed", solver="reference")
+    ga = np.array([r.gamma for r in a.mpc_records])
+    gb = np.array([r.gamma for r in b.mpc_records])
+    assert np.all(np.abs(ga - gb) <= 2e-5 * np.abs(gb))
+    assert np.max(np.abs(a.data["omega_w"] - b.data["omega_w"])) < 1e-3

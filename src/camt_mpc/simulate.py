@@ -246,6 +246,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "theta_bounds": list(model.box.lo + model.box.hi),
         "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
         "wall_time_s": wall,
+        "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }
     return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
                             info=info, problem_log=list(getattr(ctrl, "problem_log", [])))

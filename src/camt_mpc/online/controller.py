@@ -23,6 +23,7 @@ reaches the actuator: a non-finite estimate gives ``u = 0`` and is counted as we
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 from typing import Protocol
 
@@ -179,10 +180,16 @@ class LPVMPCController:
         self.u_max = np.asarray(settings.u_max, dtype=float)
         self._attempts: list[tuple[float, OnlineProblem, OnlineSolver]] = []
         alpha = settings.alpha
+        t0 = time.perf_counter()
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
-            self._attempts.append((alpha, prob, make_solver(solver, prob, tol, time_budget_s)))
+            slv = make_solver(solver, prob, tol, time_budget_s)
+            _warm_up(slv, prob)
+            self._attempts.append((alpha, prob, slv))
             alpha = alpha / 2
+        self.setup_time_s = time.perf_counter() - t0
+        """Wall time (s) of building and warming up the solvers (compile/cache load, CVXPY
+        canonicalisation), spent before the loop starts and not counted as solve time."""
         self.scaling = self._attempts[0][1].scaling
         self._F0 = (np.zeros((model.m, model.n)) if F_init is None
                     else np.atleast_2d(np.asarray(F_init, dtype=float)))
@@ -272,6 +279,15 @@ class LPVMPCController:
                                           iters, 1e3 * total, np.nan, np.nan, viol, False,
                                           float(u_unsat[0]), float(u[0]), tuple(self.F[0])))
         return u
+
+
+def _warm_up(solver: OnlineSolver, prob: OnlineProblem) -> None:
+    """One throw-away solve so that compilation and canonicalisation happen before the loop."""
+    inner = getattr(solver, "inner", solver)
+    if hasattr(inner, "warmup"):
+        inner.warmup()
+    else:
+        inner.solve(np.zeros(prob.n), np.zeros((prob.m, prob.n)))
 
 
 def _coupling_active(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray,
