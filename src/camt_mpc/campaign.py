@@ -51,6 +51,8 @@ class CampaignSpec:
         Measurement noise std on y is drawn from [0, noise_std_max] (rad/s).
     t_end_s : float or None
         Horizon override (s).
+    controllers : tuple of str
+        Controller kinds run on every draw (``proposed``, ``baseline``, ``lqr``, ``pi``).
     """
 
     base: str = "scenario2"
@@ -64,6 +66,7 @@ class CampaignSpec:
     grade_range_rad: tuple[float, float] = (-0.02, 0.02)
     noise_std_max: float = 0.02
     t_end_s: float | None = None
+    controllers: tuple[str, ...] = ("proposed", "baseline")
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
@@ -133,12 +136,12 @@ def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
 
 def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
                  progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """Run every draw with the proposed controller and the baseline; one row per run."""
+    """Run every draw with every controller of the spec; one row per (draw, controller)."""
     base = load_scenario(spec.base)
     tasks = []
     for k in range(spec.runs):
         cfg, drawn = draw(spec, base, k)
-        for kind in ("proposed", "baseline"):
+        for kind in spec.controllers:
             tasks.append((cfg, drawn, kind, solver))
     rows: list[dict] = []
     if jobs > 1:

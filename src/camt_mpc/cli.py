@@ -38,6 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="scenario TOML file, or scenario1 / scenario2")
     s.add_argument("--out", default=None, help="output folder (default ./results/NAME)")
     s.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
+    s.add_argument("--controllers", default="proposed,baseline",
+                   help="comma-separated subset of proposed,baseline,lqr,pi")
     s.add_argument("--no-figures", action="store_true")
     b = sub.add_parser("bench", help="replay recorded online problems through every solver")
     b.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -53,7 +55,21 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--jobs", type=int, default=2, help="worker processes")
     c.add_argument("--out", default="results/campaign")
     c.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
+    c.add_argument("--controllers", default="proposed,baseline",
+                   help="comma-separated subset of proposed,baseline,lqr,pi")
     return p
+
+
+def _controllers(text: str) -> tuple[str, ...]:
+    from camt_mpc.simulate import CONTROLLER_KINDS
+
+    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
+    if not kinds:
+        raise ConfigError("--controllers", text, "at least one controller")
+    for k in kinds:
+        if k not in CONTROLLER_KINDS:
+            raise ConfigError("--controllers", k, f"one of {', '.join(CONTROLLER_KINDS)}")
+    return kinds
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -128,7 +144,8 @@ def _simulate(args: argparse.Namespace) -> int:
     out = args.out or str(Path("results") / cfg.name)
     if args.scenario not in SHIPPED_SCENARIOS and not Path(args.scenario).exists():
         raise ConfigError("scenario", args.scenario, "an existing TOML file")
-    pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures)
+    pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures,
+                         kinds=_controllers(args.controllers))
     for kind, res in pair.items():
         m = res.metrics()
         print(f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
@@ -164,7 +181,8 @@ def _campaign(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")
-    spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end)
+    spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
+                        controllers=_controllers(args.controllers))
     load_scenario(spec.base)  # validate before any work
 
     def prog(i: int, n: int) -> None:

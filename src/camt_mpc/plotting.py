@@ -74,9 +74,30 @@ def _states_figure(prop: SimulationResult, base: SimulationResult, with_input: b
     return fig
 
 
-def comparison_figure(prop: SimulationResult, base: SimulationResult, title: str):
-    """States and input of the proposed controller against the baseline, any scenario."""
-    return _states_figure(prop, base, True, title)
+_COLOURS = {"proposed": "r", "baseline": "g", "lqr": "m", "pi": "c"}
+
+
+def comparison_figure(results: list[SimulationResult], title: str):
+    """States and input of several controllers on one scenario (reference in black)."""
+    fig, axes = plt.subplots(4, 1, figsize=(7.5, 9.8), sharex=True)
+    first = results[0]
+    t0 = first.data["t"]
+    for a, (_key, ref, _est, label) in zip(axes[:3], _STATES, strict=True):
+        a.plot(t0, first.data[ref], "k-", lw=1.3, label="desired reference")
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    for r in results:
+        col = _COLOURS.get(r.controller, "b")
+        for a, (key, _ref, _est, _label) in zip(axes[:3], _STATES, strict=True):
+            a.plot(r.data["t"], r.data[key], f"{col}-", lw=0.9, label=r.controller)
+        axes[3].plot(r.data["t"], r.data["T_m"], f"{col}-", lw=0.9, label=r.controller)
+    axes[3].set_ylabel(r"$T_m$ (N m)")
+    axes[3].grid(alpha=0.3)
+    axes[3].set_xlabel("time (s)")
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
 
 
 def figure5(prop: SimulationResult, base: SimulationResult):

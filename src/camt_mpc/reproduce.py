@@ -63,10 +63,11 @@ def _run(config: ScenarioConfig, kind: str, label: str, solver: str | None,
 
 
 def run_scenario_pair(config: ScenarioConfig, solver: str | None = None,
-                      report: Reporter | None = None) -> dict[str, SimulationResult]:
-    """Proposed and baseline runs of one scenario."""
-    return {kind: _run(config, kind, f"{config.name} {kind}", solver, report)
-            for kind in ("proposed", "baseline")}
+                      report: Reporter | None = None,
+                      kinds: Sequence[str] = ("proposed", "baseline")
+                      ) -> dict[str, SimulationResult]:
+    """Runs of one scenario, one per controller kind (proposed and baseline by default)."""
+    return {kind: _run(config, kind, f"{config.name} {kind}", solver, report) for kind in kinds}
 
 
 def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None = "results",
@@ -160,11 +161,12 @@ def merge_into(stage: Path, out: Path) -> None:
 
 
 def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | None = None,
-                  report: Reporter | None = terminal_progress, figures: bool = True
+                  report: Reporter | None = terminal_progress, figures: bool = True,
+                  kinds: Sequence[str] = ("proposed", "baseline")
                   ) -> dict[str, SimulationResult]:
-    """Run proposed and baseline on a user scenario file and write the results."""
+    """Run the given controllers on a scenario file and write the results."""
     cfg = load_scenario(path)
-    pair = run_scenario_pair(cfg, solver, report)
+    pair = run_scenario_pair(cfg, solver, report, kinds)
     if out_dir is not None:
         out = Path(out_dir)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -175,9 +177,7 @@ def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | No
             if figures:
                 from camt_mpc.plotting import comparison_figure, save_figure
 
-                save_figure(comparison_figure(pair["proposed"], pair["baseline"],
-                                              f"{cfg.name}: proposed vs ref. [4]"),
-                            stage, "comparison")
+                save_figure(comparison_figure(list(pair.values()), cfg.name), stage, "comparison")
             merge_into(stage, out)
         finally:
             shutil.rmtree(stage, ignore_errors=True)

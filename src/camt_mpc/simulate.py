@@ -30,12 +30,15 @@ from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_
 from camt_mpc.observer import LPVObserver
 from camt_mpc.online.controller import LPVMPCController
 from camt_mpc.online.problem import OnlineProblemSettings
+from camt_mpc.peers import ObserverLQR, SpeedPI
 from camt_mpc.plant import CAMTPlant, rhs_with_conditions
 from camt_mpc.results import SimulationResult
 from camt_mpc.scenario import PAPER_L, ScenarioConfig
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 ProgressFn = Callable[[float], None]
+
+CONTROLLER_KINDS = ("proposed", "baseline", "lqr", "pi")
 
 
 class Controller(Protocol):
@@ -100,7 +103,8 @@ class ClosedLoopSetup:
 
     def make_controller(self, kind: str, solver: str | None = None,
                         tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
-        """``"proposed"`` (the LPV-MPC) or ``"baseline"`` ([4])."""
+        """``"proposed"`` (the LPV-MPC), ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``,
+        see :mod:`camt_mpc.peers`)."""
         c = self.config.controller
         if kind == "proposed":
             budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
@@ -111,7 +115,12 @@ class ClosedLoopSetup:
             b = self.config.baseline
             return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,
                                          b.period_s)
-        raise ValueError(f"unknown controller kind {kind!r}")
+        if kind == "lqr":
+            st = self.online_settings()
+            return ObserverLQR(self.model, st.L_weight, st.R_weight, c.T, c.u_max)
+        if kind == "pi":
+            return SpeedPI(self.config.vehicle, c.T, c.u_max)
+        raise ConfigError("controller", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
 
 
 def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> ClosedLoopSetup:
