@@ -149,6 +149,7 @@ def _simulate(args: argparse.Namespace) -> int:
     for kind, res in pair.items():
         m = res.metrics()
         print(f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
+              f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
               f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
               f"max|u|={m['max_abs_u_Nm']:.4g} N m  fallbacks={m['mpc_fallback_steps']}")
     print(f"results written to {out}")
