@@ -138,12 +138,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from camt_mpc.reproduce import simulate_file
-    from camt_mpc.scenario import SHIPPED_SCENARIOS, load_scenario
+    from camt_mpc.scenario import load_scenario
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
     out = args.out or str(Path("results") / cfg.name)
-    if args.scenario not in SHIPPED_SCENARIOS and not Path(args.scenario).exists():
-        raise ConfigError("scenario", args.scenario, "an existing TOML file")
     pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures,
                          kinds=_controllers(args.controllers))
     for kind, res in pair.items():
