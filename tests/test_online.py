@@ -114,3 +114,21 @@ def test_gain_hold_inside_terminal_ellipsoid(paper_model):
     assert ctrl.records[-1].branch == "solved"
     ctrl.step(1, 0.01, 0.5 * X0_ERR)  # inside Q(0): (17) guaranteed x(1|0) in X_f
     assert ctrl.records[-1].branch == "held"
+
+
+@pytest.mark.parametrize("solver", ["reference", "ipm"])
+def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
+    from dataclasses import replace
+
+    from camt_mpc.scenario import load_scenario
+    from camt_mpc.simulate import build, simulate
+
+    cfg = load_scenario("scenario1")
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.05),
+                  controller=replace(cfg.controller, time_budget_ms=1e-6, solver=solver))
+    res = simulate(build(cfg), "proposed")
+    m = res.metrics()
+    assert m["mpc_steps"] == 5
+    assert m["mpc_time_limit_steps"] == 5 and m["mpc_fallback_steps"] == 5
+    assert all(r.attempts == 1 for r in res.mpc_records)   # no retry once the budget is spent
+    assert np.all(res.data["u"] == 0.0)                      # F(-1) = 0 kept
