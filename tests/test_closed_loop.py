@@ -104,5 +104,8 @@ def test_ipm_and_reference_give_the_same_trajectory():
     b = simulate(setup, "proposed", solver="reference")
     ga = np.array([r.gamma for r in a.mpc_records])
     gb = np.array([r.gamma for r in b.mpc_records])
-    assert np.all(np.abs(ga - gb) <= 2e-5 * np.abs(gb))
+    plain = np.array([r.status == "optimal" for r in b.mpc_records])   # not optimal_inaccurate
+    assert plain.sum() >= 5
+    assert np.all(np.abs(ga - gb)[plain] <= 1e-5 * np.abs(gb)[plain])
+    assert np.all(np.abs(ga - gb) <= 5e-5 * np.abs(gb))
     assert np.max(np.abs(a.data["omega_w"] - b.data["omega_w"])) < 1e-3

@@ -17,6 +17,50 @@ from camt_mpc.params import VehicleParams
 X0 = np.array([-49.37, -5.0, -0.00812])
 GAMMA_RTOL = 1e-5
 
+#: Recorded scenario-2 closed-loop problems (scaled xs, Fs_prev) around the reference step:
+#: steady state (300, 699), the genuinely infeasible steps right after the step (700-703), the
+#: near-infeasible step 704 (the reference returns optimal_inaccurate, gamma ~ 1850 with a huge
+#: dual) and the recovery (705, 706). Hand-picked from camt_mpc.replay.record_closed_loop_problems
+#: (too slow to re-record in a test); the problem is scenario 1/2's (``_scenario_prob``).
+RECORDED = [
+    (300, [-0.0011385259622788825, -0.0008212992169590984,
+           0.028931558171420263],
+     [-0.41500300854026817, -1.7448483014714626,
+      -0.025478674368994134]),
+    (699, [-0.0012368817881120246, -0.0008725226888088555,
+           0.030947245621227252],
+     [-0.41498226719025666, -1.7443551688353336,
+      -0.02546628956144143]),
+    (700, [-1.9407817748709348, -1.4008700215227208,
+           -0.023247985824090617],
+     [-0.415005353494421, -1.7448831207331592,
+      -0.025479950083062843]),
+    (701, [-0.7124588106531775, -1.3976875525557797,
+           2.3105470198424154],
+     [-0.06240190967204566, -0.44703524115534,
+      0.00015686807864436386]),
+    (702, [-0.29548495738965813, -1.386539926860408,
+           7.568776893188425],
+     [-0.05828526503025726, -0.5103241783191993,
+      0.0009277214699797909]),
+    (703, [-0.17077350242087966, -1.3669931952149965,
+           13.721636013999907],
+     [-0.059508717105394834, -0.5366592727841543,
+      0.0003520073986340759]),
+    (704, [-0.3425737630337005, -1.3396374081829208,
+           19.64712995599163],
+     [-0.05915704720330965, -0.5656496698746578,
+      5.810897101599681e-05]),
+    (705, [-0.6987811966067631, -1.3062430836830408,
+           24.43560409060967],
+     [-0.033699423276863844, -0.7139448131233671,
+      -7.772982169237339e-05]),
+    (706, [-0.9777108769912094, -1.268721199251702,
+           27.88346091227623],
+     [-0.035893702848820014, -0.7275196303089173,
+      7.1769417726286214e-06]),
+]
+
 
 def _settings(**kw) -> OnlineProblemSettings:
     base = dict(T=0.01, u_max=[100.0], w_max=[10.0],
@@ -203,3 +247,56 @@ def test_warmup_function_and_dataclass_replace(prob):
     assert warmup(prob) > 0.0
     p2 = dataclasses.replace(prob)
     assert InteriorPointSolver(p2).solve(np.zeros(3), np.zeros((1, 3))).status == "optimal"
+
+
+@pytest.fixture(scope="module")
+def scenario_prob() -> OnlineProblem:
+    from camt_mpc.scenario import load_scenario
+    from camt_mpc.simulate import build
+    setup = build(load_scenario("scenario1"))
+    return OnlineProblem.from_model(setup.model, setup.online_settings())
+
+
+def test_recorded_post_step_sequence(scenario_prob):
+    """Warm-started replay of the recorded post-step problems: infeasible where the reference
+    is infeasible, otherwise a verified optimal point (also on the near-infeasible step 704)."""
+    prob = scenario_prob
+    ref = CvxpyClarabelSolver(prob)
+    solver = InteriorPointSolver(prob)
+    statuses = {}
+    for k, xs, Fs in RECORDED:
+        xs, Fs = np.asarray(xs), np.asarray(Fs)[None, :]
+        rr = ref.solve(xs, Fs)
+        r = solver.solve(xs, Fs)
+        statuses[k] = r.status
+        if rr.status == "infeasible":
+            assert r.status == "infeasible" and r.z is None, k
+            continue
+        assert r.status == "optimal", (k, r.status)
+        assert verify(prob, xs, Fs, r.z).ok, k
+        rtol = GAMMA_RTOL if rr.status == "optimal" else 1e-4
+        assert abs(r.z[-2] - rr.z[-2]) <= rtol * abs(rr.z[-2]), (k, r.z[-2], rr.z[-2])
+    assert [k for k, st in statuses.items() if st == "infeasible"] == [700, 701, 702, 703]
+    # the near-infeasible problem also cold, and with a budget too small for it
+    k, xs, Fs = RECORDED[6]
+    assert k == 704
+    xs, Fs = np.asarray(xs), np.asarray(Fs)[None, :]
+    cold = InteriorPointSolver(prob, warm_start=False)
+    r = cold.solve(xs, Fs)
+    assert r.status == "optimal" and verify(prob, xs, Fs, r.z).ok
+    assert cold.last_info["reduced"] in (0.0, 1.0)
+    tight = InteriorPointSolver(prob, warm_start=False, time_budget_s=2e-4)
+    r = tight.solve(xs, Fs)
+    assert r.status == "time_limit" and r.z is None
+
+
+def test_infeasibility_certificate(scenario_prob):
+    """The Farkas certificate behind "infeasible" on a recorded post-step problem:
+    W >= 0 with sum_b <F0_b, W_b> = -1 and |<F_i, W>| small."""
+    prob = scenario_prob
+    k, xs, Fs = RECORDED[2]
+    assert k == 700
+    solver = InteriorPointSolver(prob, warm_start=False)
+    r = solver.solve(np.asarray(xs), np.asarray(Fs)[None, :])
+    assert r.status == "infeasible"
+    assert solver.last_info["pinfres"] <= 1e-7

@@ -2,9 +2,10 @@
 
 :func:`run_bench` replays a list of ``(xs, Fs_prev)`` problems through every available solver
 path, interleaved per problem (reference, clarabel, ipm on problem k, then k + 1, ...) so that
-machine drift affects all paths alike, and reports timing percentiles, failures (status not
-``"optimal"`` or a point that fails :func:`camt_mpc.online.problem.verify`), the worst
-verification violation and the worst relative gamma error against the reference path.
+machine drift affects all paths alike, and reports timing percentiles, status counts, failures
+(neither a verified optimal point -- :func:`camt_mpc.online.problem.verify` -- nor an
+infeasibility verdict that the reference shares), the worst verification violation and the
+worst relative gamma error against the reference path.
 
 :func:`synthetic_problems` generates a realistic closed-loop sequence by simulating the discrete
 LPV error model under the gains of the reference solver; :func:`run_bench` does not care where
@@ -27,6 +28,15 @@ __all__ = ["ALL_PATHS", "format_bench_table", "make_solver", "run_bench", "synth
 
 #: Solver paths in replay order.
 ALL_PATHS = ("reference", "clarabel", "ipm")
+#: Which problems enter ``max_gamma_rel_err``.
+GAMMA_ERR_RESTRICTION = ("problems where the path and the reference both return a verified "
+                         "optimal point and the reference status is plain 'optimal'")
+
+
+def _num(v) -> float | None:
+    """A finite float, or None (strict JSON has no NaN/inf)."""
+    v = float(v)
+    return v if np.isfinite(v) else None
 
 
 def make_solver(path: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES):
@@ -90,8 +100,20 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
         ``{"paths": {name: {"median_ms", "p90_ms", "p99_ms", "max_ms", "failures",
         "max_violation", "max_gamma_rel_err", ...}}, "speedup_median", "first_call_ms",
         "n_problems", "machine"}``. Times are wall times of ``solver.solve`` calls (Python
-        overhead included). ``max_gamma_rel_err`` is over the problems where both the path and
-        the reference return a verified optimal point.
+        overhead included).
+
+        ``failures`` counts the problems whose status is neither a verified ``"optimal"`` nor an
+        ``"infeasible"`` that the reference also reports (for the reference itself,
+        ``"optimal_inaccurate"`` counts as optimal when its point passes
+        :func:`~camt_mpc.online.problem.verify`, else as a failure, and ``"infeasible"`` as
+        infeasible); ``n_optimal`` and ``n_agreed_infeasible`` count the two good outcomes and
+        ``statuses`` the raw statuses. ``max_gamma_rel_err`` is over the problems where both the
+        path and the reference return a verified optimal point *and* the reference status is
+        plain ``"optimal"`` (:data:`GAMMA_ERR_RESTRICTION`); ``max_gamma_excess`` is the
+        one-sided version (how much the path's gamma exceeds the reference's, relative; a lower
+        gamma at a verified point means the reference was suboptimal) and
+        ``max_gamma_rel_err_all`` includes the reference's ``"optimal_inaccurate"`` points.
+        Undefined numbers are ``None`` (the dict is strict-JSON serialisable).
     """
     if repeats < 1:
         raise ValueError("repeats must be >= 1")
@@ -122,9 +144,9 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     names = list(solvers)
     times = {p: [] for p in names}
     statuses = {p: [] for p in names}
+    outcome = {p: [] for p in names}   # "optimal" (verified), "infeasible" or "failure"
     viol = {p: [] for p in names}
     gammas = {p: [] for p in names}
-    fails = {p: 0 for p in names}
     for xs, Fs in problems:
         for p in names:
             solver = solvers[p]
@@ -138,44 +160,64 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
                     raw = out
             times[p].append(float(np.median(ts)))
             statuses[p].append(raw.status)
-            ok = raw.status == "optimal" and raw.z is not None
+            claims_opt = raw.status == "optimal" or (p == "reference"
+                                                     and raw.status == "optimal_inaccurate")
             g = np.nan
             v = np.nan
-            if ok:
+            res = "failure"
+            if claims_opt and raw.z is not None:
                 ver = verify(prob, xs, Fs, raw.z, tol)
                 v = float(ver.max_violation)
-                ok = ver.ok
-                g = float(raw.z[-2])
-            if not ok:
-                fails[p] += 1
-                g = np.nan
+                if ver.ok:
+                    res = "optimal"
+                    g = float(raw.z[-2])
+            elif raw.status == "infeasible":
+                res = "infeasible"     # counted as a failure below unless the reference agrees
+            outcome[p].append(res)
             viol[p].append(v)
             gammas[p].append(g)
+    ref_out = outcome["reference"]
+    ref_plain = np.array([st == "optimal" for st in statuses["reference"]], dtype=bool)
     ref_g = np.asarray(gammas["reference"], dtype=float)
     out_paths = {}
     for p in names:
         t = np.asarray(times[p]) * 1e3
         g = np.asarray(gammas[p], dtype=float)
+        agreed = [o == "infeasible" and r == "infeasible"
+                  for o, r in zip(outcome[p], ref_out, strict=True)]
+        fails = sum(1 for o, a in zip(outcome[p], agreed, strict=True)
+                    if not (o == "optimal" or a))
         both = np.isfinite(g) & np.isfinite(ref_g)
-        rel = np.abs(g[both] - ref_g[both]) / np.maximum(np.abs(ref_g[both]), 1e-300)
+        rel_all = np.abs(g[both] - ref_g[both]) / np.maximum(np.abs(ref_g[both]), 1e-300)
+        plain = both & ref_plain
+        rel = np.abs(g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
+        excess = (g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
         v = np.asarray(viol[p], dtype=float)
         uniq, cnt = np.unique(np.asarray(statuses[p], dtype=object).astype(str),
                               return_counts=True)
         out_paths[p] = {
-            "median_ms": float(np.median(t)) if t.size else float("nan"),
-            "p90_ms": float(np.percentile(t, 90)) if t.size else float("nan"),
-            "p99_ms": float(np.percentile(t, 99)) if t.size else float("nan"),
-            "max_ms": float(np.max(t)) if t.size else float("nan"),
-            "failures": int(fails[p]),
-            "max_violation": float(np.nanmax(v)) if np.any(np.isfinite(v)) else float("nan"),
-            "max_gamma_rel_err": float(np.max(rel)) if rel.size else float("nan"),
+            "median_ms": _num(np.median(t)) if t.size else None,
+            "p90_ms": _num(np.percentile(t, 90)) if t.size else None,
+            "p99_ms": _num(np.percentile(t, 99)) if t.size else None,
+            "max_ms": _num(np.max(t)) if t.size else None,
+            "failures": int(fails),
+            "n_optimal": int(sum(o == "optimal" for o in outcome[p])),
+            "n_agreed_infeasible": int(sum(agreed)),
+            "max_violation": _num(np.nanmax(v)) if np.any(np.isfinite(v)) else None,
+            "max_gamma_rel_err": _num(np.max(rel)) if rel.size else None,
+            "max_gamma_excess": _num(max(0.0, float(np.max(excess)))) if excess.size else None,
+            "max_gamma_rel_err_all": _num(np.max(rel_all)) if rel_all.size else None,
+            "n_gamma_compared": int(plain.sum()),
             "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
         }
     ref_med = out_paths["reference"]["median_ms"]
-    ipm_med = out_paths.get("ipm", {}).get("median_ms", float("nan"))
+    ipm_med = out_paths.get("ipm", {}).get("median_ms")
     return {
         "paths": out_paths,
-        "speedup_median": float(ref_med / ipm_med) if "ipm" in out_paths else float("nan"),
+        "speedup_median": (_num(ref_med / ipm_med) if ref_med is not None and ipm_med
+                           else None),
+        "n_agreed_infeasible": int(sum(o == "infeasible" for o in ref_out)),
+        "gamma_err_restriction": GAMMA_ERR_RESTRICTION,
         "first_call_ms": first_call_ms,
         "n_problems": len(problems),
         "repeats": repeats,
@@ -189,19 +231,34 @@ def format_bench_table(result: dict) -> str:
     hdr = (f"{'path':<10} {'median ms':>10} {'p90 ms':>9} {'p99 ms':>9} {'max ms':>9} "
            f"{'fail':>5} {'max viol':>9} {'gamma err':>10} {'x ref':>7}")
     lines = [hdr, "-" * len(hdr)]
-    ref = result["paths"].get("reference", {}).get("median_ms", float("nan"))
+    ref = result["paths"].get("reference", {}).get("median_ms")
     for name, r in result["paths"].items():
+        speed = ref / r["median_ms"] if ref is not None and r["median_ms"] else None
         lines.append(
-            f"{name:<10} {r['median_ms']:>10.3f} {r['p90_ms']:>9.3f} {r['p99_ms']:>9.3f} "
-            f"{r['max_ms']:>9.3f} {r['failures']:>5d} {r['max_violation']:>9.1e} "
-            f"{r['max_gamma_rel_err']:>10.1e} {ref / r['median_ms']:>7.1f}")
+            f"{name:<10} {_fmt(r['median_ms'], 10, '.3f')} {_fmt(r['p90_ms'], 9, '.3f')} "
+            f"{_fmt(r['p99_ms'], 9, '.3f')} {_fmt(r['max_ms'], 9, '.3f')} {r['failures']:>5d} "
+            f"{_fmt(r['max_violation'], 9, '.1e')} {_fmt(r['max_gamma_rel_err'], 10, '.1e')} "
+            f"{_fmt(speed, 7, '.1f')}")
+    for name, r in result["paths"].items():
+        st = ", ".join(f"{k}: {v}" for k, v in sorted(r["statuses"].items()))
+        lines.append(f"{name} statuses: {st}; verified optimal {r['n_optimal']}, agreed "
+                     f"infeasible {r['n_agreed_infeasible']}, gamma excess "
+                     f"{_fmt(r['max_gamma_excess'], 0, '.1e')}, gamma err incl. reference "
+                     f"optimal_inaccurate {_fmt(r['max_gamma_rel_err_all'], 0, '.1e')}")
     fc = result.get("first_call_ms")
-    lines.append(f"n_problems = {result['n_problems']}, speedup (median, ref/ipm) = "
-                 f"{result['speedup_median']:.1f}, ipm first call = "
+    sp = result.get("speedup_median")
+    lines.append(f"n_problems = {result['n_problems']}, reference infeasible = "
+                 f"{result.get('n_agreed_infeasible', 'n/a')}, speedup (median, ref/ipm) = "
+                 f"{_fmt(sp, 0, '.1f')}, ipm first call = "
                  + (f"{fc:.0f} ms" if fc is not None else "n/a"))
+    lines.append("gamma err: " + result.get("gamma_err_restriction", GAMMA_ERR_RESTRICTION))
     for name, why in result.get("skipped_paths", {}).items():
         lines.append(f"skipped {name}: {why}")
     return "\n".join(lines)
+
+
+def _fmt(v, width: int, spec: str) -> str:
+    return format(v, f">{width}{spec}") if v is not None else format("n/a", f">{width}")
 
 
 def synthetic_problems(prob: OnlineProblem, steps: int, seed: int = 0,

@@ -18,13 +18,15 @@ the acceptance test of :func:`camt_mpc.online.problem.verify` (tolerance halved)
 never returns a point that the numpy verification rejects.
 
 Warm start: the starting point is a blend ``WARM_WEIGHT * previous solution + (1 -
-WARM_WEIGHT) * standard start`` (Skajaa, Andersen & Ye 2013); a warm-started solve that does not
-end optimal or infeasible is repeated cold.
+WARM_WEIGHT) * cold start of the base data`` (Skajaa, Andersen & Ye 2013; the cold partner is
+computed once at construction); a warm-started solve that does not end optimal or infeasible
+is repeated cold.
 
 Everything numeric runs in one numba ``@njit(cache=True)`` kernel without LAPACK: small
 Householder/QL eigensolvers (one eigendecomposition per block and iteration for the NT scaling
-update), Sturm-sequence bisection for step lengths and a Gershgorin pre-test that skips blocks
-that cannot limit the step; BLAS (``np.dot``) only for products large enough to pay for the call.
+update), step lengths from a Gershgorin and a Cholesky pre-test (blocks that cannot limit the
+step are skipped) and Laguerre's iteration on the Sturm recurrence of the tridiagonal form for
+the blocks that can; BLAS (``np.dot``) only for products large enough to pay for the call.
 """
 
 from __future__ import annotations
@@ -59,14 +61,18 @@ VERIFY_SAFETY = 0.5
 #: tolerance of the IPM. The primal feasibility that matters is enforced by the self-check.
 FEAS_TOL = 1e-7
 DFEAS_TOL = 1e-6
-GAP_TOL = 1e-7
+GAP_TOL = 1e-6
 GAP_TOL_ABS = 1e-12
 #: Reduced accuracy accepted only when the iteration cannot reach the full tolerances
-#: (stall, failed factorisation, iteration limit); the point must still pass the self-check.
+#: (stall, lost accuracy, failed factorisation, iteration limit); the point must still pass
+#: the self-check.
 REDUCED_TOL = 1e-6
+#: ... or with pres <= REDUCED_TOL and a relative suboptimality bound (gap plus dual residual
+#: times ||x||, relative to |c'x|) <= SUBOPT_TOL (near-infeasible problems with a huge dual).
+SUBOPT_TOL = 1e-5
 #: Warm start: the starting point is WARM_WEIGHT * (previous solution) + (1 - WARM_WEIGHT) *
 #: (standard cold starting point), tau = kappa = 1 (Skajaa, Andersen & Ye 2013).
-WARM_WEIGHT = 0.999
+WARM_WEIGHT = 0.9999
 
 _STATUS = {0: "optimal", 1: "infeasible", 2: "max_iter", 3: "time_limit",
            4: "error: singular Schur complement", 5: "error: numerical stall",
@@ -195,7 +201,11 @@ def _gersh_lo(d, e, s):
 def _neg_lmin(d, e, s, tcur, rtol):
     """max(tcur, -lambda_min) with -lambda_min over-estimated by at most a factor (1 + rtol).
 
-    ``tcur >= 0``. Returns ``tcur`` when lambda_min >= -tcur (a single Sturm count).
+    ``tcur >= 0``. Returns ``tcur`` when lambda_min >= -tcur (a single Sturm count). Otherwise
+    Laguerre's iteration on the characteristic polynomial of the tridiagonal (d, e), started
+    below the spectrum (Gershgorin): for a real-rooted polynomial it increases monotonically to
+    lambda_min and converges cubically, so every iterate is a lower bound of lambda_min. The
+    result is confirmed by a Sturm count (bisection as a fallback).
     """
     hi = -tcur
     if _sturm(d, e, s, hi) == 0:
@@ -204,6 +214,54 @@ def _neg_lmin(d, e, s, tcur, rtol):
     lo = lo - 1e-14 * abs(lo) - 1e-300
     if not lo < hi:
         return -lo
+    x = lo
+    fs = float(s)
+    for _ in range(40):
+        # pivots q_i of T - x I and their first two derivatives in x
+        q = d[0] - x
+        if not q > 0.0:
+            break
+        q1 = -1.0
+        q2 = 0.0
+        g = q1 / q
+        h = g * g
+        for i in range(1, s):
+            e2 = e[i - 1] * e[i - 1]
+            iq = 1.0 / q
+            iq2 = iq * iq
+            qn = d[i] - x - e2 * iq
+            q1n = -1.0 + e2 * q1 * iq2
+            q2n = e2 * (q2 * iq2 - 2.0 * q1 * q1 * iq2 * iq)
+            q = qn
+            q1 = q1n
+            q2 = q2n
+            if not q > 0.0:
+                break
+            r = q1 / q
+            g += r
+            h += r * r - q2 / q
+        if not q > 0.0:
+            break
+        # g = sum 1/(x - l_j) < 0, h = sum 1/(x - l_j)^2
+        disc = (fs - 1.0) * (fs * h - g * g)
+        if disc < 0.0:
+            disc = 0.0
+        den = g - math.sqrt(disc)
+        if not den < 0.0:
+            break
+        dxl = -fs / den
+        xn = x + dxl
+        if not xn > x:
+            break
+        x = xn
+        if dxl <= 0.25 * rtol * abs(x) or x >= hi:
+            break
+    # safety: x must be a lower bound of lambda_min (no eigenvalue below it)
+    xl = x - 1e-12 * abs(x) - 1e-300
+    if xl >= hi:
+        return tcur
+    if _sturm(d, e, s, xl) == 0:
+        return -xl
     for _ in range(200):
         if hi - lo <= rtol * abs(lo):
             break
@@ -548,8 +606,8 @@ def _self_check(xs, N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, n_state, vtol,
 # =====================================================================================
 @_jit
 def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c, n_state,
-                omega, x_prev, S_prev, Z_prev,
-                feastol, dfeastol, abstol, reltol, redtol, vtol, max_iter, deadline, verbose):
+                omega, x_prev, S_prev, Z_prev, x0c, S0c, feastol, dfeastol, abstol, reltol,
+                redtol, subtol, vtol, max_iter, deadline, verbose):
     """Homogeneous self-dual NT interior-point method for min c^T x, H0 + sum x_i F_i >= 0.
 
     Block b (order bsz[b]) is stored row-major at offset o2[b] of the flat matrix buffers
@@ -607,72 +665,81 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
     x1 = np.zeros(N)
     xs = np.zeros(N)
     xbest = np.zeros(N)
-    info = np.full(8, np.nan)
+    info = np.full(9, np.nan)
     info[7] = 0.0
 
-    # ---------------------------------------------------------------- starting point
-    # x0 = argmin ||H0 + sum x_i F_i||:  (G^T G) x0 = -[<F_i, H0>]
-    for i in range(N):
-        rhs[i] = 0.0
-    for b in range(nb):
-        Hb = _m(H0, o2[b], bsz[b])
-        for k in range(kptr[b], kptr[b + 1]):
-            acc = 0.0
-            for q in range(eptr[k], eptr[k + 1]):
-                acc += ev[q] * Hb[er[q], ec[q]]
-            rhs[kvar[k]] -= acc
-    _cholsolve(L0, rhs, N)
-    ts = -np.inf
-    nrms = 0.0
-    for b in range(nb):
-        s = bsz[b]
-        Sb = _m(Sm, o2[b], s)
-        Hb = _m(H0, o2[b], s)
-        for i in range(s):
-            for j in range(s):
-                Sb[i, j] = Hb[i, j]
-        for k in range(kptr[b], kptr[b + 1]):
-            xi = rhs[kvar[k]]
-            for q in range(eptr[k], eptr[k + 1]):
-                Sb[er[q], ec[q]] += xi * ev[q]
-        Ab = _m(W, 0, s)
-        for i in range(s):
-            for j in range(s):
-                Ab[i, j] = Sb[i, j]
-                nrms += Sb[i, j] * Sb[i, j]
-        lo = _lmin_bisect(Ab, s, td, te, tv, tp, 1e-6)
-        if -lo > ts:
-            ts = -lo
-    nrms = math.sqrt(nrms)
-    # shift into the interior: s0 += (1 + ts) I when ts = -lambda_min(s0) >= -1e-8 ||s0||
-    shift = 1.0 + ts if ts >= -1e-8 * max(nrms, 1.0) else 0.0
-    om0 = 1.0 - omega
-    for i in range(N):
-        x[i] = omega * x_prev[i] + om0 * rhs[i]
-    for b in range(nb):
-        s = bsz[b]
-        a2 = o2[b]
-        for i in range(s):
-            Sm[a2 + i * s + i] += shift
-        for i in range(s * s):
-            Sm[a2 + i] = omega * S_prev[a2 + i] + om0 * Sm[a2 + i]
-            Zm[a2 + i] = omega * Z_prev[a2 + i] + om0 * Z0c[a2 + i]
-        Rb = _m(R, a2, s)
-        Rtib = _m(Rti, a2, s)
-        for i in range(s):
-            for j in range(s):
-                Rb[i, j] = 1.0 if i == j else 0.0
-                Rtib[i, j] = Rb[i, j]
-        Ab = _m(W, 0, s)
-        Sb = _m(Sm, a2, s)
-        for i in range(s):
-            for j in range(s):
-                Ab[i, j] = Sb[i, j]
-        if not _nt_update(Ab, _m(Zm, a2, s), s, Rb, Rtib, lam[o1[b]:o1[b] + s], WN, td,
-                          te, tv):
-            return 8, xs, 0, info, Sm, Zm
-    tau = 1.0
-    kappa = 1.0
+    if omega > 0.0:
+        # warm start: blend with the constant cold start (x0c, S0c) of the base data
+        for i in range(N):
+            rhs[i] = x0c[i]
+        for i in range(T2n):
+            Sm[i] = S0c[i]
+        shift = 0.0
+    else:
+        # ------------------------------------------------------------ cold starting point
+        # x0 = argmin ||H0 + sum x_i F_i||:  (G^T G) x0 = -[<F_i, H0>]
+        for i in range(N):
+            rhs[i] = 0.0
+        for b in range(nb):
+            Hb = _m(H0, o2[b], bsz[b])
+            for k in range(kptr[b], kptr[b + 1]):
+                acc = 0.0
+                for q in range(eptr[k], eptr[k + 1]):
+                    acc += ev[q] * Hb[er[q], ec[q]]
+                rhs[kvar[k]] -= acc
+        _cholsolve(L0, rhs, N)
+        ts = -np.inf
+        nrms = 0.0
+        for b in range(nb):
+            s = bsz[b]
+            Sb = _m(Sm, o2[b], s)
+            Hb = _m(H0, o2[b], s)
+            for i in range(s):
+                for j in range(s):
+                    Sb[i, j] = Hb[i, j]
+            for k in range(kptr[b], kptr[b + 1]):
+                xi = rhs[kvar[k]]
+                for q in range(eptr[k], eptr[k + 1]):
+                    Sb[er[q], ec[q]] += xi * ev[q]
+            Ab = _m(W, 0, s)
+            for i in range(s):
+                for j in range(s):
+                    Ab[i, j] = Sb[i, j]
+                    nrms += Sb[i, j] * Sb[i, j]
+            lo = _lmin_bisect(Ab, s, td, te, tv, tp, 1e-6)
+            if -lo > ts:
+                ts = -lo
+        nrms = math.sqrt(nrms)
+        # shift into the interior: s0 += (1 + ts) I when ts = -lambda_min(s0) >= -1e-8 ||s0||
+        shift = 1.0 + ts if ts >= -1e-8 * max(nrms, 1.0) else 0.0
+    if True:
+        om0 = 1.0 - omega
+        for i in range(N):
+            x[i] = omega * x_prev[i] + om0 * rhs[i]
+        for b in range(nb):
+            s = bsz[b]
+            a2 = o2[b]
+            for i in range(s):
+                Sm[a2 + i * s + i] += shift
+            for i in range(s * s):
+                Sm[a2 + i] = omega * S_prev[a2 + i] + om0 * Sm[a2 + i]
+                Zm[a2 + i] = omega * Z_prev[a2 + i] + om0 * Z0c[a2 + i]
+            Rb = _m(R, a2, s)
+            Rtib = _m(Rti, a2, s)
+            for i in range(s):
+                for j in range(s):
+                    Rb[i, j] = 1.0 if i == j else 0.0
+                    Rtib[i, j] = Rb[i, j]
+            Ab = _m(W, 0, s)
+            Sb = _m(Sm, a2, s)
+            for i in range(s):
+                for j in range(s):
+                    Ab[i, j] = Sb[i, j]
+            if not _nt_update(Ab, _m(Zm, a2, s), s, Rb, Rtib, lam[o1[b]:o1[b] + s], WN, td,
+                              te, tv):
+                return 8, xs, 0, info, Sm, Zm
+        tau = 1.0
+        kappa = 1.0
 
     resx0 = 0.0
     for i in range(N):
@@ -810,7 +877,19 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                 and math.isfinite(tau)):
             code = 7
             break
-        if dres <= redtol and pres <= redtol and (gap <= abstol or relgap <= redtol):
+        # bound on the relative suboptimality of x/tau from the approximate dual point z/tau:
+        # c'x' >= -<h, z>/tau - ||rho_x||/tau ||x'|| for every feasible x'; evaluated with
+        # ||x'|| = ||x/tau|| (meaningful when the dual is huge, e.g. near-infeasible problems)
+        nxs = 0.0
+        for i in range(N):
+            nxs += x[i] * x[i]
+        nxs = math.sqrt(nxs) / tau
+        sub = (max(gap, 0.0) + nrx / tau * nxs) / max(abs(pcost), 1e-300)
+        info[8] = sub
+        if verbose:
+            print("   subopt", sub)
+        if pres <= redtol and ((dres <= redtol and (gap <= abstol or relgap <= redtol))
+                               or sub <= subtol):
             for i in range(N):
                 xs[i] = x[i] / tau
             if pres <= feastol and dres <= dfeastol and (gap <= abstol or relgap <= reltol):
@@ -818,7 +897,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                                A1, td, te, tv, tp):
                     code = 0
                     break
-            meas = max(pres, dres, min(gap, relgap))
+            meas = max(pres, min(max(dres, min(gap, relgap)), sub))
             if meas < best_meas:
                 best_meas = meas
                 have_best = True
@@ -989,7 +1068,8 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                         Ds[r, q] = a3
                         Ds[q, r] = a3
             # ---- step length: max t of -lambda_min(Lambda^-1/2 D Lambda^-1/2), -dtau/tau, ...
-            t = 0.0
+            # (t starts at the cap: a step longer than 1 is never taken)
+            t = 1.0 if ipass == 0 else STEP
             rtol = 3e-2 if ipass == 0 else 1e-3
             for b in range(nb):
                 s = bsz[b]
@@ -998,6 +1078,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                 for r in range(s):
                     tq[r] = 1.0 / math.sqrt(lam[a1 + r])
                 B1 = _m(W, 0, s)
+                B4 = _m(W, 3 * ss, s)
                 for kk in range(2):
                     D = _m(dst, a2, s) if kk == 0 else _m(dzt, a2, s)
                     glo = np.inf
@@ -1012,6 +1093,14 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                             glo = B1[r, r] - acc
                     if glo >= -t:
                         continue   # Gershgorin: this block cannot bind
+                    # Cholesky test of B + t I: this block cannot bind if it is PD
+                    for r in range(s):
+                        B1[r, r] += t
+                    ok = _chol(B1, B4, s)
+                    for r in range(s):
+                        B1[r, r] -= t
+                    if ok:
+                        continue
                     _tridiag(B1, s, td, te, tv, tp)
                     t = _neg_lmin(td, te, s, t, rtol)
             if -dtau / tau > t:
@@ -1205,6 +1294,18 @@ class InteriorPointSolver:
         self._zero_x = np.zeros(N)
         self._zero_S = np.zeros_like(H0)
         self._prev = None
+        # constant cold start of the base data (xs = 0), blended into warm starts
+        x0c = np.linalg.solve(M0, -np.array([sum(float(np.sum(Db[i] * (0.5 * (f + f.T))))
+                                                for Db, f in zip(dense, F0, strict=True))
+                                            for i in range(N)]))
+        S0b = [0.5 * (f + f.T) + np.tensordot(x0c, Db, axes=1) for Db, f in zip(dense, F0,
+                                                                              strict=True)]
+        ts = max(-np.linalg.eigvalsh(S)[0] for S in S0b)
+        nrms = float(np.sqrt(sum(np.sum(S ** 2) for S in S0b)))
+        if ts >= -1e-8 * max(nrms, 1.0):
+            S0b = [S + (1.0 + ts) * np.eye(S.shape[0]) for S in S0b]
+        self._x0c = np.ascontiguousarray(x0c)
+        self._S0c = np.concatenate([S.ravel() for S in S0b])
 
     # ------------------------------------------------------------------ data
     def _check_fast_f0(self, rng: np.random.Generator, Fi_ref: list[np.ndarray]) -> bool:
@@ -1264,7 +1365,8 @@ class InteriorPointSolver:
                                time.perf_counter() - t0)
         dt = time.perf_counter() - t0
         self.last_info = dict(zip(("pres", "dres", "gap", "relgap", "pinfres", "tau", "kappa",
-                                   "reduced"), (float(v) for v in info), strict=True))
+                                   "reduced", "subopt"), (float(v) for v in info),
+                                  strict=True))
         self.last_info["warm"] = float(warm)
         if code == 0:
             self._prev = (z.copy(), S_out.copy(), Z_out.copy())
@@ -1281,7 +1383,8 @@ class InteriorPointSolver:
             omega, xp, Sp, Zp = 0.0, self._zero_x, self._zero_S, self._zero_S
         return _ipm_kernel(
             self.prob.n_vars, *self._struct, H0, self._c, self._L0, self._Z0, self.prob.n,
-            omega, xp, Sp, Zp, FEAS_TOL, DFEAS_TOL, GAP_TOL_ABS, GAP_TOL, REDUCED_TOL,
+            omega, xp, Sp, Zp, self._x0c, self._S0c, FEAS_TOL, DFEAS_TOL, GAP_TOL_ABS, GAP_TOL,
+            REDUCED_TOL, SUBOPT_TOL,
             float(VERIFY_SAFETY * self.tol.verify_rel_tol), int(self.max_iter), float(deadline),
             int(self.verbose))
 
