@@ -42,7 +42,8 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 try:  # numba is a hard dependency; keep the import error readable
     import numba
-    from numba import njit
+    from numba import carray, njit, types
+    from numba.extending import intrinsic
 except ImportError as _err:  # pragma: no cover
     raise ImportError("camt_mpc.online.ipm needs numba") from _err
 
@@ -504,10 +505,40 @@ def _gevm(x, A, y):
             y[j] += a * A[i, j]
 
 
+@intrinsic
+def _ptr_at(typingctx, arr, off):
+    """Pointer to ``arr[off]`` (1-d float64 array), for :func:`_mv`."""
+    sig = types.CPointer(types.float64)(arr, off)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.gep(ary.data, [args[1]])
+
+    return sig, codegen
+
+
+@_jit
+def _mv(buf, off, r, c):
+    """The r x c matrix stored (row-major, contiguous) at buf[off:off + r*c], as a view.
+
+    A ``numba.carray`` on the raw pointer: unlike ``buf[...].reshape(...)`` (a runtime helper
+    call plus reference counting, ~35 ns, several hundred times per iteration) it costs
+    nothing. The view does not own a reference; ``buf`` must outlive it (it always does here:
+    all buffers live for the whole kernel call).
+    """
+    return carray(_ptr_at(buf, off), (r, c))
+
+
+@_jit
+def _vv(buf, off, n):
+    """buf[off:off + n] as a non-owning view (see :func:`_mv`)."""
+    return carray(_ptr_at(buf, off), (n,))
+
+
 @_jit
 def _m(buf, off, s):
-    """The s x s matrix stored (row-major, contiguous) at buf[off:off + s*s]."""
-    return buf[off:off + s * s].reshape((s, s))
+    """The s x s matrix stored (row-major, contiguous) at buf[off:off + s*s] (a view)."""
+    return _mv(buf, off, s, s)
 
 
 @_jit
@@ -832,7 +863,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             k1 = kptr[b + 1]
             kb = k1 - k0
             if kb > 0:
-                Ttv = Tt[fo[k0]:fo[k1]].reshape((kb * s, s))
+                Ttv = _mv(Tt, fo[k0], kb * s, s)
                 for i in range(kb * s * s):
                     Tt[fo[k0] + i] = 0.0
                 for kk in range(kb):
@@ -843,7 +874,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                         vv = ev[q]
                         for j in range(s):
                             Ttv[kk * s + j, r] += vv * Rtib[cc, j]
-                _gemm(Ttv, Rtib, Ft[fo[k0]:fo[k1]].reshape((kb * s, s)))
+                _gemm(Ttv, Rtib, _mv(Ft, fo[k0], kb * s, s))
         nhrz = math.sqrt(nhrz)
         nrz = math.sqrt(nrz)
         rt = kappa + cx + hz
@@ -926,8 +957,8 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             kb = kptr[b + 1] - k0
             if kb == 0:
                 continue
-            F2 = Ft[fo[k0]:fo[k0 + kb]].reshape((kb, s * s))
-            Mv = Mb[:kb * kb].reshape((kb, kb))
+            F2 = _mv(Ft, fo[k0], kb, s * s)
+            Mv = _mv(Mb, 0, kb, kb)
             _gemm(F2, F2.T, Mv)
             for i in range(kb):
                 ii = kvar[k0 + i]
@@ -956,8 +987,8 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             kb = kptr[b + 1] - k0
             if kb == 0:
                 continue
-            F2 = Ft[fo[k0]:fo[k0 + kb]].reshape((kb, s * s))
-            _gemv(F2, Ht[o2[b]:o2[b] + s * s], vb[:kb])
+            F2 = _mv(Ft, fo[k0], kb, s * s)
+            _gemv(F2, _vv(Ht, o2[b], s * s), _vv(vb, 0, kb))
             for i in range(kb):
                 x1[kvar[k0 + i]] -= vb[i]
         _cholsolve(LM, x1, N)
@@ -968,10 +999,10 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             k0 = kptr[b]
             kb = kptr[b + 1] - k0
             if kb > 0:
-                F2 = Ft[fo[k0]:fo[k0 + kb]].reshape((kb, s * s))
+                F2 = _mv(Ft, fo[k0], kb, s * s)
                 for i in range(kb):
                     vb[i] = x1[kvar[k0 + i]]
-                _gevm(vb[:kb], F2, vf[:s * s])
+                _gevm(_vv(vb, 0, kb), F2, _vv(vf, 0, s * s))
             else:
                 for i in range(s * s):
                     vf[i] = 0.0
@@ -1020,8 +1051,8 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                 kb = kptr[b + 1] - k0
                 if kb == 0:
                     continue
-                F2 = Ft[fo[k0]:fo[k0 + kb]].reshape((kb, s * s))
-                _gemv(F2, dst[a2:a2 + s * s], vb[:kb])
+                F2 = _mv(Ft, fo[k0], kb, s * s)
+                _gemv(F2, _vv(dst, a2, s * s), _vv(vb, 0, kb))
                 for i in range(kb):
                     dx[kvar[k0 + i]] += vb[i]
             _cholsolve(LM, dx, N)
@@ -1036,10 +1067,10 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                 k0 = kptr[b]
                 kb = kptr[b + 1] - k0
                 if kb > 0:
-                    F2 = Ft[fo[k0]:fo[k0 + kb]].reshape((kb, s * s))
+                    F2 = _mv(Ft, fo[k0], kb, s * s)
                     for i in range(kb):
                         vb[i] = dx[kvar[k0 + i]]
-                    _gevm(vb[:kb], F2, vf[:s * s])
+                    _gevm(_vv(vb, 0, kb), F2, _vv(vf, 0, s * s))
                 else:
                     for i in range(s * s):
                         vf[i] = 0.0
@@ -1141,7 +1172,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
                     base = lam[a1 + r] if r == q else 0.0
                     B2[r, q] = base + step * Ds[r, q]
                     B3[r, q] = base + step * Dz[r, q]
-            if not _nt_update(B2, B3, s, _m(R, a2, s), _m(Rti, a2, s), lam[a1:a1 + s], WN,
+            if not _nt_update(B2, B3, s, _m(R, a2, s), _m(Rti, a2, s), _vv(lam, a1, s), WN,
                               td, te, tv):
                 failed = True
                 break
