@@ -52,7 +52,7 @@ __all__ = ["MAX_ITER", "WARM_WEIGHT", "InteriorPointSolver", "warmup"]
 #: Iteration limit of the interior-point method.
 MAX_ITER = 100
 #: Fraction of the distance to the boundary taken by the combined step.
-STEP = 0.99
+STEP = 0.98
 #: Exponent of the Mehrotra centering heuristic sigma = (1 - alpha_aff)^EXPON.
 EXPON = 3
 #: The self-check accepts a point when every block's min eigenvalue is >=
