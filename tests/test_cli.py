@@ -74,3 +74,12 @@ def test_design_json_has_the_required_keys():
     assert len(obj["L"]) == 2 and len(obj["L"][0]) == 3
     assert obj["observer_poles_max_real"] < 0
     assert obj["epsilon"] < 0
+
+
+def test_output_path_through_a_file_is_a_clear_error(tmp_path, capsys):
+    blocker = tmp_path / "afile"
+    blocker.write_text("keep me\n")
+    assert main(["reproduce", "--scenario", "1", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]
+    assert blocker.read_text() == "keep me\n"

@@ -89,6 +89,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as err:
         sys.stderr.write(f"camt-mpc: error: {err}\n")
         return 2
+    except OSError as err:  # an output folder that cannot be created or written
+        sys.stderr.write(f"camt-mpc: error: {err.filename}: {err.strerror}\n")
+        return 2
     except CamtMpcError as err:
         sys.stderr.write(f"camt-mpc: failed: {err}\n")
         return 1
@@ -124,9 +127,22 @@ def format_design(rep: dict) -> str:
     return "\n".join(lines)
 
 
+def _check_out_dir(path: str) -> None:
+    """Fail fast (before any simulation) when the output folder cannot be created."""
+    from pathlib import Path
+
+    p = Path(path)
+    for parent in (p, *p.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError("--out", path, f"a folder path ({parent} is a file)")
+            break
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from camt_mpc.reproduce import reproduce
 
+    _check_out_dir(args.out)
     scen = ("1", "2") if args.scenario == "all" else (args.scenario,)
     rep = reproduce(scen, args.out, solver=args.solver, figures=not args.no_figures)
     print(rep.claims_table())
@@ -142,6 +158,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
     out = args.out or str(Path("results") / cfg.name)
+    _check_out_dir(out)
     pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures,
                          kinds=_controllers(args.controllers))
     for kind, res in pair.items():
@@ -183,6 +200,7 @@ def _campaign(args: argparse.Namespace) -> int:
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
                         controllers=_controllers(args.controllers))
     load_scenario(spec.base)  # validate before any work
+    _check_out_dir(args.out)
 
     def prog(i: int, n: int) -> None:
         if sys.stderr.isatty():
