@@ -288,4 +288,4 @@ def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: n
     rec["est_err_norm"][n] = math.sqrt(float(e @ e))
 
 
-__all__ = ["ClosedLoopSetup", "build", "simulate", "CAMTPlant"]
+__all__ = ["CONTROLLER_KINDS", "ClosedLoopSetup", "Controller", "build", "simulate"]
