@@ -75,10 +75,11 @@ SUBOPT_TOL = 1e-5
 #: (standard cold starting point), tau = kappa = 1 (Skajaa, Andersen & Ye 2013).
 WARM_WEIGHT = 0.9999
 
+_INFO_KEYS = ("pres", "dres", "gap", "relgap", "pinfres", "tau", "kappa", "reduced", "subopt")
 _STATUS = {0: "optimal", 1: "infeasible", 2: "max_iter", 3: "time_limit",
            4: "error: singular Schur complement", 5: "error: numerical stall",
            6: "error: dual infeasible (problem unbounded)", 7: "error: non-finite iterate",
-           8: "error: scaling update failed"}
+           8: "error: scaling update failed", 9: "error: work buffer too small"}
 
 
 def _jit(fn):
@@ -278,14 +279,19 @@ def _neg_lmin(d, e, s, tcur, rtol):
 # dense kernels for the NT scaling (no LAPACK: for orders <= ~15 this is faster)
 # =====================================================================================
 @_jit
-def _tridiag_q(A, s, d, e, Q, v):
-    """Householder tridiagonalisation A = Qt^T T Qt of symmetric A[:s, :s] (destroyed).
+def _tridiag_q(Wf, ao, s, d, e, qo, v, p):
+    """Householder tridiagonalisation A = Qt^T T Qt of symmetric A (destroyed).
 
-    On return ``Q`` holds Qt = Q^T (the rows are the transformed basis vectors).
+    A and Q are the s x s row-major matrices at Wf[ao:ao + s*s] and Wf[qo:qo + s*s]; all
+    inner loops run over 1-d row views (contiguous, vectorisable). On return ``Q`` holds
+    Qt = Q^T (the rows are the transformed basis vectors). ``v``, ``p``: work vectors (s).
     """
+    A = _m(Wf, ao, s)
+    Q = _m(Wf, qo, s)
     for i in range(s):
+        Qi = _vv(Wf, qo + i * s, s)
         for j in range(s):
-            Q[i, j] = 1.0 if i == j else 0.0
+            Qi[j] = 1.0 if i == j else 0.0
     for k in range(s - 2):
         nrm = 0.0
         for i in range(k + 1, s):
@@ -309,32 +315,37 @@ def _tridiag_q(A, s, d, e, Q, v):
         # p = beta A22 v ; q = p - (v^T p / vn) v ; A22 -= v q^T + q v^T
         kk = 0.0
         for i in range(k + 1, s):
+            Ai = _vv(Wf, ao + i * s, s)
             t = 0.0
             for j in range(k + 1, s):
-                t += A[i, j] * v[j]
+                t += Ai[j] * v[j]
             t *= beta
-            A[i, k] = t          # column k is free now: use it for p
+            p[i] = t
             kk += v[i] * t
         kk /= vn
         for i in range(k + 1, s):
-            A[i, k] -= kk * v[i]
+            p[i] -= kk * v[i]
         for i in range(k + 1, s):
+            Ai = _vv(Wf, ao + i * s, s)
             vi = v[i]
-            qi = A[i, k]
+            qi = p[i]
             for j in range(k + 1, s):
-                A[i, j] -= vi * A[j, k] + qi * v[j]
+                Ai[j] -= vi * p[j] + qi * v[j]
         # Qt <- H_k Qt  (Qt = Q^T is accumulated: row operations are contiguous)
         # w = v^T Qt is kept in row k of A (no longer needed)
+        w = _vv(Wf, ao + k * s, s)
         for j in range(s):
-            A[k, j] = 0.0
+            w[j] = 0.0
         for i in range(k + 1, s):
+            Qi = _vv(Wf, qo + i * s, s)
             vi = v[i]
             for j in range(s):
-                A[k, j] += vi * Q[i, j]
+                w[j] += vi * Qi[j]
         for i in range(k + 1, s):
+            Qi = _vv(Wf, qo + i * s, s)
             bvi = beta * v[i]
             for j in range(s):
-                Q[i, j] -= bvi * A[k, j]
+                Qi[j] -= bvi * w[j]
     if s >= 2:
         d[s - 2] = A[s - 2, s - 2]
         d[s - 1] = A[s - 1, s - 1]
@@ -342,6 +353,7 @@ def _tridiag_q(A, s, d, e, Q, v):
     else:
         d[0] = A[0, 0]
     e[s - 1] = 0.0
+    return Q
 
 
 @_jit
@@ -356,10 +368,11 @@ def _hyp(a, b):
 
 
 @_jit
-def _tql(d, e, s, z):
+def _tql(d, e, s, zf, zo):
     """Implicit QL on the tridiagonal (d, e); eigenvectors accumulated into the *rows* of z.
 
-    With z = Qt from :func:`_tridiag_q`, row j of z is the eigenvector of d[j]. False on failure.
+    z is the s x s row-major matrix at zf[zo:zo + s*s]. With z = Qt from :func:`_tridiag_q`,
+    row j of z is the eigenvector of d[j]. False on failure.
     """
     for l in range(s):
         it = 0
@@ -400,10 +413,13 @@ def _tql(d, e, s, z):
                 p = sn * r
                 d[i + 1] = g + p
                 g = cs * r - bb
+                z0 = _vv(zf, zo + i * s, s)        # rows i, i + 1 as 1-d views: the
+                z1 = _vv(zf, zo + (i + 1) * s, s)  # rotation loop vectorises
                 for k in range(s):
-                    f = z[i + 1, k]
-                    z[i + 1, k] = sn * z[i, k] + cs * f
-                    z[i, k] = cs * z[i, k] - sn * f
+                    f = z1[k]
+                    a = z0[k]
+                    z1[k] = sn * a + cs * f
+                    z0[k] = cs * a - sn * f
                 i -= 1
             if early:
                 continue
@@ -505,6 +521,14 @@ def _gevm(x, A, y):
             y[j] += a * A[i, j]
 
 
+@_jit
+def _transpose(A, B, s):
+    """B[:s, :s] = A[:s, :s]^T."""
+    for i in range(s):
+        for j in range(s):
+            B[i, j] = A[j, i]
+
+
 @intrinsic
 def _ptr_at(typingctx, arr, off):
     """Pointer to ``arr[off]`` (1-d float64 array), for :func:`_mv`."""
@@ -547,7 +571,7 @@ def _nt_update(Sp, Zp, s, R, Rti, lam, W, d, e, v):
 
     With Sp = Ls Ls^T and Ls^T Zp Ls = V diag(w) V^T: lambda = sqrt(w),
     R~ = Ls V diag(lambda^-1/2) and R~^-T = Zp Ls V diag(lambda^-3/2); then R <- R R~,
-    Rti <- Rti R~^-T and lam <- lambda. ``W`` is a flat work buffer of >= 5 s^2. False if a
+    Rti <- Rti R~^-T and lam <- lambda. ``W`` is a flat work buffer of >= 6 s^2. False if a
     factorisation fails.
     """
     Ls = _m(W, 0, s)
@@ -564,18 +588,23 @@ def _nt_update(Sp, Zp, s, R, Rti, lam, W, d, e, v):
             a = 0.5 * (T2[i, j] + T2[j, i])
             T2[i, j] = a
             T2[j, i] = a
-    _tridiag_q(T2, s, d, e, T3, v)
-    if not _tql(d, e, s, T3):
+    # lam is free until the eigenvalues are known: work vector of the tridiagonalisation
+    _tridiag_q(W, 2 * s * s, s, d, e, 3 * s * s, v, lam)
+    if not _tql(d, e, s, W, 3 * s * s):
         return False
     for j in range(s):
         if not d[j] > 0.0:
             return False
         lam[j] = math.sqrt(d[j])
-    _gemm(Ls, T3.T, T2)
-    _gemm(T1, T3.T, T4)
+    T5 = _m(W, 5 * s * s, s)
+    _transpose(T3, T5, s)   # explicit V (BLAS NN is ~2x faster than NT at these sizes)
+    _gemm(Ls, T5, T2)
+    _gemm(T1, T5, T4)
+    for j in range(s):
+        v[j] = math.sqrt(lam[j])       # v is free again: sqrt(lambda), hoisted
     for i in range(s):
         for j in range(s):
-            sl = math.sqrt(lam[j])
+            sl = v[j]
             T2[i, j] /= sl
             T4[i, j] /= sl * lam[j]
     _gemm(R, T2, Ls)
@@ -636,9 +665,15 @@ def _self_check(xs, N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, n_state, vtol,
 # the solver kernel
 # =====================================================================================
 @_jit
+def _work_len(T2n, n1, nft, ss, smax, kmax, N):
+    """Length of the flat work buffer of :func:`_ipm_kernel`."""
+    return 10 * T2n + n1 + 2 * nft + 15 * ss + 5 * smax + kmax + kmax * kmax + 2 * N * N + 7 * N
+
+
+@_jit
 def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c, n_state,
                 omega, x_prev, S_prev, Z_prev, x0c, S0c, feastol, dfeastol, abstol, reltol,
-                redtol, subtol, vtol, max_iter, deadline, verbose):
+                redtol, subtol, vtol, max_iter, deadline, verbose, work, xs, S_out, Z_out, info):
     """Homogeneous self-dual NT interior-point method for min c^T x, H0 + sum x_i F_i >= 0.
 
     Block b (order bsz[b]) is stored row-major at offset o2[b] of the flat matrix buffers
@@ -647,7 +682,9 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
     blends the previous solution (x_prev, S_prev, Z_prev) into the standard starting point
     (warm start; 0 = cold). Returns (code, x, iterations, info, S, Z) with S, Z the final
     normalised slack and dual iterates and info = [pres, dres, gap, relgap, pinfres, tau,
-    kappa, reduced].
+    kappa, reduced, subopt]. ``work`` (flat, >= :func:`_work_len` entries, contents irrelevant)
+    holds all work arrays; ``xs`` (N), ``S_out``, ``Z_out`` (o2[nb]) and ``info`` (9) are
+    the output arrays (returned).
     """
     nb = bsz.shape[0]
     K = kvar.shape[0]
@@ -659,44 +696,85 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
         kmax = max(kmax, kptr[b + 1] - kptr[b])
         nu += bsz[b]
     T2n = o2[nb]
-    R = np.zeros(T2n)
-    Rti = np.zeros(T2n)
-    lam = np.zeros(o1[nb])
-    Sm = np.zeros(T2n)
-    Zm = np.zeros(T2n)
-    Ht = np.zeros(T2n)
-    rzt = np.zeros(T2n)
-    U = np.zeros(T2n)
-    dzt = np.zeros(T2n)
-    dst = np.zeros(T2n)
-    dza = np.zeros(T2n)
-    dsa = np.zeros(T2n)
-    z1 = np.zeros(T2n)
-    Ft = np.zeros(fo[K])
-    Tt = np.zeros(fo[K])
     ss = smax * smax
-    W = np.zeros(8 * ss)
+    # all work arrays are non-owning views into ``work`` (allocated once by the solver object;
+    # no allocation and no reference counting per solve); length: _work_len()
+    if (work.shape[0] < _work_len(T2n, o1[nb], fo[K], ss, smax, kmax, N)
+            or xs.shape[0] < N or S_out.shape[0] < T2n or Z_out.shape[0] < T2n
+            or info.shape[0] < 9):
+        return 9, xs, 0, info, S_out, Z_out
+    wo = 0
+    R = _vv(work, wo, T2n)
+    wo += T2n
+    Rti = _vv(work, wo, T2n)
+    wo += T2n
+    Ht = _vv(work, wo, T2n)
+    wo += T2n
+    rzt = _vv(work, wo, T2n)
+    wo += T2n
+    U = _vv(work, wo, T2n)
+    wo += T2n
+    dzt = _vv(work, wo, T2n)
+    wo += T2n
+    dst = _vv(work, wo, T2n)
+    wo += T2n
+    dza = _vv(work, wo, T2n)
+    wo += T2n
+    dsa = _vv(work, wo, T2n)
+    wo += T2n
+    z1 = _vv(work, wo, T2n)
+    wo += T2n
+    lam = _vv(work, wo, o1[nb])
+    wo += o1[nb]
+    Ft = _vv(work, wo, fo[K])
+    wo += fo[K]
+    Tt = _vv(work, wo, fo[K])
+    wo += fo[K]
+    W = _vv(work, wo, 8 * ss)
+    wo += 8 * ss
     A1 = _m(W, 0, smax)
-    WN = np.zeros(5 * ss)
-    td = np.zeros(smax)
-    te = np.zeros(smax)
-    tv = np.zeros(smax)
-    tp = np.zeros(smax)
-    tq = np.zeros(smax)
-    vb = np.zeros(kmax)
-    vf = np.zeros(ss)
-    Mb = np.zeros(kmax * kmax)
-    M = np.zeros((N, N))
-    LM = np.zeros((N, N))
-    x = np.zeros(N)
-    rx = np.zeros(N)
-    hrx = np.zeros(N)
-    rhs = np.zeros(N)
-    dx = np.zeros(N)
-    x1 = np.zeros(N)
-    xs = np.zeros(N)
-    xbest = np.zeros(N)
-    info = np.full(9, np.nan)
+    WN = _vv(work, wo, 6 * ss)
+    wo += 6 * ss
+    td = _vv(work, wo, smax)
+    wo += smax
+    te = _vv(work, wo, smax)
+    wo += smax
+    tv = _vv(work, wo, smax)
+    wo += smax
+    tp = _vv(work, wo, smax)
+    wo += smax
+    tq = _vv(work, wo, smax)
+    wo += smax
+    vb = _vv(work, wo, kmax)
+    wo += kmax
+    vf = _vv(work, wo, ss)
+    wo += ss
+    Mb = _vv(work, wo, kmax * kmax)
+    wo += kmax * kmax
+    M = _m(work, wo, N)
+    wo += N * N
+    LM = _m(work, wo, N)
+    wo += N * N
+    x = _vv(work, wo, N)
+    wo += N
+    rx = _vv(work, wo, N)
+    wo += N
+    hrx = _vv(work, wo, N)
+    wo += N
+    rhs = _vv(work, wo, N)
+    wo += N
+    dx = _vv(work, wo, N)
+    wo += N
+    x1 = _vv(work, wo, N)
+    wo += N
+    xbest = _vv(work, wo, N)
+    wo += N
+    Sm = S_out
+    Zm = Z_out
+    for i in range(N):
+        xs[i] = 0.0
+    for i in range(info.shape[0]):
+        info[i] = np.nan
     info[7] = 0.0
 
     if omega > 0.0:
@@ -766,7 +844,7 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             for i in range(s):
                 for j in range(s):
                     Ab[i, j] = Sb[i, j]
-            if not _nt_update(Ab, _m(Zm, a2, s), s, Rb, Rtib, lam[o1[b]:o1[b] + s], WN, td,
+            if not _nt_update(Ab, _m(Zm, a2, s), s, Rb, Rtib, _vv(lam, o1[b], s), WN, td,
                               te, tv):
                 return 8, xs, 0, info, Sm, Zm
         tau = 1.0
@@ -801,13 +879,18 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             Rtib = _m(Rti, a2, s)
             B1 = _m(W, 0, s)
             B2 = _m(W, ss, s)
+            for j in range(s):
+                tq[j] = math.sqrt(lam[a1 + j])
             for i in range(s):
                 for j in range(s):
-                    sl = math.sqrt(lam[a1 + j])
+                    sl = tq[j]
                     B1[i, j] = Rb[i, j] * sl
                     B2[i, j] = Rtib[i, j] * sl
-            _gemm(B1, B1.T, _m(Sm, a2, s))
-            _gemm(B2, B2.T, _m(Zm, a2, s))
+            B3 = _m(W, 2 * ss, s)
+            _transpose(B1, B3, s)
+            _gemm(B1, B3, _m(Sm, a2, s))
+            _transpose(B2, B3, s)
+            _gemm(B2, B3, _m(Zm, a2, s))
         # ------------------------------------------------ residuals (unscaled)
         for i in range(N):
             hrx[i] = 0.0
@@ -863,18 +946,21 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
             k1 = kptr[b + 1]
             kb = k1 - k0
             if kb > 0:
-                Ttv = _mv(Tt, fo[k0], kb * s, s)
+                # Pw = [F_1 Rti | ... | F_kb Rti] (s x kb s, contiguous scatter), so that the
+                # stacked [Rti^T F_i] = Pw^T and Ft = Pw^T Rti
+                ws = kb * s
+                Pw = _mv(Tt, fo[k0], s, ws)
                 for i in range(kb * s * s):
                     Tt[fo[k0] + i] = 0.0
                 for kk in range(kb):
                     k = k0 + kk
                     for q in range(eptr[k], eptr[k + 1]):
-                        r = er[q]
-                        cc = ec[q]
                         vv = ev[q]
+                        prow = _vv(Tt, fo[k0] + er[q] * ws + kk * s, s)
+                        rrow = _vv(Rti, a2 + ec[q] * s, s)
                         for j in range(s):
-                            Ttv[kk * s + j, r] += vv * Rtib[cc, j]
-                _gemm(Ttv, Rtib, _mv(Ft, fo[k0], kb * s, s))
+                            prow[j] += vv * rrow[j]
+                _gemm(Pw.T, Rtib, _mv(Ft, fo[k0], kb * s, s))
         nhrz = math.sqrt(nhrz)
         nrz = math.sqrt(nrz)
         rt = kappa + cx + hz
@@ -1195,13 +1281,18 @@ def _ipm_kernel(N, bsz, o1, o2, kptr, kvar, fo, eptr, er, ec, ev, H0, c, L0, Z0c
         Rtib = _m(Rti, a2, s)
         B1 = _m(W, 0, s)
         B2 = _m(W, ss, s)
+        for j in range(s):
+            tq[j] = math.sqrt(lam[a1 + j] / tau)
         for i in range(s):
             for j in range(s):
-                sl = math.sqrt(lam[a1 + j] / tau)
+                sl = tq[j]
                 B1[i, j] = Rb[i, j] * sl
                 B2[i, j] = Rtib[i, j] * sl
-        _gemm(B1, B1.T, _m(Sm, a2, s))
-        _gemm(B2, B2.T, _m(Zm, a2, s))
+        B3 = _m(W, 2 * ss, s)
+        _transpose(B1, B3, s)
+        _gemm(B1, B3, _m(Sm, a2, s))
+        _transpose(B2, B3, s)
+        _gemm(B2, B3, _m(Zm, a2, s))
     return code, xs, it, info, Sm, Zm
 
 
@@ -1325,6 +1416,18 @@ class InteriorPointSolver:
         self._zero_x = np.zeros(N)
         self._zero_S = np.zeros_like(H0)
         self._prev = None
+        # work and output buffers of the kernel (allocated once; outputs are copied by solve)
+        bsz, o1, o2, kptr, fo = (self._struct[j] for j in (0, 1, 2, 3, 5))
+        nbl = len(bsz)
+        smax = max(1, int(bsz.max()))
+        kmax = max(1, int(np.max(np.diff(kptr))))
+        T2n = int(o2[nbl])
+        self._work = np.empty(int(_work_len(T2n, int(o1[nbl]), int(fo[-1]), smax * smax, smax,
+                                            kmax, N)))
+        self._xs_out = np.zeros(N)
+        self._S_out = np.zeros(T2n)
+        self._Z_out = np.zeros(T2n)
+        self._info = np.zeros(9)
         # constant cold start of the base data (xs = 0), blended into warm starts
         x0c = np.linalg.solve(M0, -np.array([sum(float(np.sum(Db[i] * (0.5 * (f + f.T))))
                                                 for Db, f in zip(dense, F0, strict=True))
@@ -1380,7 +1483,7 @@ class InteriorPointSolver:
             Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
             if xs.shape != (self.prob.n,) or Fs_prev.shape != (self.prob.m, self.prob.n):
                 return RawSolution("error: mis-shaped data", None, 0, time.perf_counter() - t0)
-            if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(Fs_prev))):
+            if not (np.isfinite(xs).all() and np.isfinite(Fs_prev).all()):
                 return RawSolution("error: non-finite data", None, 0, time.perf_counter() - t0)
             H0 = self._h0(xs, Fs_prev)
             warm = self.warm_start and self._prev is not None
@@ -1395,9 +1498,7 @@ class InteriorPointSolver:
             return RawSolution(f"error: {type(err).__name__}: {err}", None, -1,
                                time.perf_counter() - t0)
         dt = time.perf_counter() - t0
-        self.last_info = dict(zip(("pres", "dres", "gap", "relgap", "pinfres", "tau", "kappa",
-                                   "reduced", "subopt"), (float(v) for v in info),
-                                  strict=True))
+        self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
         if code == 0:
             self._prev = (z.copy(), S_out.copy(), Z_out.copy())
@@ -1417,7 +1518,7 @@ class InteriorPointSolver:
             omega, xp, Sp, Zp, self._x0c, self._S0c, FEAS_TOL, DFEAS_TOL, GAP_TOL_ABS, GAP_TOL,
             REDUCED_TOL, SUBOPT_TOL,
             float(VERIFY_SAFETY * self.tol.verify_rel_tol), int(self.max_iter), float(deadline),
-            int(self.verbose))
+            int(self.verbose), self._work, self._xs_out, self._S_out, self._Z_out, self._info)
 
     def warmup(self) -> float:
         """Trigger compilation (or cache load) with one solve; returns its wall time in ms."""
