@@ -129,8 +129,9 @@ def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
     row["controller"] = kind
     row.update({k: m[k] for k in _KEYS})
     row["solve_time_ms_max"] = m["solve_time_ms"]["max"]
-    row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"])
-                            and m["estimation_error_final"] < 1e-2)
+    # tracking convergence only: under plant mismatch the observer's model is wrong, so its
+    # error keeps a bias (reported separately, as estimation_error_final)
+    row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"]))
     return row
 
 
@@ -166,7 +167,8 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
         d: dict[str, Any] = {"runs": len(rs),
                              "converged_fraction": float(np.mean([r["converged"] for r in rs]))}
         for key in ("final_abs_wheel_speed_err", "peak_abs_twist_dev_rad", "max_abs_u_Nm",
-                    "u_saturated_fraction", "osc_p2p_wheel_speed", "settling_time_wheel_speed_s"):
+                    "u_saturated_fraction", "osc_p2p_wheel_speed", "settling_time_wheel_speed_s",
+                    "estimation_error_final"):
             x = np.array([r[key] for r in rs], dtype=float)
             x = x[np.isfinite(x)]
             d[key] = ({"median": float(np.median(x)), "p90": float(np.percentile(x, 90)),
