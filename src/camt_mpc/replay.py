@@ -34,10 +34,10 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
     for name in scenarios:
         cfg = load_scenario(name)
         cfg = replace(cfg, controller=replace(cfg.controller, gain_hold=False))
-        res = simulate(build(cfg), "proposed", solver=solver)
+        setup = build(cfg)
+        res = simulate(setup, "proposed", solver=solver)
         problems.extend(res.problem_log)
         if prob is None:
-            setup = build(cfg)
             prob = OnlineProblem.from_model(setup.model, setup.online_settings())
     assert prob is not None
     return prob, problems

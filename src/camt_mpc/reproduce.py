@@ -18,7 +18,8 @@ from __future__ import annotations
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -115,11 +116,24 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None 
     return result
 
 
-def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Path:
-    """Write all artefacts to a staging folder, then move them into ``out``."""
+@contextmanager
+def staged(out: Path) -> Iterator[Path]:
+    """A staging folder next to ``out``; its files move into ``out`` only if the block succeeds.
+
+    The staging folder is removed in every case, so a failure leaves ``out`` as it was.
+    """
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
     try:
+        yield stage
+        merge_into(stage, out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Path:
+    """Write all artefacts to a staging folder, then move them into ``out``."""
+    with staged(out) as stage:
         layout = {
             "s1_proposed": "scenario1/proposed", "s1_baseline": "scenario1/baseline",
             "s2_proposed": "scenario2/proposed", "s2_baseline": "scenario2/baseline",
@@ -145,9 +159,6 @@ def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Pa
                             stage / "figures", "fig6")
                 save_figure(figure7(rep.runs["s2_proposed"], rep.runs["s2_baseline"]),
                             stage / "figures", "fig7")
-        merge_into(stage, out)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
     return out
 
 
@@ -168,17 +179,11 @@ def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | No
     cfg = load_scenario(path)
     pair = run_scenario_pair(cfg, solver, report, kinds)
     if out_dir is not None:
-        out = Path(out_dir)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
-        try:
+        with staged(Path(out_dir)) as stage:
             for kind, res in pair.items():
                 res.save(stage / kind)
             if figures:
                 from camt_mpc.plotting import comparison_figure, save_figure
 
                 save_figure(comparison_figure(list(pair.values()), cfg.name), stage, "comparison")
-            merge_into(stage, out)
-        finally:
-            shutil.rmtree(stage, ignore_errors=True)
     return pair

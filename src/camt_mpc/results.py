@@ -169,8 +169,7 @@ def compute_metrics(result: SimulationResult) -> dict[str, Any]:
     tail = t >= t[-1] - 0.4 * (t[-1] - t[0]) - 1e-12
     box_lo, box_hi = cfg.observer.theta_bounds
     outside = (d["theta"] < box_lo) | (d["theta"] > box_hi)
-    u_max = (cfg.controller.u_max if result.controller == "proposed"
-             else (cfg.baseline.u_max or cfg.controller.u_max))
+    u_max = float(result.info["u_max"])   # the bound the controller actually applied
     recs = result.mpc_records
     attempted = [r for r in recs if r.branch in ("solved", "fallback")]
     times = np.array([r.solve_time_ms for r in attempted]) if attempted else np.array([])

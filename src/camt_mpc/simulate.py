@@ -52,6 +52,8 @@ class Controller(Protocol):
 
     name: str
     period_s: float
+    u_max: float | np.ndarray
+    """Input bound (N m) the controller saturates at (used by the saturation metrics)."""
 
     def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Input u (N m) from the estimate ``xhat`` and the true error state ``x``."""
@@ -175,8 +177,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         ctrl, kind = kind, kind.name
     ctrl.reset()
     v = cfg.vehicle            # what the controller and observer assume
-    vp = cfg.true_vehicle      # what the plant is (differs under a [plant] override)
-    road = cfg.road
+    vp = setup.plant.vehicle   # what the plant is (differs under a [plant] override)
+    road = setup.plant.road
     nominal = road.nominal
     obs = setup.observer
     model = setup.model
@@ -254,6 +256,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "eps": setup.eps,
         "theta_bounds": list(model.box.lo + model.box.hi),
         "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
+        "u_max": float(np.max(ctrl.u_max)),
         "wall_time_s": wall,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }

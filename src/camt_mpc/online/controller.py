@@ -35,7 +35,6 @@ from camt_mpc.online.problem import (
     OnlineProblem,
     OnlineProblemSettings,
     gain_from_solution,
-    lmi_blocks,
     verify,
 )
 from camt_mpc.online.reference import RawSolution
@@ -272,7 +271,7 @@ class LPVMPCController:
             self.records.append(MPCStepRecord(
                 k, t, "solved", status, attempt, alpha, iters, 1e3 * total,
                 prob.scaling.gamma_to_physical(gamma_s), beta, viol,
-                _coupling_active(prob, xs, Fs_prev, raw.z), float(u_unsat[0]), float(u[0]),
+                check.active("(50)"), float(u_unsat[0]), float(u[0]),
                 tuple(self.F[0])))
             return u
         self.records.append(MPCStepRecord(k, t, "fallback", status, attempt, np.nan,
@@ -288,17 +287,3 @@ def _warm_up(solver: OnlineSolver, prob: OnlineProblem) -> None:
         inner.warmup()
     else:
         inner.solve(np.zeros(prob.n), np.zeros((prob.m, prob.n)))
-
-
-def _coupling_active(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray,
-                     z: np.ndarray) -> bool:
-    if not prob.has_coupling:
-        return False
-    names = prob.block_names()
-    blocks = lmi_blocks(prob, xs, Fs_prev, z)
-    for name, G in zip(names, blocks, strict=True):
-        if name.startswith("(50)"):
-            ev = np.linalg.eigvalsh(G)
-            if ev[0] <= 1e-6 * max(1.0, float(np.abs(ev).max())):
-                return True
-    return False

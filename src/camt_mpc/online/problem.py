@@ -378,6 +378,8 @@ class Verification:
         Every block passes and the gain is finite.
     min_eigs : dict
         Minimum eigenvalue of each block.
+    scales : dict
+        ``max(1, max |eigenvalue|)`` of each block (the scale of the relative tolerance).
     worst_block : str
         Name of the block with the largest relative violation.
     max_violation : float
@@ -391,6 +393,12 @@ class Verification:
     worst_block: str
     max_violation: float
     reason: str = ""
+    scales: dict[str, float] = field(default_factory=dict)
+
+    def active(self, prefix: str, rel_tol: float = 1e-6) -> bool:
+        """Whether a block whose name starts with ``prefix`` is active (min eig ~ 0)."""
+        return any(ev <= rel_tol * self.scales[name] for name, ev in self.min_eigs.items()
+                   if name.startswith(prefix))
 
 
 def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray,
@@ -405,21 +413,23 @@ def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarr
     if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
         return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
     min_eigs: dict[str, float] = {}
+    scales: dict[str, float] = {}
     worst, worst_name = 0.0, ""
     for name, G in zip(names, lmi_blocks(prob, xs, Fs_prev, z), strict=True):
         ev = np.linalg.eigvalsh(0.5 * (G + G.T))
         min_eigs[name] = float(ev[0])
-        rel = max(0.0, -ev[0]) / max(1.0, float(np.max(np.abs(ev))))
+        scales[name] = max(1.0, float(np.max(np.abs(ev))))
+        rel = max(0.0, -ev[0]) / scales[name]
         if rel > worst or not worst_name:
             worst, worst_name = rel, name
     Q = prob.unpack(z)[0]
     q_eigs = np.linalg.eigvalsh(Q)
     if q_eigs[0] <= 0:
-        return Verification(False, min_eigs, "Q", worst, "Q is not positive definite")
+        return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
     if worst > tol.verify_rel_tol:
         return Verification(False, min_eigs, worst_name, worst,
-                            f"block {worst_name} violated by {worst:.2e} (relative)")
-    return Verification(True, min_eigs, worst_name, worst)
+                            f"block {worst_name} violated by {worst:.2e} (relative)", scales)
+    return Verification(True, min_eigs, worst_name, worst, scales=scales)
 
 
 def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
