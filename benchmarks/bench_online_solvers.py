@@ -3,7 +3,7 @@
 Replays an identical sequence of online problems through every path, interleaved per problem,
 and prints the table and the JSON result: either a closed-loop-like synthetic sequence
 (``synthetic_problems``) or, with ``--recorded``, the problems of the real scenario 1 and 2
-closed loops (``camt_mpc.replay.record_closed_loop_problems``, gain hold off; recording takes
+closed loops (``camt_mpc.study.replay.record_closed_loop_problems``, gain hold off; recording takes
 about 45 s). Not part of the test suite. Examples::
 
     python benchmarks/bench_online_solvers.py --recorded
@@ -17,10 +17,10 @@ import json
 
 import numpy as np
 
-from camt_mpc.bench import format_bench_table, run_bench, synthetic_problems
-from camt_mpc.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.study.bench import format_bench_table, run_bench, synthetic_problems
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
-from camt_mpc.params import VehicleParams
+from camt_mpc.model.params import VehicleParams
 
 
 def main() -> None:
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--json", default=None, help="write the result dict to this file")
     args = ap.parse_args()
     if args.recorded:
-        from camt_mpc.replay import record_closed_loop_problems
+        from camt_mpc.study.replay import record_closed_loop_problems
         prob, problems = record_closed_loop_problems()
         if args.steps is not None:
             problems = problems[:args.steps]

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from camt_mpc.baseline import (
+from camt_mpc.control.baseline import (
     StateFeedbackBaseline,
     largest_stabilising_period,
     sampled_loop_spectral_radius,
 )
-from camt_mpc.scenario import PAPER_K
+from camt_mpc.sim.config import PAPER_K
 
 K = np.array([PAPER_K])
 

@@ -10,8 +10,8 @@ import pytest
 
 from camt_mpc import design as D
 from camt_mpc.errors import ConfigError, UncertifiedDesignError
-from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, error_matrices, printed_a11
-from camt_mpc.params import VehicleParams
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, error_matrices, printed_a11
+from camt_mpc.model.params import VehicleParams
 from camt_mpc.settings import DEFAULT_TOLERANCES
 
 L51 = np.array([[135.2528, 483.3522, -0.0569], [127.6370, 461.3938, -0.0469]])

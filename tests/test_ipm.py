@@ -7,12 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, error_matrices
-from camt_mpc.online.clarabel_direct import ClarabelDirectSolver, svec_upper
-from camt_mpc.online.ipm import InteriorPointSolver, warmup
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, error_matrices
+from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver, svec_upper
+from camt_mpc.online.solvers.ipm import InteriorPointSolver, warmup
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, verify
-from camt_mpc.online.reference import CvxpyClarabelSolver, RawSolution
-from camt_mpc.params import VehicleParams
+from camt_mpc.online.solvers.reference import CvxpyClarabelSolver, RawSolution
+from camt_mpc.model.params import VehicleParams
 
 X0 = np.array([-49.37, -5.0, -0.00812])
 GAMMA_RTOL = 1e-5
@@ -20,7 +20,7 @@ GAMMA_RTOL = 1e-5
 #: Recorded scenario-2 closed-loop problems (scaled xs, Fs_prev) around the reference step:
 #: steady state (300, 699), the genuinely infeasible steps right after the step (700-703), the
 #: near-infeasible step 704 (the reference returns optimal_inaccurate, gamma ~ 1850 with a huge
-#: dual) and the recovery (705, 706). Hand-picked from camt_mpc.replay.record_closed_loop_problems
+#: dual) and the recovery (705, 706). Hand-picked from camt_mpc.study.replay.record_closed_loop_problems
 #: (too slow to re-record in a test); the problem is scenario 1/2's (``_scenario_prob``).
 RECORDED = [
     (300, [-0.0011385259622788825, -0.0008212992169590984,
@@ -126,7 +126,7 @@ def test_random_feasible_instances_cold_and_warm(prob):
 
 
 def test_closed_loop_like_sequence(prob):
-    from camt_mpc.bench import synthetic_problems
+    from camt_mpc.study.bench import synthetic_problems
     problems = synthetic_problems(prob, 25, seed=1)
     ref = CvxpyClarabelSolver(prob)
     solver = InteriorPointSolver(prob)
@@ -230,7 +230,7 @@ def test_clarabel_direct_agrees_with_reference(prob):
 
 
 def test_bench_structure(prob):
-    from camt_mpc.bench import format_bench_table, run_bench
+    from camt_mpc.study.bench import format_bench_table, run_bench
     xs0 = prob.scaling.x_to_scaled(X0)
     problems = [(xs0, np.zeros((1, 3))), (0.5 * xs0, np.array([[-0.4, -1.7, 0.0]]))]
     res = run_bench(prob, problems, paths=["reference", "ipm"])
@@ -251,8 +251,8 @@ def test_warmup_function_and_dataclass_replace(prob):
 
 @pytest.fixture(scope="module")
 def scenario_prob() -> OnlineProblem:
-    from camt_mpc.scenario import load_scenario
-    from camt_mpc.simulate import build
+    from camt_mpc.sim.config import load_scenario
+    from camt_mpc.sim.closed_loop import build
     setup = build(load_scenario("scenario1"))
     return OnlineProblem.from_model(setup.model, setup.online_settings())
 

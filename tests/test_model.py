@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import (
+from camt_mpc.model.lpv import (
     ParameterBox,
     PolytopicErrorModel,
     discretize_euler,
@@ -19,8 +19,8 @@ from camt_mpc.lpv import (
     steady_state,
     theta_hat,
 )
-from camt_mpc.params import RoadConditions, RoadSchedule, VehicleParams
-from camt_mpc.plant import CAMTPlant, rhs_with_conditions
+from camt_mpc.model.params import RoadConditions, RoadSchedule, VehicleParams
+from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
 
 VEH = VehicleParams()
 ROAD0 = RoadConditions()

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import X0_ERR, online_settings
 
-from camt_mpc.online.controller import LPVMPCController
+from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.online.problem import OnlineProblem, gain_from_solution, lmi_blocks, verify
-from camt_mpc.online.reference import CvxpyClarabelSolver, RawSolution
+from camt_mpc.online.solvers.reference import CvxpyClarabelSolver, RawSolution
 
 
 def test_reference_matches_note_at_x0(paper_model):
@@ -120,8 +120,8 @@ def test_gain_hold_inside_terminal_ellipsoid(paper_model):
 def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
     from dataclasses import replace
 
-    from camt_mpc.scenario import load_scenario
-    from camt_mpc.simulate import build, simulate
+    from camt_mpc.sim.config import load_scenario
+    from camt_mpc.sim.closed_loop import build, simulate
 
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.05),

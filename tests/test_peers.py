@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.peers import ObserverLQR, SpeedPI
-from camt_mpc.scenario import load_scenario
-from camt_mpc.simulate import build, simulate
+from camt_mpc.control.peers import ObserverLQR, SpeedPI
+from camt_mpc.sim.config import load_scenario
+from camt_mpc.sim.closed_loop import build, simulate
 
 
 def test_lqr_gain_stabilises_the_euler_model(paper_model):

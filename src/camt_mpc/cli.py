@@ -61,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _controllers(text: str) -> tuple[str, ...]:
-    from camt_mpc.simulate import CONTROLLER_KINDS
+    from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 
     kinds = tuple(k.strip() for k in text.split(",") if k.strip())
     if not kinds:
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _design(args: argparse.Namespace) -> int:
     from camt_mpc.design import design_report
-    from camt_mpc.scenario import ScenarioConfig, load_scenario
+    from camt_mpc.sim.config import ScenarioConfig, load_scenario
 
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
     report = design_report(cfg)
@@ -140,7 +140,7 @@ def _check_out_dir(path: str) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from camt_mpc.reproduce import reproduce
+    from camt_mpc.study.reproduce import reproduce
 
     _check_out_dir(args.out)
     scen = ("1", "2") if args.scenario == "all" else (args.scenario,)
@@ -153,8 +153,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from camt_mpc.reproduce import simulate_file
-    from camt_mpc.scenario import load_scenario
+    from camt_mpc.study.reproduce import simulate_file
+    from camt_mpc.sim.config import load_scenario
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
     out = args.out or str(Path("results") / cfg.name)
@@ -172,8 +172,8 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from camt_mpc.bench import format_bench_table
-    from camt_mpc.replay import recorded_bench
+    from camt_mpc.study.bench import format_bench_table
+    from camt_mpc.study.replay import recorded_bench
 
     if args.steps is not None and args.steps <= 0:
         raise ConfigError("--steps", args.steps, "a positive integer")
@@ -192,8 +192,8 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from camt_mpc.campaign import CampaignSpec, run_campaign, save_campaign, summarise
-    from camt_mpc.scenario import load_scenario
+    from camt_mpc.study.campaign import CampaignSpec, run_campaign, save_campaign, summarise
+    from camt_mpc.sim.config import load_scenario
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")

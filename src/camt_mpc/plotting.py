@@ -13,7 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from camt_mpc.results import SimulationResult  # noqa: E402
+from camt_mpc.sim.results import SimulationResult  # noqa: E402
 
 _STATES = (
     ("omega_m", "omega_m_ref", "xhat1", r"$\omega_m$ (rad/s)"),

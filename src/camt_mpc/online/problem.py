@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import PolytopicErrorModel, discretize_euler
+from camt_mpc.model.lpv import PolytopicErrorModel, discretize_euler
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 

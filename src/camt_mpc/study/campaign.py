@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.params import RoadSchedule, check_real
-from camt_mpc.scenario import ScenarioConfig, load_scenario
+from camt_mpc.model.params import RoadSchedule, check_real
+from camt_mpc.sim.config import ScenarioConfig, load_scenario
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ _KEYS = ("iae_wheel_speed", "settling_time_wheel_speed_s", "final_abs_wheel_spee
 
 
 def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
-    from camt_mpc.simulate import build, simulate
+    from camt_mpc.sim.closed_loop import build, simulate
 
     cfg, drawn, kind, solver = args
     res = simulate(build(cfg), kind, solver=solver)
@@ -182,7 +182,7 @@ def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path) -> 
     """Write ``campaign.csv`` and ``campaign.json`` atomically into ``out_dir``."""
     import pandas as pd
 
-    from camt_mpc.results import atomic_write_json, atomic_write_text, versions
+    from camt_mpc.sim.results import atomic_write_json, atomic_write_text, versions
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import discretize_zoh
+from camt_mpc.model.lpv import discretize_zoh
 
 
 class StateFeedbackBaseline:

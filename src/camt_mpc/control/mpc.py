@@ -30,14 +30,14 @@ from typing import Protocol
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import PolytopicErrorModel
+from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import (
     OnlineProblem,
     OnlineProblemSettings,
     gain_from_solution,
     verify,
 )
-from camt_mpc.online.reference import RawSolution
+from camt_mpc.online.solvers.reference import RawSolution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 SOLVER_NAMES = ("ipm", "reference", "clarabel")
@@ -57,15 +57,15 @@ def make_solver(name: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERA
                 time_budget_s: float | None = None) -> OnlineSolver:
     """Instantiate an online solver by name (``"ipm"``, ``"reference"``, ``"clarabel"``)."""
     if name == "reference":
-        from camt_mpc.online.reference import CvxpyClarabelSolver
+        from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
 
         return _Budgeted(CvxpyClarabelSolver(prob, tol), time_budget_s)
     if name == "clarabel":
-        from camt_mpc.online.clarabel_direct import ClarabelDirectSolver
+        from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver
 
         return _Budgeted(ClarabelDirectSolver(prob, tol), time_budget_s)
     if name == "ipm":
-        from camt_mpc.online.ipm import InteriorPointSolver
+        from camt_mpc.online.solvers.ipm import InteriorPointSolver
 
         return InteriorPointSolver(prob, tol, time_budget_s=time_budget_s)
     raise ConfigError("controller.solver", name, f"one of {', '.join(SOLVER_NAMES)}")

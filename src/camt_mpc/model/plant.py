@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from camt_mpc.params import RoadConditions, RoadSchedule, VehicleParams
+from camt_mpc.model.params import RoadConditions, RoadSchedule, VehicleParams
 
 
 @dataclass(frozen=True)

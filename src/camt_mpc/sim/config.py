@@ -1,10 +1,10 @@
 """Scenario configuration: TOML files -> validated dataclasses (the do-mpc "settings" style).
 
 A scenario file has the sections ``[scenario]``, ``[vehicle]`` (fields of
-:class:`~camt_mpc.params.VehicleParams`: the nominal vehicle the design uses), an optional
+:class:`~camt_mpc.model.params.VehicleParams`: the nominal vehicle the design uses), an optional
 ``[plant]`` (the same fields, overriding ``[vehicle]`` for the simulated plant only: model
 mismatch), ``[[road]]`` (piecewise-constant
-:class:`~camt_mpc.params.RoadConditions` with ``t_start_s``), ``[reference]``, ``[initial]``,
+:class:`~camt_mpc.model.params.RoadConditions` with ``t_start_s``), ``[reference]``, ``[initial]``,
 ``[controller]``, ``[observer]``, ``[baseline]`` and ``[simulation]``. Every key is optional
 (the defaults are the paper's values and the errata note's recommendations); unknown keys are
 errors. ``[scenario] base = "scenario1"`` starts from a shipped scenario and overrides it
@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.params import RoadSchedule, VehicleParams, check_keys, check_real
+from camt_mpc.model.params import RoadSchedule, VehicleParams, check_keys, check_real
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
 
@@ -50,13 +50,13 @@ class ReferenceConfig:
     steps : tuple of (float, float)
         ``(t_start_s, omega_w_ref_rad_s)`` pairs.
     cycle : str or None
-        Name of a shipped drive cycle (:data:`camt_mpc.cycles.CYCLES`).
+        Name of a shipped drive cycle (:data:`camt_mpc.model.cycles.CYCLES`).
     cycle_offset_s : float
         Where in the cycle the simulation starts (s).
     speed_scale : float
         Factor on the cycle's speeds (-).
     accel_feedforward : bool
-        Add the acceleration term to T_m* and phi* (:func:`camt_mpc.lpv.steady_state`).
+        Add the acceleration term to T_m* and phi* (:func:`camt_mpc.model.lpv.steady_state`).
     wheel_radius_m : float
         r_w used to turn speed into wheel speed (taken from ``[vehicle]``).
     """
@@ -69,7 +69,7 @@ class ReferenceConfig:
     wheel_radius_m: float = 0.281
 
     def _cycle(self):
-        from camt_mpc.cycles import load_cycle
+        from camt_mpc.model.cycles import load_cycle
 
         return _cached_cycle(self.cycle, load_cycle)
 
@@ -354,7 +354,7 @@ def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConf
     base = _baseline(data.get("baseline", {}))
     sim = _simulation(data.get("simulation", {}), ctrl.T)
     if ref.cycle is not None:
-        from camt_mpc.cycles import load_cycle
+        from camt_mpc.model.cycles import load_cycle
 
         left = load_cycle(ref.cycle).duration_s - ref.cycle_offset_s
         if sim.t_end_s > left + 1e-9:
@@ -376,7 +376,7 @@ def _reference(d: Mapping[str, Any], r_w: float) -> ReferenceConfig:
     check_keys("reference", d, ("omega_w", "cycle", "cycle_offset_s", "speed_scale",
                                 "accel_feedforward"))
     if "cycle" in d:
-        from camt_mpc.cycles import CYCLES
+        from camt_mpc.model.cycles import CYCLES
 
         if "omega_w" in d:
             raise ConfigError("reference.omega_w", d["omega_w"],

@@ -1,6 +1,6 @@
 """Peer controllers to compare the proposed LPV-MPC with (beyond the paper's baseline [4]).
 
-Both implement the simulator's :class:`~camt_mpc.simulate.Controller` interface and use the same
+Both implement the simulator's :class:`~camt_mpc.sim.closed_loop.Controller` interface and use the same
 feed-forward ``T_m*`` and the same saturation ``|u| <= u_max``:
 
 * :class:`ObserverLQR` -- certainty-equivalence discrete LQR: the gain of the discrete Riccati
@@ -21,8 +21,8 @@ import numpy as np
 import scipy.linalg
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import PolytopicErrorModel, discretize_euler
-from camt_mpc.params import VehicleParams
+from camt_mpc.model.lpv import PolytopicErrorModel, discretize_euler
+from camt_mpc.model.params import VehicleParams
 
 
 class ObserverLQR:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from camt_mpc.scenario import ScenarioConfig
+from camt_mpc.sim.config import ScenarioConfig
 
 SETTLING_BAND = 0.02
 """Relative band of the settling time (2 %)."""

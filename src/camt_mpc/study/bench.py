@@ -42,13 +42,13 @@ def _num(v) -> float | None:
 def make_solver(path: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES):
     """Instantiate the solver of a path name (``"reference"``, ``"clarabel"`` or ``"ipm"``)."""
     if path == "reference":
-        from camt_mpc.online.reference import CvxpyClarabelSolver
+        from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
         return CvxpyClarabelSolver(prob, tol)
     if path == "clarabel":
-        from camt_mpc.online.clarabel_direct import ClarabelDirectSolver
+        from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver
         return ClarabelDirectSolver(prob, tol)
     if path == "ipm":
-        from camt_mpc.online.ipm import InteriorPointSolver
+        from camt_mpc.online.solvers.ipm import InteriorPointSolver
         return InteriorPointSolver(prob, tol)
     raise ValueError(f"unknown solver path {path!r}; expected one of {ALL_PATHS}")
 
@@ -277,7 +277,7 @@ def synthetic_problems(prob: OnlineProblem, steps: int, seed: int = 0,
     rng = np.random.default_rng(seed)
     n, m, nw, p = prob.n, prob.m, prob.nw, prob.p
     if solver_factory is None:
-        from camt_mpc.online.reference import CvxpyClarabelSolver
+        from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
         solver = CvxpyClarabelSolver(prob)
     else:
         solver = solver_factory(prob)

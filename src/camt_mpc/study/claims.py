@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from camt_mpc.baseline import sampled_loop_spectral_radius
-from camt_mpc.results import SETTLING_BAND, SimulationResult, compute_metrics
+from camt_mpc.control.baseline import sampled_loop_spectral_radius
+from camt_mpc.sim.results import SETTLING_BAND, SimulationResult, compute_metrics
 
 
 @dataclass(frozen=True)

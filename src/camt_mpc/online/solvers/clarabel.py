@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.online.reference import RawSolution
+from camt_mpc.online.solvers.reference import RawSolution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ["ClarabelDirectSolver", "svec_upper"]

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.online.reference import RawSolution
+from camt_mpc.online.solvers.reference import RawSolution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 try:  # numba is a hard dependency; keep the import error readable
@@ -45,7 +45,7 @@ try:  # numba is a hard dependency; keep the import error readable
     from numba import carray, njit, types
     from numba.extending import intrinsic
 except ImportError as _err:  # pragma: no cover
-    raise ImportError("camt_mpc.online.ipm needs numba") from _err
+    raise ImportError("camt_mpc.online.solvers.ipm needs numba") from _err
 
 __all__ = ["MAX_ITER", "WARM_WEIGHT", "InteriorPointSolver", "warmup"]
 
@@ -1536,9 +1536,9 @@ def warmup(prob: OnlineProblem | None = None) -> float:
     time of an ordinary solve.
     """
     if prob is None:
-        from camt_mpc.lpv import ParameterBox, PolytopicErrorModel
+        from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
         from camt_mpc.online.problem import OnlineProblemSettings
-        from camt_mpc.params import VehicleParams
+        from camt_mpc.model.params import VehicleParams
         model = PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(-0.58, 0.58))
         st = OnlineProblemSettings(T=0.01, u_max=[100.0], w_max=[10.0],
                                    L_weight=np.diag([1 / 50**2, 1 / 5**2, 1 / 0.01**2]),

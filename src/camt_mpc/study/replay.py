@@ -13,8 +13,8 @@ from dataclasses import replace
 import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.scenario import load_scenario
-from camt_mpc.simulate import build, simulate
+from camt_mpc.sim.config import load_scenario
+from camt_mpc.sim.closed_loop import build, simulate
 
 
 def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scenario2"),
@@ -58,7 +58,7 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
     """
     import sys
 
-    from camt_mpc.bench import run_bench
+    from camt_mpc.study.bench import run_bench
 
     if progress:
         sys.stderr.write("recording the scenario 1 and 2 closed loops (reference solver)...\n")

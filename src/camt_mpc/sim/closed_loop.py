@@ -24,16 +24,16 @@ from typing import Protocol
 
 import numpy as np
 
-from camt_mpc.baseline import StateFeedbackBaseline
+from camt_mpc.control.baseline import StateFeedbackBaseline
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
-from camt_mpc.observer import LPVObserver
-from camt_mpc.online.controller import LPVMPCController
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
+from camt_mpc.control.observer import LPVObserver
+from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.online.problem import OnlineProblemSettings
-from camt_mpc.peers import ObserverLQR, SpeedPI
-from camt_mpc.plant import CAMTPlant, rhs_with_conditions
-from camt_mpc.results import SimulationResult
-from camt_mpc.scenario import PAPER_L, ScenarioConfig
+from camt_mpc.control.peers import ObserverLQR, SpeedPI
+from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
+from camt_mpc.sim.results import SimulationResult
+from camt_mpc.sim.config import PAPER_L, ScenarioConfig
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 ProgressFn = Callable[[float], None]
@@ -106,7 +106,7 @@ class ClosedLoopSetup:
     def make_controller(self, kind: str, solver: str | None = None,
                         tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
         """``"proposed"`` (the LPV-MPC), ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``,
-        see :mod:`camt_mpc.peers`)."""
+        see :mod:`camt_mpc.control.peers`)."""
         c = self.config.controller
         if kind == "proposed":
             budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
@@ -156,7 +156,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
              solver: str | None = None,
              progress: ProgressFn | None = None, tol: Tolerances = DEFAULT_TOLERANCES
              ) -> SimulationResult:
-    """Run one closed loop and return its :class:`~camt_mpc.results.SimulationResult`.
+    """Run one closed loop and return its :class:`~camt_mpc.sim.results.SimulationResult`.
 
     Parameters
     ----------

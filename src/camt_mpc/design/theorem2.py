@@ -69,7 +69,7 @@ import numpy as np
 import scipy.linalg
 
 from camt_mpc.errors import ConfigError, UncertifiedDesignError
-from camt_mpc.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 CAMT_STATE_SCALE: tuple[float, float, float] = (50.0, 5.0, 0.01)
@@ -1023,7 +1023,7 @@ def design_epsilon(model: PolytopicErrorModel, design: ObserverDesign | np.ndarr
 def design_report(config: Any, tol: Tolerances = DEFAULT_TOLERANCES) -> dict[str, Any]:
     """Theorem 2 plus epsilon for a scenario configuration, as a JSON-serialisable dict.
 
-    ``config`` needs ``config.vehicle`` (:class:`~camt_mpc.params.VehicleParams`) and
+    ``config`` needs ``config.vehicle`` (:class:`~camt_mpc.model.params.VehicleParams`) and
     ``config.observer.theta_bounds`` ((lo, hi)) and ``config.observer.refine_gain``. Returns
     :meth:`ObserverDesign.to_dict` of
     ``design_epsilon(model, theorem2(model, tol, refine_gain=...), tol=tol)``.

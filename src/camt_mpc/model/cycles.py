@@ -4,7 +4,7 @@ The traces (1 Hz, ``time_s,speed_mps``) are shipped in ``camt_mpc/data/drive_cyc
 sources (the regulations, and the open-source packages the files were taken from) in
 ``SOURCES.md`` there. A cycle is turned into a wheel-speed reference ``omega_w*(t) = s v(t)/r_w``
 by linear interpolation (``s`` a speed scale); its derivative (piecewise constant, rad/s^2) feeds
-the acceleration term of the steady-state torque (see :func:`camt_mpc.lpv.steady_state`).
+the acceleration term of the steady-state torque (see :func:`camt_mpc.model.lpv.steady_state`).
 """
 
 from __future__ import annotations

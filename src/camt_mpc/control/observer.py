@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.lpv import PolytopicErrorModel
+from camt_mpc.model.lpv import PolytopicErrorModel
 
 
 class LPVObserver:

@@ -21,7 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.params import RoadConditions, VehicleParams, check_real
+from camt_mpc.model.params import RoadConditions, VehicleParams, check_real
 
 
 @dataclass(frozen=True)
