@@ -17,10 +17,10 @@ import json
 
 import numpy as np
 
-from camt_mpc.study.bench import format_bench_table, run_bench, synthetic_problems
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
-from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
 from camt_mpc.model.params import VehicleParams
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+from camt_mpc.study.bench import format_bench_table, run_bench, synthetic_problems
 
 
 def main() -> None:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
-from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
 from camt_mpc.model.params import VehicleParams
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
 
 X0_ERR = np.array([-49.370668, -5.0, -0.0081216])
 """x~(0) of scenario 1 (absolute x(0) = [200, 13, 0], omega_w* = 18 rad/s)."""

@@ -10,7 +10,7 @@ from camt_mpc.control.baseline import (
     largest_stabilising_period,
     sampled_loop_spectral_radius,
 )
-from camt_mpc.sim.config import PAPER_K
+from camt_mpc.paper import PAPER_K
 
 K = np.array([PAPER_K])
 

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from camt_mpc.study.campaign import CampaignSpec, draw, run_campaign, save_campaign
 from camt_mpc.errors import ConfigError
 from camt_mpc.sim.config import load_scenario
+from camt_mpc.study.campaign import CampaignSpec, draw, run_campaign, save_campaign
 
 
 def test_draws_are_seeded_and_mismatched():

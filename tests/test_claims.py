@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from camt_mpc.study.claims import evaluate_claims, format_claims_table
-from camt_mpc.sim.config import load_scenario
 from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
+from camt_mpc.study.claims import evaluate_claims, format_claims_table
 
 
 @pytest.fixture(scope="module")

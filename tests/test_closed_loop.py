@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from camt_mpc.sim.config import load_scenario
 from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from camt_mpc.model.cycles import CYCLES, load_cycle
 from camt_mpc.errors import ConfigError
+from camt_mpc.model.cycles import CYCLES, load_cycle
 from camt_mpc.model.lpv import steady_state
 from camt_mpc.model.params import RoadConditions, VehicleParams
 from camt_mpc.model.plant import rhs_with_conditions
-from camt_mpc.sim.config import load_scenario, scenario_from_dict
 from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario, scenario_from_dict
 
 
 def test_cycles_load_with_documented_statistics():

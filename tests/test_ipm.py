@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, error_matrices
+from camt_mpc.model.params import VehicleParams
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+from camt_mpc.online.solvers import Solution
 from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver, svec_upper
 from camt_mpc.online.solvers.ipm import InteriorPointSolver, warmup
-from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, verify
-from camt_mpc.online.solvers.reference import CvxpyClarabelSolver, RawSolution
-from camt_mpc.model.params import VehicleParams
+from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
+from camt_mpc.online.verify import verify
 
 X0 = np.array([-49.37, -5.0, -0.00812])
 GAMMA_RTOL = 1e-5
@@ -91,7 +93,7 @@ def _check_against_reference(prob, solver, xs, Fs, ref=None):
     ref = ref if ref is not None else CvxpyClarabelSolver(prob)
     rr = ref.solve(xs, Fs)
     r = solver.solve(xs, Fs)
-    assert isinstance(r, RawSolution)
+    assert isinstance(r, Solution)
     if rr.status == "infeasible":
         assert r.status == "infeasible"
         return r, rr
@@ -175,8 +177,7 @@ def test_hard_instances_never_return_unverified_points(model, case):
             assert verify(p, xs, np.zeros((1, 3)), r.z).ok
         else:
             assert r.z is None
-            assert r.status in ("infeasible", "max_iter", "time_limit") or \
-                r.status.startswith("error:")
+            assert r.status in ("infeasible", "max_iter", "time_limit", "numerical_error")
 
 
 def test_time_budget(prob, ipm):
@@ -251,8 +252,8 @@ def test_warmup_function_and_dataclass_replace(prob):
 
 @pytest.fixture(scope="module")
 def scenario_prob() -> OnlineProblem:
-    from camt_mpc.sim.config import load_scenario
     from camt_mpc.sim.closed_loop import build
+    from camt_mpc.sim.config import load_scenario
     setup = build(load_scenario("scenario1"))
     return OnlineProblem.from_model(setup.model, setup.online_settings())
 

@@ -7,8 +7,10 @@ import pytest
 from conftest import X0_ERR, online_settings
 
 from camt_mpc.control.mpc import LPVMPCController
-from camt_mpc.online.problem import OnlineProblem, gain_from_solution, lmi_blocks, verify
-from camt_mpc.online.solvers.reference import CvxpyClarabelSolver, RawSolution
+from camt_mpc.online.problem import OnlineProblem, lmi_blocks
+from camt_mpc.online.solvers import Solution, SolverStatus
+from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
+from camt_mpc.online.verify import gain_from_solution, verify
 
 
 def test_reference_matches_note_at_x0(paper_model):
@@ -60,13 +62,13 @@ class _TamperingSolver:
     def __init__(self, inner, bad: int, counter: list[int]) -> None:
         self.inner, self.bad, self.counter = inner, bad, counter
 
-    def solve(self, xs, Fs_prev) -> RawSolution:
+    def solve(self, xs, Fs_prev) -> Solution:
         raw = self.inner.solve(xs, Fs_prev)
         self.counter[0] += 1
         if self.counter[0] <= self.bad and raw.z is not None:
             z = raw.z.copy()
             z[-2] *= 0.5
-            return RawSolution("optimal", z, raw.iterations, raw.solve_time_s)
+            return Solution(SolverStatus.OPTIMAL, z, raw.iterations, raw.solve_time_s)
         return raw
 
 
@@ -120,8 +122,8 @@ def test_gain_hold_inside_terminal_ellipsoid(paper_model):
 def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
     from dataclasses import replace
 
-    from camt_mpc.sim.config import load_scenario
     from camt_mpc.sim.closed_loop import build, simulate
+    from camt_mpc.sim.config import load_scenario
 
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.05),

@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from camt_mpc.errors import ConfigError
 from camt_mpc.control.peers import ObserverLQR, SpeedPI
-from camt_mpc.sim.config import load_scenario
+from camt_mpc.errors import ConfigError
 from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
 
 
 def test_lqr_gain_stabilises_the_euler_model(paper_model):

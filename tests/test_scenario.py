@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.sim.config import PAPER_L, load_scenario, scenario_from_dict
+from camt_mpc.paper import PAPER_L
+from camt_mpc.sim.config import load_scenario, scenario_from_dict
 
 
 def test_shipped_scenarios_hold_the_paper_values():

@@ -153,8 +153,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from camt_mpc.study.reproduce import simulate_file
     from camt_mpc.sim.config import load_scenario
+    from camt_mpc.study.reproduce import simulate_file
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
     out = args.out or str(Path("results") / cfg.name)
@@ -192,8 +192,8 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
-    from camt_mpc.study.campaign import CampaignSpec, run_campaign, save_campaign, summarise
     from camt_mpc.sim.config import load_scenario
+    from camt_mpc.study.campaign import CampaignSpec, run_campaign, save_campaign, summarise
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")

@@ -6,6 +6,9 @@ the CLI, which maps them to exit code 2) can tell them apart from programming er
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Sequence
+
 
 class CamtMpcError(Exception):
     """Base class of all deliberate camt-mpc errors."""
@@ -22,13 +25,30 @@ class ConfigError(CamtMpcError, ValueError):
         The value that was given.
     allowed : str
         Human-readable description of what is allowed.
+    choices : sequence of str, optional
+        The valid names, when the value is a name; the message then suggests the closest one
+        ("did you mean ...?").
     """
 
-    def __init__(self, field: str, value: object, allowed: str) -> None:
+    def __init__(self, field: str, value: object, allowed: str,
+                 choices: Sequence[str] | None = None) -> None:
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r} is not allowed: {allowed}")
+        self.choices = tuple(choices) if choices is not None else None
+        msg = f"{field} = {value!r} is not allowed: {allowed}"
+        hint = did_you_mean(value, self.choices or ())
+        if hint:
+            msg += f" (did you mean {hint!r}?)"
+        super().__init__(msg)
+
+
+def did_you_mean(value: object, choices: Sequence[str]) -> str | None:
+    """The choice closest to ``value`` (difflib ratio >= 0.6), or ``None``."""
+    if not isinstance(value, str) or not choices:
+        return None
+    close = difflib.get_close_matches(value, list(choices), n=1, cutoff=0.6)
+    return close[0] if close else None
 
 
 class UncertifiedDesignError(CamtMpcError):

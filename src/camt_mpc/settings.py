@@ -1,18 +1,108 @@
-"""Numerical tolerances, in one place (the LPVtool style).
+"""Numerical settings, in one place (the LPVtool style).
 
-All LMI margins, verification tolerances and solver accuracies used by the offline design and the
-online MPC are fields of :class:`Tolerances`. Pass a modified copy
-(``dataclasses.replace(DEFAULT_TOLERANCES, ...)``) to change them.
+:class:`Tolerances` holds the LMI margins and verification tolerances of the offline design and
+the online MPC, and, as its fields, the options of each solver: :class:`ClarabelSettings` (the
+CVXPY reference and the Clarabel API path) and :class:`IPMSettings` (the tailored
+interior-point method). Pass a modified copy to change them, e.g.
+``dataclasses.replace(DEFAULT_TOLERANCES, ipm=IPMSettings(max_iter=50))``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class ClarabelSettings:
+    """Options of Clarabel, used through CVXPY (reference) and through its own API.
+
+    Attributes
+    ----------
+    tol_gap : float
+        Absolute and relative duality-gap tolerance.
+    tol_feas : float
+        Feasibility tolerance.
+    max_iter : int
+        Iteration limit.
+    chordal_decomposition : bool
+        Off: with it on, a sizeable share of the small dense online problems fail or return
+        points that violate the LMIs.
+    """
+
+    tol_gap: float = 1e-8
+    tol_feas: float = 1e-8
+    max_iter: int = 200
+    chordal_decomposition: bool = False
+
+    def cvxpy_options(self) -> dict[str, Any]:
+        """Keyword arguments of ``problem.solve(solver=cp.CLARABEL, ...)``."""
+        return {"tol_gap_abs": self.tol_gap, "tol_gap_rel": self.tol_gap,
+                "tol_feas": self.tol_feas, "max_iter": int(self.max_iter),
+                "chordal_decomposition_enable": self.chordal_decomposition}
+
+    def api_options(self) -> dict[str, Any]:
+        """Attributes of ``clarabel.DefaultSettings`` for the direct API path (presolve and
+        structural-zero dropping off, so that the data can be updated in place)."""
+        return {"verbose": False, "tol_gap_abs": self.tol_gap, "tol_gap_rel": self.tol_gap,
+                "tol_feas": self.tol_feas, "max_iter": int(self.max_iter),
+                "presolve_enable": False,
+                "chordal_decomposition_enable": self.chordal_decomposition,
+                "input_sparse_dropzeros": False}
+
+
+@dataclass(frozen=True)
+class IPMSettings:
+    """Settings of the tailored interior-point method (``docs/solver.md`` explains each).
+
+    Attributes
+    ----------
+    max_iter : int
+        Iteration limit.
+    step : float
+        Fraction of the distance to the boundary taken by the combined (corrector) step.
+    expon : int
+        Exponent of the Mehrotra centering heuristic ``sigma = (1 - alpha_aff)^expon``.
+    verify_safety : float
+        The in-kernel acceptance test uses ``verify_safety * verify_rel_tol`` (stricter than
+        :func:`camt_mpc.online.verify.verify`, which uses factor 1).
+    feas_tol, dfeas_tol : float
+        Primal and dual residual tolerances (relative, CVXOPT definitions).
+    gap_tol, gap_tol_abs : float
+        Relative and absolute duality-gap tolerances.
+    reduced_tol : float
+        Reduced accuracy accepted when the iteration cannot reach the full tolerances (the point
+        must still pass the acceptance test).
+    subopt_tol : float
+        ... or with ``pres <= reduced_tol`` and a relative suboptimality bound <= this.
+    warm_weight : float
+        Warm start blend ``warm_weight * previous + (1 - warm_weight) * cold start``, in [0, 1).
+    """
+
+    max_iter: int = 100
+    step: float = 0.98
+    expon: int = 3
+    verify_safety: float = 0.5
+    feas_tol: float = 1e-7
+    dfeas_tol: float = 1e-6
+    gap_tol: float = 1e-6
+    gap_tol_abs: float = 1e-12
+    reduced_tol: float = 1e-6
+    subopt_tol: float = 1e-5
+    warm_weight: float = 0.9999
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.warm_weight < 1.0:
+            raise ValueError(f"IPMSettings.warm_weight must be in [0, 1), got {self.warm_weight}")
+        if not 0.0 < self.step < 1.0:
+            raise ValueError(f"IPMSettings.step must be in (0, 1), got {self.step}")
+        if self.max_iter < 1:
+            raise ValueError(f"IPMSettings.max_iter must be >= 1, got {self.max_iter}")
 
 
 @dataclass(frozen=True)
 class Tolerances:
-    """Numerical tolerances of camt-mpc.
+    """Numerical tolerances of camt-mpc, with the solver settings as fields.
 
     Attributes
     ----------
@@ -26,23 +116,18 @@ class Tolerances:
     verify_rel_tol : float
         Online verification: a solution is accepted when the minimum eigenvalue of every LMI block
         is ``>= -verify_rel_tol * max(1, ||block||_2)``.
-    clarabel_tol_gap : float
-        Clarabel absolute and relative duality-gap tolerance.
-    clarabel_tol_feas : float
-        Clarabel feasibility tolerance.
-    clarabel_max_iter : int
-        Clarabel iteration limit.
     bisection_tol : float
         Absolute tolerance (1/s) of the epsilon bisection (GEVP of (45)-(46)).
+    clarabel : ClarabelSettings
+    ipm : IPMSettings
     """
 
     lmi_margin: float = 1e-6
     certify_tol: float = 0.0
     verify_rel_tol: float = 1e-7
-    clarabel_tol_gap: float = 1e-8
-    clarabel_tol_feas: float = 1e-8
-    clarabel_max_iter: int = 200
     bisection_tol: float = 1e-3
+    clarabel: ClarabelSettings = field(default_factory=ClarabelSettings)
+    ipm: IPMSettings = field(default_factory=IPMSettings)
 
 
 DEFAULT_TOLERANCES = Tolerances()

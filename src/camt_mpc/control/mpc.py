@@ -23,67 +23,30 @@ reaches the actuator: a non-finite estimate gives ``u = 0`` and is counted as we
 
 from __future__ import annotations
 
+import enum
 import time
 from dataclasses import dataclass, replace
-from typing import Protocol
 
 import numpy as np
 
-from camt_mpc.errors import ConfigError
 from camt_mpc.model.lpv import PolytopicErrorModel
-from camt_mpc.online.problem import (
-    OnlineProblem,
-    OnlineProblemSettings,
-    gain_from_solution,
-    verify,
-)
-from camt_mpc.online.solvers.reference import RawSolution
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
+from camt_mpc.online.verify import gain_from_solution, verify
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
-SOLVER_NAMES = ("ipm", "reference", "clarabel")
 
+class Branch(enum.StrEnum):
+    """What the controller did at a sample."""
 
-class OnlineSolver(Protocol):
-    """What every online solver offers (the reference, Clarabel's API, the tailored IPM)."""
-
-    name: str
-
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
-        """Solve for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
-        ...
-
-
-def make_solver(name: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES,
-                time_budget_s: float | None = None) -> OnlineSolver:
-    """Instantiate an online solver by name (``"ipm"``, ``"reference"``, ``"clarabel"``)."""
-    if name == "reference":
-        from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
-
-        return _Budgeted(CvxpyClarabelSolver(prob, tol), time_budget_s)
-    if name == "clarabel":
-        from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver
-
-        return _Budgeted(ClarabelDirectSolver(prob, tol), time_budget_s)
-    if name == "ipm":
-        from camt_mpc.online.solvers.ipm import InteriorPointSolver
-
-        return InteriorPointSolver(prob, tol, time_budget_s=time_budget_s)
-    raise ConfigError("controller.solver", name, f"one of {', '.join(SOLVER_NAMES)}")
-
-
-class _Budgeted:
-    """Wrap a solver that cannot be interrupted: a late answer is discarded as "time_limit"."""
-
-    def __init__(self, inner: OnlineSolver, budget_s: float | None) -> None:
-        self.inner = inner
-        self.name = inner.name
-        self.budget_s = budget_s
-
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
-        raw = self.inner.solve(xs, Fs_prev)
-        if self.budget_s is not None and raw.solve_time_s > self.budget_s:
-            return RawSolution("time_limit", None, raw.iterations, raw.solve_time_s)
-        return raw
+    SOLVED = "solved"
+    """A verified solution gave F(k)."""
+    HELD = "held"
+    """Gain hold: the estimate was inside the previous terminal ellipsoid, F(k) = F(k-1)."""
+    FALLBACK = "fallback"
+    """Every attempt failed; F(k) = F(k-1)."""
+    NAN_GUARD = "nan_guard"
+    """A non-finite estimate: u = 0, F kept."""
 
 
 @dataclass(frozen=True)
@@ -96,10 +59,11 @@ class MPCStepRecord:
         Sample index.
     t : float
         Time (s).
-    branch : str
-        ``"solved"``, ``"held"``, ``"fallback"`` or ``"nan_guard"``.
+    branch : Branch
+        What the controller did.
     status : str
-        Status of the last solve attempt (``""`` when held).
+        :class:`~camt_mpc.online.solvers.SolverStatus` of the last solve attempt, or
+        ``"unverified: <reason>"`` when its point failed the verification (``""`` when held).
     attempts : int
         Solve attempts made (0 when held).
     alpha : float
@@ -126,7 +90,7 @@ class MPCStepRecord:
 
     k: int
     t: float
-    branch: str
+    branch: Branch
     status: str
     attempts: int
     alpha: float
@@ -164,10 +128,9 @@ class LPVMPCController:
     """
 
     name = "proposed"
-    uses_estimate = True
 
     def __init__(self, model: PolytopicErrorModel, settings: OnlineProblemSettings,
-                 solver: str = "ipm", alpha_retries: int = 2, gain_hold: bool = True,
+                 solver: str = DEFAULT_SOLVER, alpha_retries: int = 2, gain_hold: bool = True,
                  time_budget_s: float | None = None, tol: Tolerances = DEFAULT_TOLERANCES,
                  F_init: np.ndarray | None = None) -> None:
         self.model = model
@@ -183,7 +146,8 @@ class LPVMPCController:
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
             slv = make_solver(solver, prob, tol, time_budget_s)
-            _warm_up(slv, prob)
+            slv.warmup()
+            slv.reset()
             self._attempts.append((alpha, prob, slv))
             alpha = alpha / 2
         self.setup_time_s = time.perf_counter() - t0
@@ -228,7 +192,7 @@ class LPVMPCController:
         xhat = np.asarray(xhat, dtype=float).reshape(-1)
         if not np.all(np.isfinite(xhat)):
             u = np.zeros(self.model.m)
-            self.records.append(MPCStepRecord(k, t, "nan_guard", "", 0, np.nan, 0, 0.0, np.nan,
+            self.records.append(MPCStepRecord(k, t, Branch.NAN_GUARD, "", 0, np.nan, 0, 0.0, np.nan,
                                               np.nan, np.nan, False, np.nan, 0.0,
                                               tuple(self.F[0])))
             return u
@@ -239,7 +203,7 @@ class LPVMPCController:
 
         if self.gain_hold and self._Qs_prev_inv is not None:
             if float(xs @ self._Qs_prev_inv @ xs) <= 1.0:
-                self.records.append(MPCStepRecord(k, t, "held", "", 0, np.nan, 0, 0.0, np.nan,
+                self.records.append(MPCStepRecord(k, t, Branch.HELD, "", 0, np.nan, 0, 0.0, np.nan,
                                                   np.nan, np.nan, False, float(u_unsat[0]),
                                                   float(u[0]), tuple(self.F[0])))
                 return u
@@ -250,10 +214,10 @@ class LPVMPCController:
         for attempt, (alpha, prob, solver) in enumerate(self._attempts, start=1):
             raw = solver.solve(xs, Fs_prev)
             total += raw.solve_time_s
-            status, iters = raw.status, raw.iterations
-            if raw.status == "time_limit":
+            status, iters = str(raw.status), raw.iterations
+            if raw.status is SolverStatus.TIME_LIMIT:
                 break  # the step's time budget is spent: keep F(k-1), no retry
-            if not raw.status.startswith("optimal") or raw.z is None:
+            if not raw.solved:
                 continue
             check = verify(prob, xs, Fs_prev, raw.z, self.tol)
             viol = check.max_violation
@@ -269,21 +233,12 @@ class LPVMPCController:
             self.F = F_new
             self._Qs_prev_inv = np.linalg.inv(Qs)
             self.records.append(MPCStepRecord(
-                k, t, "solved", status, attempt, alpha, iters, 1e3 * total,
+                k, t, Branch.SOLVED, status, attempt, alpha, iters, 1e3 * total,
                 prob.scaling.gamma_to_physical(gamma_s), beta, viol,
                 check.active("(50)"), float(u_unsat[0]), float(u[0]),
                 tuple(self.F[0])))
             return u
-        self.records.append(MPCStepRecord(k, t, "fallback", status, attempt, np.nan,
+        self.records.append(MPCStepRecord(k, t, Branch.FALLBACK, status, attempt, np.nan,
                                           iters, 1e3 * total, np.nan, np.nan, viol, False,
                                           float(u_unsat[0]), float(u[0]), tuple(self.F[0])))
         return u
-
-
-def _warm_up(solver: OnlineSolver, prob: OnlineProblem) -> None:
-    """One throw-away solve so that compilation and canonicalisation happen before the loop."""
-    inner = getattr(solver, "inner", solver)
-    if hasattr(inner, "warmup"):
-        inner.warmup()
-    else:
-        inner.solve(np.zeros(prob.n), np.zeros((prob.m, prob.n)))

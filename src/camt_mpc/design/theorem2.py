@@ -30,7 +30,7 @@ and ``L_j = Z_j Xbar2^-1`` (40), ``F* = M X1^-1``.
 Numerics
 --------
 * **Scaling.** Every LMI is posed in scaled state coordinates ``x = S xs``, ``S = diag(s)``
-  (default :data:`CAMT_STATE_SCALE` = (50, 5, 0.01) rad/s, rad/s, rad -- the error scales of
+  (default :data:`camt_mpc.paper.STATE_SCALE` = (50, 5, 0.01) rad/s, rad/s, rad -- the error scales of
   x~(0), the same scaling as the online MPC -- for a 3-state model, else a power-of-2 balancing of
   the mean vertex matrix). Input, output and disturbance are not scaled, so gamma is the same
   number in scaled and physical units. The scaled data are
@@ -70,13 +70,8 @@ import scipy.linalg
 
 from camt_mpc.errors import ConfigError, UncertifiedDesignError
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.paper import NOTE_GAMMA, STATE_SCALE
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
-
-CAMT_STATE_SCALE: tuple[float, float, float] = (50.0, 5.0, 0.01)
-"""Default state scaling of the CAMT design (rad/s, rad/s, rad): the error scales of x~(0)."""
-
-NOTE_GAMMA: float = 0.05
-"""gamma ((rad/s)/(N m)) held fixed in the fixed-L checks and the epsilon GEVP (note 4.5, 6.1)."""
 
 NORMALISATIONS: dict[str, tuple[float, float | None]] = {
     "loose": (1e-7, None),
@@ -210,11 +205,11 @@ class _Scaled:
 def default_state_scale(model: PolytopicErrorModel) -> np.ndarray:
     """Default diagonal state scaling of the design.
 
-    :data:`CAMT_STATE_SCALE` for a 3-state model (the CAMT error model); otherwise the power-of-2
+    :data:`camt_mpc.paper.STATE_SCALE` for a 3-state model (the CAMT error model); otherwise the power-of-2
     diagonal balancing (``scipy.linalg.matrix_balance``) of the mean vertex matrix.
     """
     if model.n == 3:
-        return np.array(CAMT_STATE_SCALE)
+        return np.array(STATE_SCALE)
     A_mean = np.mean(np.asarray(model.A_vertices), axis=0)
     _, (scale, _) = scipy.linalg.matrix_balance(A_mean, permute=False, separate=True)
     return np.asarray(scale, dtype=float)
@@ -569,9 +564,7 @@ def _solve(problem: cp.Problem, tol: Tolerances) -> str:
     try:
         with warnings.catch_warnings():  # "inaccurate" is reported through the status
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-            problem.solve(solver=cp.CLARABEL, tol_gap_abs=tol.clarabel_tol_gap,
-                          tol_gap_rel=tol.clarabel_tol_gap, tol_feas=tol.clarabel_tol_feas,
-                          max_iter=tol.clarabel_max_iter, chordal_decomposition_enable=False)
+            problem.solve(solver=cp.CLARABEL, **tol.clarabel.cvxpy_options())
     except cp.SolverError:
         return "solver_error"
     return str(problem.status)

@@ -36,8 +36,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.model.lpv import PolytopicErrorModel, discretize_euler
-from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, discretize_euler
+from camt_mpc.model.params import VehicleParams
+from camt_mpc.paper import (
+    ALPHA,
+    COST_SCALE,
+    EPS,
+    Q_MIN,
+    SAMPLING_PERIOD_S,
+    STATE_SCALE,
+    THETA_BOX,
+    U_MAX_NM,
+    W_MAX_NM,
+    bryson_weights,
+)
 
 
 @dataclass(frozen=True)
@@ -56,7 +68,7 @@ class Scaling:
 
     state: np.ndarray
     input: np.ndarray
-    cost_scale: float = 1e-3
+    cost_scale: float = COST_SCALE
 
     def x_to_scaled(self, x: np.ndarray) -> np.ndarray:
         """Physical error state -> scaled."""
@@ -69,10 +81,6 @@ class Scaling:
     def F_to_physical(self, Fs: np.ndarray) -> np.ndarray:
         """Scaled gain -> physical gain ``U Fs S^-1``."""
         return np.asarray(Fs, dtype=float) * self.input[:, None] / self.state[None, :]
-
-    def Q_to_physical(self, Qs: np.ndarray) -> np.ndarray:
-        """Scaled ellipsoid matrix -> physical ``S Qs S``."""
-        return self.state[:, None] * Qs * self.state[None, :]
 
     def gamma_to_physical(self, gamma_s: float) -> float:
         """Scaled cost bound -> physical cost bound."""
@@ -110,11 +118,11 @@ class OnlineProblemSettings:
     w_max: Sequence[float]
     L_weight: np.ndarray
     R_weight: np.ndarray
-    alpha: float = 0.05
-    eps: float | None = -0.26
-    q_min: float = 0.01
-    state_scale: Sequence[float] = (50.0, 5.0, 0.01)
-    cost_scale: float = 1e-3
+    alpha: float = ALPHA
+    eps: float | None = EPS
+    q_min: float = Q_MIN
+    state_scale: Sequence[float] = STATE_SCALE
+    cost_scale: float = COST_SCALE
 
     def __post_init__(self) -> None:
         if not self.T > 0:
@@ -368,74 +376,19 @@ def lmi_blocks(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray,
     return blocks
 
 
-@dataclass(frozen=True)
-class Verification:
-    """A-posteriori numpy check of an online solution.
-
-    Attributes
-    ----------
-    ok : bool
-        Every block passes and the gain is finite.
-    min_eigs : dict
-        Minimum eigenvalue of each block.
-    scales : dict
-        ``max(1, max |eigenvalue|)`` of each block (the scale of the relative tolerance).
-    worst_block : str
-        Name of the block with the largest relative violation.
-    max_violation : float
-        ``max_b max(0, -lambda_min(G_b)) / max(1, ||G_b||_2)``.
-    reason : str
-        Empty when ok, else why not.
-    """
-
-    ok: bool
-    min_eigs: dict[str, float]
-    worst_block: str
-    max_violation: float
-    reason: str = ""
-    scales: dict[str, float] = field(default_factory=dict)
-
-    def active(self, prefix: str, rel_tol: float = 1e-6) -> bool:
-        """Whether a block whose name starts with ``prefix`` is active (min eig ~ 0)."""
-        return any(ev <= rel_tol * self.scales[name] for name, ev in self.min_eigs.items()
-                   if name.startswith(prefix))
+def paper_settings(u_max: float = U_MAX_NM, **overrides) -> OnlineProblemSettings:
+    """The note's online settings (T = 0.01 s, ub, w_max = 10 N m, Bryson weights, alpha,
+    eps, q_min), with keyword overrides."""
+    L, R = bryson_weights(u_max)
+    kw = dict(T=SAMPLING_PERIOD_S, u_max=[u_max], w_max=[W_MAX_NM], L_weight=L, R_weight=R)
+    kw.update(overrides)
+    return OnlineProblemSettings(**kw)
 
 
-def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray,
-           tol: Tolerances = DEFAULT_TOLERANCES) -> Verification:
-    """Check a candidate solution ``z`` of the online problem in numpy.
-
-    Accepts when all entries are finite, Q is positive definite (so F = Y Q^-1 exists) and the
-    minimum eigenvalue of every block is ``>= -tol.verify_rel_tol * max(1, ||block||_2)``.
-    """
-    z = np.asarray(z, dtype=float)
-    names = prob.block_names()
-    if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
-        return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
-    min_eigs: dict[str, float] = {}
-    scales: dict[str, float] = {}
-    worst, worst_name = 0.0, ""
-    for name, G in zip(names, lmi_blocks(prob, xs, Fs_prev, z), strict=True):
-        ev = np.linalg.eigvalsh(0.5 * (G + G.T))
-        min_eigs[name] = float(ev[0])
-        scales[name] = max(1.0, float(np.max(np.abs(ev))))
-        rel = max(0.0, -ev[0]) / scales[name]
-        if rel > worst or not worst_name:
-            worst, worst_name = rel, name
-    Q = prob.unpack(z)[0]
-    q_eigs = np.linalg.eigvalsh(Q)
-    if q_eigs[0] <= 0:
-        return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
-    if worst > tol.verify_rel_tol:
-        return Verification(False, min_eigs, worst_name, worst,
-                            f"block {worst_name} violated by {worst:.2e} (relative)", scales)
-    return Verification(True, min_eigs, worst_name, worst, scales=scales)
-
-
-def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
-    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert)."""
-    Q, Y, _, _, _ = prob.unpack(z)
-    return np.linalg.solve(Q, Y.T).T
+def paper_problem(u_max: float = U_MAX_NM, **overrides) -> OnlineProblem:
+    """The online problem of the paper's vehicle on the +-0.58 box with :func:`paper_settings`."""
+    model = PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(*THETA_BOX))
+    return OnlineProblem.from_model(model, paper_settings(u_max, **overrides))
 
 
 def _psd_sqrt(M: np.ndarray) -> np.ndarray:

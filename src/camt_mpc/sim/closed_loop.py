@@ -25,16 +25,17 @@ from typing import Protocol
 import numpy as np
 
 from camt_mpc.control.baseline import StateFeedbackBaseline
+from camt_mpc.control.mpc import LPVMPCController
+from camt_mpc.control.observer import LPVObserver
+from camt_mpc.control.peers import ObserverLQR, SpeedPI
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
-from camt_mpc.control.observer import LPVObserver
-from camt_mpc.control.mpc import LPVMPCController
-from camt_mpc.online.problem import OnlineProblemSettings
-from camt_mpc.control.peers import ObserverLQR, SpeedPI
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
-from camt_mpc.sim.results import SimulationResult
-from camt_mpc.sim.config import PAPER_L, ScenarioConfig
+from camt_mpc.online.problem import OnlineProblemSettings
+from camt_mpc.paper import PAPER_L
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+from camt_mpc.sim.config import ScenarioConfig
+from camt_mpc.sim.results import SimulationResult
 
 ProgressFn = Callable[[float], None]
 

@@ -28,14 +28,21 @@ from typing import Any
 
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.params import RoadSchedule, VehicleParams, check_keys, check_real
+from camt_mpc.paper import (
+    ALPHA,
+    BRYSON_L_DIAG,
+    EPS,
+    PAPER_K,
+    Q_MIN,
+    SAMPLING_PERIOD_S,
+    STATE_SCALE,
+    THETA_BOX,
+    U_MAX_NM,
+    W_MAX_NM,
+)
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
 
-PAPER_L = ((135.2528, 483.3522, -0.0569), (127.6370, 461.3938, -0.0469))
-"""Observer gains (51) of the paper, one tuple per vertex (L_1 at theta_lo)."""
-
-PAPER_K = (-15.7996, 11.2555, 444.4310)
-"""State-feedback gain (53) of the baseline [4], used as u = +K x~ (note 6.3)."""
 
 
 @dataclass(frozen=True)
@@ -165,16 +172,16 @@ class ControllerConfig:
         Optional per-solve time budget; exceeding it keeps F(k-1).
     """
 
-    T: float = 0.01
-    u_max: float = 100.0
-    w_max: float = 10.0
-    L_weight_diag: tuple[float, ...] = (1 / 50**2, 1 / 5**2, 1 / 0.01**2)
+    T: float = SAMPLING_PERIOD_S
+    u_max: float = U_MAX_NM
+    w_max: float = W_MAX_NM
+    L_weight_diag: tuple[float, ...] = BRYSON_L_DIAG
     R_weight: float | None = None
-    alpha: float = 0.05
+    alpha: float = ALPHA
     alpha_retries: int = 2
-    eps: float | str | None = -0.26
-    q_min: float = 0.01
-    state_scale: tuple[float, ...] = (50.0, 5.0, 0.01)
+    eps: float | str | None = EPS
+    q_min: float = Q_MIN
+    state_scale: tuple[float, ...] = STATE_SCALE
     gain_hold: bool = True
     solver: str = "ipm"
     time_budget_ms: float | None = None
@@ -201,7 +208,7 @@ class ObserverConfig:
 
     gains: str = "paper"
     L: tuple[tuple[float, ...], ...] | None = None
-    theta_bounds: tuple[float, float] = (-0.58, 0.58)
+    theta_bounds: tuple[float, float] = THETA_BOX
     refine_gain: float | None = 1.1
 
 
@@ -487,7 +494,7 @@ def _observer(d: Mapping[str, Any]) -> ObserverConfig:
         raise ConfigError("observer.L", None, "gain vectors when observer.gains = \"explicit\"")
     if gains != "explicit" and L is not None:
         raise ConfigError("observer.gains", gains, "\"explicit\" when observer.L is given")
-    tb = _vector("observer.theta_bounds", d.get("theta_bounds", [-0.58, 0.58]), 2)
+    tb = _vector("observer.theta_bounds", d.get("theta_bounds", list(THETA_BOX)), 2)
     if not tb[1] > tb[0]:
         raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
     rg = d.get("refine_gain", ObserverConfig.refine_gain)

@@ -21,13 +21,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from camt_mpc.online.problem import OnlineProblem, gain_from_solution, verify
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.solvers import SOLVER_NAMES, SolverStatus, make_solver
+from camt_mpc.online.verify import gain_from_solution, verify
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ["ALL_PATHS", "format_bench_table", "make_solver", "run_bench", "synthetic_problems"]
+__all__ = ["ALL_PATHS", "format_bench_table", "run_bench", "synthetic_problems"]
 
-#: Solver paths in replay order.
-ALL_PATHS = ("reference", "clarabel", "ipm")
+#: Solver paths in replay order (the reference first: it defines the gamma errors).
+ALL_PATHS = ("reference", *(s for s in SOLVER_NAMES if s != "reference"))
 #: Which problems enter ``max_gamma_rel_err``.
 GAMMA_ERR_RESTRICTION = ("problems where the path and the reference both return a verified "
                          "optimal point and the reference status is plain 'optimal'")
@@ -37,20 +39,6 @@ def _num(v) -> float | None:
     """A finite float, or None (strict JSON has no NaN/inf)."""
     v = float(v)
     return v if np.isfinite(v) else None
-
-
-def make_solver(path: str, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES):
-    """Instantiate the solver of a path name (``"reference"``, ``"clarabel"`` or ``"ipm"``)."""
-    if path == "reference":
-        from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
-        return CvxpyClarabelSolver(prob, tol)
-    if path == "clarabel":
-        from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver
-        return ClarabelDirectSolver(prob, tol)
-    if path == "ipm":
-        from camt_mpc.online.solvers.ipm import InteriorPointSolver
-        return InteriorPointSolver(prob, tol)
-    raise ValueError(f"unknown solver path {path!r}; expected one of {ALL_PATHS}")
 
 
 def _machine_info() -> dict:
@@ -131,10 +119,10 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
         try:
             t0 = time.perf_counter()
             solver = make_solver(p, prob, tol)
+            ms = solver.warmup()
+            solver.reset()
             if p == "ipm":
-                first_call_ms = solver.warmup()
-            else:
-                solver.solve(*problems[0]) if problems else None
+                first_call_ms = ms
             solvers[p] = solver
             _ = t0
         except Exception as err:  # noqa: BLE001 - an unavailable path is reported, not fatal
@@ -160,8 +148,8 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
                     raw = out
             times[p].append(float(np.median(ts)))
             statuses[p].append(raw.status)
-            claims_opt = raw.status == "optimal" or (p == "reference"
-                                                     and raw.status == "optimal_inaccurate")
+            claims_opt = raw.status is SolverStatus.OPTIMAL or (
+                p == "reference" and raw.status is SolverStatus.OPTIMAL_INACCURATE)
             g = np.nan
             v = np.nan
             res = "failure"
@@ -171,7 +159,7 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
                 if ver.ok:
                     res = "optimal"
                     g = float(raw.z[-2])
-            elif raw.status == "infeasible":
+            elif raw.status is SolverStatus.INFEASIBLE:
                 res = "infeasible"     # counted as a failure below unless the reference agrees
             outcome[p].append(res)
             viol[p].append(v)
@@ -289,7 +277,7 @@ def synthetic_problems(prob: OnlineProblem, steps: int, seed: int = 0,
         out.append((x.copy(), F.copy()))
         raw = solver.solve(x, F)
         F_new = F
-        if raw.status == "optimal" and raw.z is not None and verify(prob, x, F, raw.z).ok:
+        if raw.status is SolverStatus.OPTIMAL and raw.z is not None and verify(prob, x, F, raw.z).ok:
             F_new = gain_from_solution(prob, raw.z)
         # apply u(k) = sat(F(k-1) x(k)) (scaled input bound 1), then F(k) from step k
         u = np.clip(F @ x, -1.0, 1.0)

@@ -13,8 +13,8 @@ from dataclasses import replace
 import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.sim.config import load_scenario
 from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
 
 
 def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scenario2"),

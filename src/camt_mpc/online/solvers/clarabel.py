@@ -21,10 +21,20 @@ import numpy as np
 import scipy.sparse as sp
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.online.solvers.reference import RawSolution
+from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
-__all__ = ["ClarabelDirectSolver", "svec_upper"]
+__all__ = ["STATUS_MAP", "ClarabelDirectSolver", "svec_upper"]
+
+#: Clarabel status name -> :class:`SolverStatus` (anything else is a numerical error).
+STATUS_MAP: dict[str, SolverStatus] = {
+    "Solved": SolverStatus.OPTIMAL,
+    "AlmostSolved": SolverStatus.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": SolverStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": SolverStatus.INFEASIBLE,
+    "MaxTime": SolverStatus.TIME_LIMIT,
+    "MaxIterations": SolverStatus.MAX_ITER,
+}
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -107,14 +117,8 @@ class ClarabelDirectSolver:
     # ------------------------------------------------------------------ setup
     def _make_settings(self):
         st = self._clarabel.DefaultSettings()
-        st.verbose = False
-        st.tol_gap_abs = self.tol.clarabel_tol_gap
-        st.tol_gap_rel = self.tol.clarabel_tol_gap
-        st.tol_feas = self.tol.clarabel_tol_feas
-        st.max_iter = int(self.tol.clarabel_max_iter)
-        st.presolve_enable = False
-        st.chordal_decomposition_enable = False
-        st.input_sparse_dropzeros = False
+        for key, value in self.tol.clarabel.api_options().items():
+            setattr(st, key, value)
         if self.time_budget_s is not None:
             st.time_limit = float(self.time_budget_s)
         return st
@@ -151,7 +155,7 @@ class ClarabelDirectSolver:
                                             self._settings)
 
     # ------------------------------------------------------------------ solve
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
         t0 = time.perf_counter()
         try:
@@ -170,20 +174,20 @@ class ClarabelDirectSolver:
             sol = self._solver.solve()
         except Exception as err:  # noqa: BLE001
             self._solver = None
-            return RawSolution(f"error: {type(err).__name__}: {err}", None, -1,
-                               time.perf_counter() - t0)
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+                            f"{type(err).__name__}: {err}")
         dt = time.perf_counter() - t0
-        status = str(sol.status)
+        raw_status = str(sol.status)
+        status = STATUS_MAP.get(raw_status, SolverStatus.NUMERICAL_ERROR)
         iters = int(getattr(sol, "iterations", -1))
-        if status == "Solved":
-            return RawSolution("optimal", np.asarray(sol.x, dtype=float).copy(), iters, dt)
-        if status == "AlmostSolved":
-            return RawSolution("optimal_inaccurate", np.asarray(sol.x, dtype=float).copy(),
-                               iters, dt)
-        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-            return RawSolution("infeasible", None, iters, dt)
-        if status == "MaxTime":
-            return RawSolution("time_limit", None, iters, dt)
-        if status == "MaxIterations":
-            return RawSolution("max_iter", None, iters, dt)
-        return RawSolution(f"error: {status}", None, iters, dt)
+        z = np.asarray(sol.x, dtype=float).copy() if status.has_point else None
+        return Solution(status, z, iters, dt, raw_status)
+
+    def warmup(self) -> float:
+        """One throw-away solve (builds the Clarabel solver object); returns its time (ms)."""
+        t0 = time.perf_counter()
+        self.solve(np.zeros(self.prob.n), np.zeros((self.prob.m, self.prob.n)))
+        return 1e3 * (time.perf_counter() - t0)
+
+    def reset(self) -> None:
+        """Stateless between solves (Clarabel starts every solve cold)."""

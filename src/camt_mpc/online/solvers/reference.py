@@ -13,40 +13,22 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
-
-@dataclass
-class RawSolution:
-    """What a solver returns, before verification.
-
-    Attributes
-    ----------
-    status : str
-        ``"optimal"``, ``"infeasible"``, ``"time_limit"``, ``"max_iter"`` or ``"error: ..."``.
-    z : ndarray or None
-        Decision vector (layout of :meth:`OnlineProblem.unpack`), scaled.
-    iterations : int
-        Solver iterations (-1 when unknown).
-    solve_time_s : float
-        Wall time of the solve call (s), measured around it.
-    """
-
-    status: str
-    z: np.ndarray | None
-    iterations: int
-    solve_time_s: float
-
-    @property
-    def solved(self) -> bool:
-        """Whether the solver claims an optimal point."""
-        return self.status == "optimal" and self.z is not None
+#: CVXPY status -> :class:`SolverStatus` (anything else is a numerical error).
+STATUS_MAP: dict[str, SolverStatus] = {
+    cp.OPTIMAL: SolverStatus.OPTIMAL,
+    cp.OPTIMAL_INACCURATE: SolverStatus.OPTIMAL_INACCURATE,
+    cp.INFEASIBLE: SolverStatus.INFEASIBLE,
+    cp.INFEASIBLE_INACCURATE: SolverStatus.INFEASIBLE,
+    cp.USER_LIMIT: SolverStatus.MAX_ITER,
+}
 
 
 class CvxpyClarabelSolver:
@@ -106,7 +88,7 @@ class CvxpyClarabelSolver:
         self._vars = (Q, Y, Z, gamma, beta)
         self._problem = cp.Problem(cp.Minimize(gamma), cons)
 
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
         for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
             par.value = v
@@ -115,23 +97,27 @@ class CvxpyClarabelSolver:
             with warnings.catch_warnings():
                 # the status (optimal_inaccurate) is recorded and the point verified anyway
                 warnings.simplefilter("ignore", UserWarning)
-                self._problem.solve(
-                    solver=cp.CLARABEL, warm_start=False,
-                    tol_gap_abs=self.tol.clarabel_tol_gap, tol_gap_rel=self.tol.clarabel_tol_gap,
-                    tol_feas=self.tol.clarabel_tol_feas, max_iter=self.tol.clarabel_max_iter,
-                    chordal_decomposition_enable=False,
-                )
+                self._problem.solve(solver=cp.CLARABEL, warm_start=False,
+                                    **self.tol.clarabel.cvxpy_options())
         except cp.SolverError as err:
-            return RawSolution(f"error: {err}", None, -1, time.perf_counter() - t0)
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+                            str(err))
         dt = time.perf_counter() - t0
-        status = self._problem.status
+        raw_status = str(self._problem.status)
+        status = STATUS_MAP.get(raw_status, SolverStatus.NUMERICAL_ERROR)
         stats = self._problem.solver_stats
         iters = int(stats.num_iters) if stats is not None and stats.num_iters is not None else -1
-        if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        if status.has_point:
             Q, Y, Z, gamma, beta = (v.value for v in self._vars)
             z = self.prob.pack(Q, Y, Z, float(gamma), float(beta))
-            return RawSolution("optimal" if status == cp.OPTIMAL else "optimal_inaccurate",
-                               z, iters, dt)
-        if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-            return RawSolution("infeasible", None, iters, dt)
-        return RawSolution(f"error: {status}", None, iters, dt)
+            return Solution(status, z, iters, dt, raw_status)
+        return Solution(status, None, iters, dt, raw_status)
+
+    def warmup(self) -> float:
+        """One throw-away solve (CVXPY canonicalisation is cached); returns its time (ms)."""
+        t0 = time.perf_counter()
+        self.solve(np.zeros(self.prob.n), np.zeros((self.prob.m, self.prob.n)))
+        return 1e3 * (time.perf_counter() - t0)
+
+    def reset(self) -> None:
+        """Stateless between solves (every solve starts cold)."""

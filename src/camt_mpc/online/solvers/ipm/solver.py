@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
-from camt_mpc.online.solvers.reference import RawSolution
+from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 try:  # numba is a hard dependency; keep the import error readable
@@ -76,10 +76,15 @@ SUBOPT_TOL = 1e-5
 WARM_WEIGHT = 0.9999
 
 _INFO_KEYS = ("pres", "dres", "gap", "relgap", "pinfres", "tau", "kappa", "reduced", "subopt")
-_STATUS = {0: "optimal", 1: "infeasible", 2: "max_iter", 3: "time_limit",
-           4: "error: singular Schur complement", 5: "error: numerical stall",
-           6: "error: dual infeasible (problem unbounded)", 7: "error: non-finite iterate",
-           8: "error: scaling update failed", 9: "error: work buffer too small"}
+#: kernel return code -> (status, detail)
+_STATUS = {0: (SolverStatus.OPTIMAL, ""), 1: (SolverStatus.INFEASIBLE, ""),
+           2: (SolverStatus.MAX_ITER, ""), 3: (SolverStatus.TIME_LIMIT, ""),
+           4: (SolverStatus.NUMERICAL_ERROR, "singular Schur complement"),
+           5: (SolverStatus.NUMERICAL_ERROR, "numerical stall"),
+           6: (SolverStatus.NUMERICAL_ERROR, "dual infeasible (problem unbounded)"),
+           7: (SolverStatus.NUMERICAL_ERROR, "non-finite iterate"),
+           8: (SolverStatus.NUMERICAL_ERROR, "scaling update failed"),
+           9: (SolverStatus.NUMERICAL_ERROR, "work buffer too small")}
 
 
 def _jit(fn):
@@ -1469,7 +1474,7 @@ class InteriorPointSolver:
         self._prev = None
 
     # ------------------------------------------------------------------ solve
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> RawSolution:
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``.
 
         A warm-started solve that ends neither optimal nor infeasible is repeated from the cold
@@ -1482,9 +1487,11 @@ class InteriorPointSolver:
             xs = np.asarray(xs, dtype=float).reshape(-1)
             Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
             if xs.shape != (self.prob.n,) or Fs_prev.shape != (self.prob.m, self.prob.n):
-                return RawSolution("error: mis-shaped data", None, 0, time.perf_counter() - t0)
+                return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
+                                "mis-shaped data")
             if not (np.isfinite(xs).all() and np.isfinite(Fs_prev).all()):
-                return RawSolution("error: non-finite data", None, 0, time.perf_counter() - t0)
+                return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
+                                "non-finite data")
             H0 = self._h0(xs, Fs_prev)
             warm = self.warm_start and self._prev is not None
             code, z, iters, info, S_out, Z_out = self._run(H0, warm, deadline)
@@ -1495,17 +1502,17 @@ class InteriorPointSolver:
                 total += int(iters)
         except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
             self._prev = None
-            return RawSolution(f"error: {type(err).__name__}: {err}", None, -1,
-                               time.perf_counter() - t0)
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+                            f"{type(err).__name__}: {err}")
         dt = time.perf_counter() - t0
         self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
         if code == 0:
             self._prev = (z.copy(), S_out.copy(), Z_out.copy())
-        status = _STATUS.get(int(code), f"error: code {code}")
+        status, detail = _STATUS.get(int(code), (SolverStatus.NUMERICAL_ERROR, f"code {code}"))
         if code == 0 and self.time_budget_s is not None and dt > self.time_budget_s:
-            return RawSolution("time_limit", None, total, dt)
-        return RawSolution(status, z.copy() if code == 0 else None, total, dt)
+            return Solution(SolverStatus.TIME_LIMIT, None, total, dt, "answered late")
+        return Solution(status, z.copy() if code == 0 else None, total, dt, detail)
 
     def _run(self, H0: np.ndarray, warm: bool, deadline: float):
         if warm:
@@ -1537,8 +1544,8 @@ def warmup(prob: OnlineProblem | None = None) -> float:
     """
     if prob is None:
         from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
-        from camt_mpc.online.problem import OnlineProblemSettings
         from camt_mpc.model.params import VehicleParams
+        from camt_mpc.online.problem import OnlineProblemSettings
         model = PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(-0.58, 0.58))
         st = OnlineProblemSettings(T=0.01, u_max=[100.0], w_max=[10.0],
                                    L_weight=np.diag([1 / 50**2, 1 / 5**2, 1 / 0.01**2]),

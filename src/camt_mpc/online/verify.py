@@ -1,0 +1,86 @@
+"""A-posteriori verification of an online solution, the same for every solver.
+
+A candidate point of the online problem is accepted only when every LMI block of
+:func:`camt_mpc.online.problem.lmi_blocks`, evaluated in numpy at the point, has a minimum
+eigenvalue ``>= -verify_rel_tol * max(1, ||block||_2)``, the point is finite and Q is positive
+definite (so that ``F = Y Q^-1`` exists). Nothing unverified reaches the actuator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from camt_mpc.online.problem import OnlineProblem, lmi_blocks
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A-posteriori numpy check of an online solution.
+
+    Attributes
+    ----------
+    ok : bool
+        Every block passes and the gain is finite.
+    min_eigs : dict
+        Minimum eigenvalue of each block.
+    scales : dict
+        ``max(1, max |eigenvalue|)`` of each block (the scale of the relative tolerance).
+    worst_block : str
+        Name of the block with the largest relative violation.
+    max_violation : float
+        ``max_b max(0, -lambda_min(G_b)) / max(1, ||G_b||_2)``.
+    reason : str
+        Empty when ok, else why not.
+    """
+
+    ok: bool
+    min_eigs: dict[str, float]
+    worst_block: str
+    max_violation: float
+    reason: str = ""
+    scales: dict[str, float] = field(default_factory=dict)
+
+    def active(self, prefix: str, rel_tol: float = 1e-6) -> bool:
+        """Whether a block whose name starts with ``prefix`` is active (min eig ~ 0)."""
+        return any(ev <= rel_tol * self.scales[name] for name, ev in self.min_eigs.items()
+                   if name.startswith(prefix))
+
+
+def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray,
+           tol: Tolerances = DEFAULT_TOLERANCES) -> Verification:
+    """Check a candidate solution ``z`` of the online problem in numpy.
+
+    Accepts when all entries are finite, Q is positive definite (so F = Y Q^-1 exists) and the
+    minimum eigenvalue of every block is ``>= -tol.verify_rel_tol * max(1, ||block||_2)``.
+    """
+    z = np.asarray(z, dtype=float)
+    names = prob.block_names()
+    if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
+        return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
+    min_eigs: dict[str, float] = {}
+    scales: dict[str, float] = {}
+    worst, worst_name = 0.0, ""
+    for name, G in zip(names, lmi_blocks(prob, xs, Fs_prev, z), strict=True):
+        ev = np.linalg.eigvalsh(0.5 * (G + G.T))
+        min_eigs[name] = float(ev[0])
+        scales[name] = max(1.0, float(np.max(np.abs(ev))))
+        rel = max(0.0, -ev[0]) / scales[name]
+        if rel > worst or not worst_name:
+            worst, worst_name = rel, name
+    Q = prob.unpack(z)[0]
+    q_eigs = np.linalg.eigvalsh(Q)
+    if q_eigs[0] <= 0:
+        return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
+    if worst > tol.verify_rel_tol:
+        return Verification(False, min_eigs, worst_name, worst,
+                            f"block {worst_name} violated by {worst:.2e} (relative)", scales)
+    return Verification(True, min_eigs, worst_name, worst, scales=scales)
+
+
+def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
+    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert)."""
+    Q, Y, _, _, _ = prob.unpack(z)
+    return np.linalg.solve(Q, Y.T).T
