@@ -166,7 +166,8 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
               f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
               f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
-              f"max|u|={m['max_abs_u_Nm']:.4g} N m  fallbacks={m['mpc_fallback_steps']}")
+              f"max|u|={m['max_abs_u_Nm']:.4g} N m"
+              + (f"  fallbacks={m['mpc_fallback_steps']}" if 'mpc_fallback_steps' in m else ""))
     print(f"results written to {out}")
     return 0
 

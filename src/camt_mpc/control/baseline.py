@@ -30,7 +30,7 @@ class StateFeedbackBaseline:
     """
 
     name = "baseline"
-    uses_estimate = False
+    estimator = None
 
     def __init__(self, K: Sequence[float], u_max: float, period_s: float = 0.0) -> None:
         self.K = np.atleast_2d(np.asarray(K, dtype=float))

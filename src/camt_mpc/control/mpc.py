@@ -128,6 +128,7 @@ class LPVMPCController:
     """
 
     name = "proposed"
+    estimator = "lpv-observer (28)"
 
     def __init__(self, model: PolytopicErrorModel, settings: OnlineProblemSettings,
                  solver: str = DEFAULT_SOLVER, alpha_retries: int = 2, gain_hold: bool = True,

@@ -40,6 +40,7 @@ class ObserverLQR:
     """
 
     name = "lqr"
+    estimator = "lpv-observer (28)"
 
     def __init__(self, model: PolytopicErrorModel, L_weight: np.ndarray, R_weight: np.ndarray,
                  T: float, u_max: float) -> None:
@@ -81,6 +82,7 @@ class SpeedPI:
     """
 
     name = "pi"
+    estimator = None
 
     def __init__(self, vehicle: VehicleParams, T: float, u_max: float, omega_n: float = 2.0,
                  zeta: float = 0.9) -> None:

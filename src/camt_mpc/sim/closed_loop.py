@@ -55,6 +55,9 @@ class Controller(Protocol):
     period_s: float
     u_max: float | np.ndarray
     """Input bound (N m) the controller saturates at (used by the saturation metrics)."""
+    estimator: str | None
+    """Name of the state estimator whose output the law uses (``None``: the law uses the true
+    state or the measurement only); the estimation metrics are reported only when set."""
 
     def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Input u (N m) from the estimate ``xhat`` and the true error state ``x``."""
@@ -198,6 +201,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     u_hold = np.zeros(model.m)
     rec = {name: np.empty(n_steps + 1) for name in _RECORD_FIELDS}
     t0_wall = time.perf_counter()
+    compute_times: list[float] = []
     last_report = -1.0
     continuous = ctrl.period_s == 0
     per_ctrl = 0 if continuous else int(round(ctrl.period_s / dt))
@@ -229,7 +233,9 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
                 ctrl.shift_reference(shift)
                 ss = new
         if not continuous and n % per_ctrl == 0 and n < n_steps:
+            tc = time.perf_counter()
             u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
+            compute_times.append(time.perf_counter() - tc)
         y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
         cond = road.at(t + 0.5 * dt)
         _record(rec, n, t, z, xhat, ss, u_at(z, xhat), vp, road.at(t), obs)
@@ -258,11 +264,13 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "theta_bounds": list(model.box.lo + model.box.hi),
         "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
         "u_max": float(np.max(ctrl.u_max)),
+        "estimator": getattr(ctrl, "estimator", None),
         "wall_time_s": wall,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }
     return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
-                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])))
+                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
+                            compute_times_s=np.asarray(compute_times))
 
 
 _RECORD_FIELDS = (

@@ -127,8 +127,8 @@ def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
     m = res.metrics()
     row = dict(drawn)
     row["controller"] = kind
-    row.update({k: m[k] for k in _KEYS})
-    row["solve_time_ms_max"] = m["solve_time_ms"]["max"]
+    row.update({k: m.get(k) for k in _KEYS})
+    row["solve_time_ms_max"] = m.get("solve_time_ms", {}).get("max")
     # tracking convergence only: under plant mismatch the observer's model is wrong, so its
     # error keeps a bias (reported separately, as estimation_error_final)
     row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"]))
@@ -173,7 +173,7 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
             x = x[np.isfinite(x)]
             d[key] = ({"median": float(np.median(x)), "p90": float(np.percentile(x, 90)),
                        "max": float(np.max(x))} if len(x) else None)
-        d["fallback_steps_total"] = int(sum(r["mpc_fallback_steps"] for r in rs))
+        d["fallback_steps_total"] = int(sum(r["mpc_fallback_steps"] or 0 for r in rs))
         out[kind] = d
     return out
 
@@ -182,7 +182,7 @@ def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path) -> 
     """Write ``campaign.csv`` and ``campaign.json`` atomically into ``out_dir``."""
     import pandas as pd
 
-    from camt_mpc.sim.results import atomic_write_json, atomic_write_text, versions
+    from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.control.baseline import sampled_loop_spectral_radius
-from camt_mpc.sim.results import SETTLING_BAND, SimulationResult, compute_metrics
+from camt_mpc.sim.metrics import SETTLING_BAND, compute_metrics
+from camt_mpc.sim.results import SimulationResult
 
 
 @dataclass(frozen=True)

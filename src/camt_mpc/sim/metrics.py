@@ -1,0 +1,164 @@
+"""Scalar metrics of a closed-loop run, in groups; each run reports only the groups that apply.
+
+============== ======================================================== ========================
+group          keys (SI units)                                          applies to
+============== ======================================================== ========================
+tracking       IAE, settling times, final and RMS errors, oscillation   every run
+input          peak / saturation of u and T_m                           every run
+twist          peak twist deviation after the last reference change     every run
+scheduling     range of theta, time outside the design box              every run
+estimation     final estimation error of the LPV observer               controllers that use it
+mpc            per-sample branches, statuses, solve times of the MPC    controllers with an MPC log
+compute        per-sample compute time of the control law               sampled controllers
+============== ======================================================== ========================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from camt_mpc.stats import summary
+
+if TYPE_CHECKING:
+    from camt_mpc.sim.results import SimulationResult
+
+SETTLING_BAND = 0.02
+"""Relative band of the settling time (2 %)."""
+
+TAIL_FRACTION = 0.4
+"""Oscillation metrics are taken over this last fraction of the run."""
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, ref: np.ndarray, t_from: float,
+                  band: float = SETTLING_BAND) -> float:
+    """First time (s, measured from ``t_from``) after which ``|y - ref| <= band |ref|`` holds
+    until the end; ``inf`` if never."""
+    mask = t >= t_from - 1e-12
+    tt, err, r = t[mask], np.abs(y[mask] - ref[mask]), np.abs(ref[mask])
+    outside = np.nonzero(err > band * r)[0]
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(tt) - 1:
+        return math.inf
+    return float(tt[last + 1] - t_from)
+
+
+def trapezoid(y: np.ndarray, x: np.ndarray) -> float:
+    """Trapezoidal integral of ``y`` over ``x``."""
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
+
+
+def tracking_metrics(r: SimulationResult) -> dict[str, Any]:
+    """IAE of x1, x2 (rad), 2 % settling times after the last reference change (s), final and
+    RMS errors, peak-to-peak over the tail of the run."""
+    d, cfg = r.data, r.config
+    t = d["t"]
+    t_ref = cfg.reference.last_change_s
+    tail = t >= t[-1] - TAIL_FRACTION * (t[-1] - t[0]) - 1e-12
+    return {
+        "iae_wheel_speed": trapezoid(np.abs(d["x2"]), t),
+        "iae_motor_speed": trapezoid(np.abs(d["x1"]), t),
+        "settling_time_wheel_speed_s": settling_time(t, d["omega_w"], d["omega_w_ref"], t_ref),
+        "settling_time_motor_speed_s": settling_time(t, d["omega_m"], d["omega_m_ref"], t_ref),
+        "osc_p2p_wheel_speed": float(np.ptp(d["x2"][tail])),
+        "osc_p2p_motor_speed": float(np.ptp(d["x1"][tail])),
+        "osc_p2p_twist": float(np.ptp(d["x3"][tail])),
+        "final_abs_wheel_speed_err": float(abs(d["x2"][-1])),
+        "rms_wheel_speed_err": float(np.sqrt(np.mean(d["x2"] ** 2))),
+        "max_abs_wheel_speed_err_after_1s": float(np.max(np.abs(d["x2"][t >= min(1.0, t[-1])]))),
+        "final_abs_motor_speed_err": float(abs(d["x1"][-1])),
+        "final_abs_twist_err": float(abs(d["x3"][-1])),
+    }
+
+
+def input_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Peak |u| and |T_m| (N m) and the fraction of time at the bound the controller applied."""
+    d = r.data
+    u_max = float(r.info["u_max"])
+    return {
+        "max_abs_u_Nm": float(np.max(np.abs(d["u"]))),
+        "max_abs_Tm_Nm": float(np.max(np.abs(d["T_m"]))),
+        "u_saturated_fraction": float(np.mean(np.abs(d["u"]) >= u_max * (1 - 1e-9))),
+    }
+
+
+def twist_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Peak |x3| (rad) after the last reference change."""
+    d = r.data
+    after = d["t"] >= r.config.reference.last_change_s - 1e-12
+    return {"peak_abs_twist_dev_rad": float(np.max(np.abs(d["x3"][after])))}
+
+
+def scheduling_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Range of the true theta and the time (s) it spends outside the design box."""
+    d = r.data
+    lo, hi = r.config.observer.theta_bounds
+    outside = (d["theta"] < lo) | (d["theta"] > hi)
+    return {"theta_min": float(np.min(d["theta"])), "theta_max": float(np.max(d["theta"])),
+            "theta_outside_box_s": float(np.sum(outside[:-1]) * r.config.simulation.dt_s)}
+
+
+def estimation_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Final norm of the estimation error x - xhat of the controller's estimator."""
+    return {"estimation_error_final": float(r.data["est_err_norm"][-1])}
+
+
+def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Counts of the MPC's per-sample branches and statuses, solve-time quantiles (ms)."""
+    from camt_mpc.control.mpc import Branch
+    from camt_mpc.online.solvers import SolverStatus
+
+    recs = r.mpc_records
+    u_max = float(r.info["u_max"])
+    attempted = [x for x in recs if x.branch in (Branch.SOLVED, Branch.FALLBACK)]
+    return {
+        "mpc_steps": len(recs),
+        "mpc_solved_steps": sum(1 for x in recs if x.branch == Branch.SOLVED),
+        "mpc_held_steps": sum(1 for x in recs if x.branch == Branch.HELD),
+        "mpc_infeasible_steps": sum(1 for x in attempted if x.status == SolverStatus.INFEASIBLE),
+        "mpc_fallback_steps": sum(1 for x in recs if x.branch == Branch.FALLBACK),
+        "mpc_time_limit_steps": sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT),
+        "mpc_retry_steps": sum(1 for x in recs if x.attempts > 1),
+        "mpc_nan_guard_steps": sum(1 for x in recs if x.branch == Branch.NAN_GUARD),
+        "mpc_coupling_active_steps": sum(1 for x in recs if x.coupling_active),
+        "u_unsat_exceed_steps": sum(1 for x in recs
+                                    if np.isfinite(x.u_unsat) and abs(x.u_unsat) > u_max),
+        "solve_time_ms": summary([x.solve_time_ms for x in attempted]),
+    }
+
+
+def compute_metrics_group(r: SimulationResult) -> dict[str, Any]:
+    """Quantiles (ms) of the wall time of the controller's law per call."""
+    return {"compute_time_ms": summary(1e3 * np.asarray(r.compute_times_s))}
+
+
+#: (group, applies, metrics function): the table :func:`compute_metrics` runs through.
+METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
+                           Callable[[SimulationResult], dict[str, Any]]], ...] = (
+    ("tracking", lambda r: True, tracking_metrics),
+    ("input", lambda r: True, input_metrics),
+    ("twist", lambda r: True, twist_metrics),
+    ("scheduling", lambda r: True, scheduling_metrics),
+    ("estimation", lambda r: bool(r.info.get("estimator")), estimation_metrics),
+    ("mpc", lambda r: bool(r.mpc_records), mpc_metrics),
+    ("compute", lambda r: len(r.compute_times_s) > 0, compute_metrics_group),
+)
+
+
+def compute_metrics(result: SimulationResult) -> dict[str, Any]:
+    """The metrics of a run: every group of :data:`METRIC_GROUPS` that applies to it, plus
+    ``controller``, ``scenario``, ``wall_time_s`` and ``metric_groups`` (the groups reported)."""
+    out: dict[str, Any] = {"controller": result.controller, "scenario": result.config.name}
+    groups = []
+    for name, applies, fn in METRIC_GROUPS:
+        if applies(result):
+            out.update(fn(result))
+            groups.append(name)
+    out["wall_time_s"] = float(result.info.get("wall_time_s", float("nan")))
+    out["metric_groups"] = groups
+    return out
