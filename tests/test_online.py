@@ -71,12 +71,19 @@ class _TamperingSolver:
             return Solution(SolverStatus.OPTIMAL, z, raw.iterations, raw.solve_time_s)
         return raw
 
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def warmup(self) -> float:
+        return 0.0
+
 
 def _controller(paper_model, bad: int) -> LPVMPCController:
     ctrl = LPVMPCController(paper_model, online_settings(), solver="reference",
                             alpha_retries=2, gain_hold=False)
     counter = [0]  # shared by all attempts: the first `bad` solves are corrupted
-    ctrl._attempts = [(a, p, _TamperingSolver(s, bad, counter)) for a, p, s in ctrl._attempts]
+    for att in ctrl._attempts:
+        att.solver = _TamperingSolver(att.solver, bad, counter)
     return ctrl
 
 
@@ -97,7 +104,7 @@ def test_controller_falls_back_and_keeps_previous_gain(paper_model):
     assert rec.branch == "fallback" and rec.attempts == 3
     assert rec.status.startswith("unverified")
     assert np.array_equal(ctrl.F, F_before)
-    assert np.array_equal(u, np.zeros(1))  # F(-1) = 0
+    assert np.array_equal(u, np.clip(F_before @ X0_ERR, -100.0, 100.0))   # u(0) = F(-1) x(0)
 
 
 def test_controller_saturates_and_guards_nan(paper_model):
@@ -131,6 +138,10 @@ def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
     res = simulate(build(cfg), "proposed")
     m = res.metrics()
     assert m["mpc_steps"] == 5
-    assert m["mpc_time_limit_steps"] == 5 and m["mpc_fallback_steps"] == 5
-    assert all(r.attempts == 1 for r in res.mpc_records)   # no retry once the budget is spent
-    assert np.all(res.data["u"] == 0.0)                      # F(-1) = 0 kept
+    # k = 0 has no information (xhat = 0): F(0) = F(-1) without a solve; every later sample
+    # runs out of its budget, keeps F(k-1) without retry, and is counted
+    assert res.mpc_records[0].branch == "initial"
+    assert m["mpc_time_limit_steps"] == 4 and m["mpc_fallback_steps"] == 4
+    assert all(r.attempts == 1 for r in res.mpc_records[1:])
+    # F(-1) itself could not be computed within the budget, so it is 0 and u stays 0
+    assert np.all(res.data["u"] == 0.0)

@@ -31,8 +31,9 @@ import numpy as np
 
 from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
-from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
-from camt_mpc.online.verify import gain_from_solution, verify
+from camt_mpc.online.solvers import DEFAULT_SOLVER, SolverStatus, make_solver
+from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre
+from camt_mpc.online.verify import Verifier, gain_from_solution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 
@@ -47,6 +48,20 @@ class Branch(enum.StrEnum):
     """Every attempt failed; F(k) = F(k-1)."""
     NAN_GUARD = "nan_guard"
     """A non-finite estimate: u = 0, F kept."""
+    INITIAL = "initial"
+    """k = 0 with the estimate still at the origin: no information yet, F(0) = F(-1)."""
+
+
+@dataclass
+class Attempt:
+    """One rung of the retry ladder: the problem at one alpha and what solves and checks it."""
+
+    alpha: float
+    prob: OnlineProblem
+    solver: OnlineSolver
+    centre: object | None
+    """The tie-break (:class:`~camt_mpc.online.tiebreak.AnalyticCentre` or the CVXPY one)."""
+    verifier: Verifier
 
 
 @dataclass(frozen=True)
@@ -62,24 +77,32 @@ class MPCStepRecord:
     branch : Branch
         What the controller did.
     status : str
-        :class:`~camt_mpc.online.solvers.SolverStatus` of the last solve attempt, or
-        ``"unverified: <reason>"`` when its point failed the verification (``""`` when held).
+        :class:`~camt_mpc.online.solvers.SolverStatus` of the last minimum-gamma attempt, or
+        ``"unverified: <reason>"`` when its point failed the verification (``""`` without a solve).
     attempts : int
-        Solve attempts made (0 when held).
+        Solve attempts made (0 without a solve).
     alpha : float
         alpha of the accepted solve (nan otherwise).
     iterations : int
-        Solver iterations of the last attempt.
+        Solver iterations of the last minimum-gamma attempt.
     solve_time_ms : float
-        Wall time of all attempts (ms).
+        Wall time of all attempts and of the tie-break (ms): the online computation of the sample.
     gamma : float
-        Physical cost bound of the accepted solve (nan otherwise).
+        Physical cost bound of the applied point (the tie-break's, within ``(1 + delta)`` of
+        ``gamma_min``; nan without an accepted solve).
+    gamma_min : float
+        Minimum gamma of the accepted attempt (physical).
     beta : float
-        beta of the accepted solve (nan otherwise).
+        beta of the applied point (nan otherwise).
     max_violation : float
-        Relative LMI violation of the last verified candidate (nan when none).
+        Relative LMI violation of the applied point (nan when none).
     coupling_active : bool
-        Whether (50) was active (min eig < 1e-6 relative) at the accepted solution.
+        Whether (50) was active (min eig < 1e-6 relative) at the applied point.
+    tie_break : str
+        ``"centre"`` (the analytic centre was applied), ``"failed: <why>"`` (the minimum-gamma
+        point was applied instead, counted), ``"off"`` or ``""`` without a solve.
+    tie_break_iterations : int
+        Newton (or Clarabel) iterations of the tie-break.
     u_unsat : float
         ``F(k-1) xhat(k)`` before saturation (N m), first input.
     u : float
@@ -97,9 +120,12 @@ class MPCStepRecord:
     iterations: int
     solve_time_ms: float
     gamma: float
+    gamma_min: float
     beta: float
     max_violation: float
     coupling_active: bool
+    tie_break: str
+    tie_break_iterations: int
     u_unsat: float
     u: float
     F: tuple[float, ...]
@@ -108,6 +134,10 @@ class MPCStepRecord:
 class LPVMPCController:
     """Observer-based one-step-ahead robust LPV-MPC (Theorem 1 + (50)), the proposed controller.
 
+    At every sample: minimum gamma of (15)-(18)+(50) (retried with alpha/2, alpha/4), then the
+    tie-break (the analytic centre of the points within ``(1 + tie_break)`` of the minimum,
+    :mod:`camt_mpc.online.tiebreak`), each point verified in numpy before its gain is used.
+
     Parameters
     ----------
     model : PolytopicErrorModel
@@ -115,33 +145,43 @@ class LPVMPCController:
     settings : OnlineProblemSettings
         Problem tuning (alpha here is the first attempt's alpha).
     solver : str
-        Online solver name (see :func:`make_solver`).
+        Online solver name (:data:`camt_mpc.online.solvers.SOLVER_NAMES`). The tie-break is solved
+        by CVXPY for ``"reference"`` and by the numba Newton method otherwise.
     alpha_retries : int
         Retries with halved alpha before falling back.
     gain_hold : bool
-        Hold F while the estimate is inside the previous terminal ellipsoid.
+        Shortcut, off by default: hold F while the estimate is inside the previous terminal
+        ellipsoid (the previous point stays feasible), which turns the MPC into a
+        piecewise-constant gain.
     time_budget_s : float, optional
         Per-solve time budget (s).
     tol : Tolerances
     F_init : ndarray, optional
-        F(-1) (physical), default 0.
+        F(-1) (physical). Default: the controller's own tie-broken gain at the state-scale point
+        ``x = S 1`` (the error magnitudes the scaling is built for, about x~(0) of the paper's
+        scenarios) with F_prev = 0: moderate, and stabilising at every vertex by (16)
+        (:meth:`initial_gain`); 0 if that problem has no verified solution.
+    tie_break : float or None
+        delta of the tie-break (> 0); ``None`` applies the minimum-gamma point as returned.
     """
 
     name = "proposed"
     estimator = "lpv-observer (28)"
 
     def __init__(self, model: PolytopicErrorModel, settings: OnlineProblemSettings,
-                 solver: str = DEFAULT_SOLVER, alpha_retries: int = 2, gain_hold: bool = True,
+                 solver: str = DEFAULT_SOLVER, alpha_retries: int = 2, gain_hold: bool = False,
                  time_budget_s: float | None = None, tol: Tolerances = DEFAULT_TOLERANCES,
-                 F_init: np.ndarray | None = None) -> None:
+                 F_init: np.ndarray | None = None,
+                 tie_break: float | None = DEFAULT_REL_GAP) -> None:
         self.model = model
         self.settings = settings
         self.tol = tol
         self.gain_hold = gain_hold
         self.solver_name = solver
+        self.tie_break = tie_break
         self.period_s = settings.T
         self.u_max = np.asarray(settings.u_max, dtype=float)
-        self._attempts: list[tuple[float, OnlineProblem, OnlineSolver]] = []
+        self._attempts: list[Attempt] = []
         alpha = settings.alpha
         t0 = time.perf_counter()
         for _ in range(alpha_retries + 1):
@@ -149,27 +189,56 @@ class LPVMPCController:
             slv = make_solver(solver, prob, tol, time_budget_s)
             slv.warmup()
             slv.reset()
-            self._attempts.append((alpha, prob, slv))
+            self._attempts.append(Attempt(alpha, prob, slv, self._make_centre(prob),
+                                          Verifier(prob, tol)))
             alpha = alpha / 2
         self.setup_time_s = time.perf_counter() - t0
         """Wall time (s) of building and warming up the solvers (compile/cache load, CVXPY
         canonicalisation), spent before the loop starts and not counted as solve time."""
-        self.scaling = self._attempts[0][1].scaling
-        self._F0 = (np.zeros((model.m, model.n)) if F_init is None
-                    else np.atleast_2d(np.asarray(F_init, dtype=float)))
+        self.scaling = self._attempts[0].prob.scaling
+        self._F0 = np.zeros((model.m, model.n))
         self.reset()
+        if F_init is None:
+            self._F0 = self.initial_gain()
+        else:
+            self._F0 = np.atleast_2d(np.asarray(F_init, dtype=float))
+        self.reset()
+
+    def initial_gain(self) -> np.ndarray:
+        """F(-1): the tie-broken gain of the problem at ``xs = (1, ..., 1)`` (``x = S 1``),
+        ``F_prev = 0`` (see ``F_init``); 0 when it has no verified solution."""
+        self.reset()
+        xs = np.ones(self.model.n)
+        self._solve(0, 0.0, xs, np.zeros((self.model.m, self.model.n)), np.zeros(1), np.zeros(1))
+        ok = self.records and self.records[-1].branch == Branch.SOLVED
+        return self.F.copy() if ok else np.zeros((self.model.m, self.model.n))
+
+    def _make_centre(self, prob: OnlineProblem):
+        if self.tie_break is None:
+            return None
+        if self.solver_name == "reference":
+            from camt_mpc.online.solvers.reference import CvxpyAnalyticCentre
+
+            return CvxpyAnalyticCentre(prob, self.tie_break, self.tol)
+        centre = AnalyticCentre(prob, self.tie_break)
+        centre.warmup()
+        return centre
 
     @property
     def problem(self) -> OnlineProblem:
         """The first-attempt (nominal alpha) problem."""
-        return self._attempts[0][1]
+        return self._attempts[0].prob
 
     def reset(self) -> None:
-        """Forget the gain history (F(-1) = F_init, no previous ellipsoid)."""
+        """Forget the gain history (F(-1) = F_init, no previous ellipsoid, cold solvers)."""
         self.F = self._F0.copy()
         self._Qs_prev_inv: np.ndarray | None = None
         self.records: list[MPCStepRecord] = []
         self.problem_log: list[tuple[np.ndarray, np.ndarray]] = []
+        for att in self._attempts:
+            att.solver.reset()
+            if att.centre is not None:
+                att.centre.reset()
 
     def shift_reference(self, dx: np.ndarray) -> None:
         """Hook for a reference change (the error coordinates jump); the gain is kept."""
@@ -177,6 +246,16 @@ class LPVMPCController:
     def control(self, k: int, t: float, xhat: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Simulator interface: the MPC sees only the estimate (``x`` is ignored)."""
         return self.step(k, t, xhat)
+
+    def _record(self, k: int, t: float, branch: Branch, u_unsat: np.ndarray, u: np.ndarray,
+                **kw) -> None:
+        fields = {"status": "", "attempts": 0, "alpha": np.nan, "iterations": 0,
+                  "solve_time_ms": 0.0, "gamma": np.nan, "gamma_min": np.nan, "beta": np.nan,
+                  "max_violation": np.nan, "coupling_active": False, "tie_break": "",
+                  "tie_break_iterations": 0}
+        fields.update(kw)
+        self.records.append(MPCStepRecord(k=k, t=t, branch=branch, u_unsat=float(u_unsat[0]),
+                                          u=float(u[0]), F=tuple(self.F[0]), **fields))
 
     def step(self, k: int, t: float, xhat: np.ndarray) -> np.ndarray:
         """One sample: return the saturated input u(k) (N m) and compute F(k).
@@ -193,53 +272,75 @@ class LPVMPCController:
         xhat = np.asarray(xhat, dtype=float).reshape(-1)
         if not np.all(np.isfinite(xhat)):
             u = np.zeros(self.model.m)
-            self.records.append(MPCStepRecord(k, t, Branch.NAN_GUARD, "", 0, np.nan, 0, 0.0, np.nan,
-                                              np.nan, np.nan, False, np.nan, 0.0,
-                                              tuple(self.F[0])))
+            self._record(k, t, Branch.NAN_GUARD, np.array([np.nan]), u)
             return u
         u_unsat = self.F @ xhat
         u = np.clip(u_unsat, -self.u_max, self.u_max)
+        if k == 0 and not np.any(xhat):
+            self._record(k, t, Branch.INITIAL, u_unsat, u)
+            return u
         xs = self.scaling.x_to_scaled(xhat)
         Fs_prev = self.scaling.F_to_scaled(self.F)
-
         if self.gain_hold and self._Qs_prev_inv is not None:
             if float(xs @ self._Qs_prev_inv @ xs) <= 1.0:
-                self.records.append(MPCStepRecord(k, t, Branch.HELD, "", 0, np.nan, 0, 0.0, np.nan,
-                                                  np.nan, np.nan, False, float(u_unsat[0]),
-                                                  float(u[0]), tuple(self.F[0])))
+                self._record(k, t, Branch.HELD, u_unsat, u)
                 return u
-
         self.problem_log.append((xs.copy(), Fs_prev.copy()))
+        self._solve(k, t, xs, Fs_prev, u_unsat, u)
+        return u
+
+    def _solve(self, k: int, t: float, xs: np.ndarray, Fs_prev: np.ndarray,
+               u_unsat: np.ndarray, u: np.ndarray) -> None:
         total = 0.0
         status, iters, viol = "", 0, np.nan
-        for attempt, (alpha, prob, solver) in enumerate(self._attempts, start=1):
-            raw = solver.solve(xs, Fs_prev)
+        attempt = 0
+        for attempt, att in enumerate(self._attempts, start=1):
+            alpha, prob = att.alpha, att.prob
+            raw = att.solver.solve(xs, Fs_prev)
             total += raw.solve_time_s
             status, iters = str(raw.status), raw.iterations
             if raw.status is SolverStatus.TIME_LIMIT:
                 break  # the step's time budget is spent: keep F(k-1), no retry
             if not raw.solved:
                 continue
-            check = verify(prob, xs, Fs_prev, raw.z, self.tol)
+            check = att.verifier.check(xs, Fs_prev, raw.z)
             viol = check.max_violation
             if not check.ok:
                 status = f"unverified: {check.reason}"
                 continue
-            Fs = gain_from_solution(prob, raw.z)
+            gamma_min = prob.scaling.gamma_to_physical(raw.z[-2])
+            z, check, tb, tb_iters, dt = self._tie_break(att, xs, Fs_prev, raw.z, check)
+            total += dt
+            Fs = gain_from_solution(prob, z)
             F_new = self.scaling.F_to_physical(Fs)
             if not np.all(np.isfinite(F_new)):
                 status = "unverified: non-finite gain"
                 continue
-            Qs, _, _, gamma_s, beta = prob.unpack(raw.z)
+            Qs, _, _, gamma_s, beta = prob.unpack(z)
             self.F = F_new
             self._Qs_prev_inv = np.linalg.inv(Qs)
-            self.records.append(MPCStepRecord(
-                k, t, Branch.SOLVED, status, attempt, alpha, iters, 1e3 * total,
-                prob.scaling.gamma_to_physical(gamma_s), beta, viol,
-                check.active("(50)"), float(u_unsat[0]), float(u[0]),
-                tuple(self.F[0])))
-            return u
-        self.records.append(MPCStepRecord(k, t, Branch.FALLBACK, status, attempt, np.nan,
-                                          iters, 1e3 * total, np.nan, np.nan, viol, False,
-                                          float(u_unsat[0]), float(u[0]), tuple(self.F[0])))
-        return u
+            self._record(k, t, Branch.SOLVED, u_unsat, u, status=status, attempts=attempt,
+                         alpha=alpha, iterations=iters, solve_time_ms=1e3 * total,
+                         gamma=prob.scaling.gamma_to_physical(gamma_s), gamma_min=gamma_min,
+                         beta=beta, max_violation=check.max_violation,
+                         coupling_active=check.active("(50)"), tie_break=tb,
+                         tie_break_iterations=tb_iters)
+            return
+        self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
+                     iterations=iters, solve_time_ms=1e3 * total, max_violation=viol)
+
+    def _tie_break(self, att: Attempt, xs, Fs_prev, z_star, check_star):
+        """The analytic centre of the near-optimal set, verified; else the minimum-gamma point."""
+        centre = att.centre
+        if centre is None:
+            return z_star, check_star, "off", 0, 0.0
+        sol = centre.solve(xs, Fs_prev, z_star)
+        if not sol.solved:
+            return z_star, check_star, f"failed: {sol.detail or sol.status}", \
+                max(sol.iterations, 0), sol.solve_time_s
+        check = att.verifier.check(xs, Fs_prev, sol.z)
+        level = (1.0 + centre.rel_gap) * z_star[-2]
+        if not check.ok or not sol.z[-2] <= level * (1.0 + 1e-9):
+            why = check.reason or "gamma above the tie-break level"
+            return z_star, check_star, f"failed: {why}", max(sol.iterations, 0), sol.solve_time_s
+        return sol.z, check, "centre", max(sol.iterations, 0), sol.solve_time_s

@@ -376,6 +376,31 @@ def lmi_blocks(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray,
     return blocks
 
 
+def lmi_blocks_expr(prob: OnlineProblem, z, v_params) -> list:
+    """The blocks ``G_b(z)`` as CVXPY expressions of a variable ``z`` (n_vars,) and parameters
+    ``v_params`` (p vectors v_l of (17)), derived from :meth:`OnlineProblem.lmi_form` (so from
+    :func:`lmi_blocks`, the one definition of the problem)."""
+    import cvxpy as cp
+
+    n, nw = prob.n, prob.nw
+    F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
+    names = prob.block_names()
+    out = []
+    for b, (f0, fb) in enumerate(zip(F0, Fi, strict=True)):
+        s = f0.shape[0]
+        flat = fb.reshape(prob.n_vars, s * s).T          # (s*s, n_vars)
+        expr = f0.reshape(-1) + flat @ z
+        if names[b].startswith("(17)_"):
+            l = int(names[b][5:]) - 1
+            sel = np.zeros((s * s, n))
+            for k in range(n):
+                sel[0 * s + (1 + nw + k), k] = 1.0
+                sel[(1 + nw + k) * s + 0, k] = 1.0
+            expr = expr + sel @ v_params[l]
+        out.append(cp.reshape(expr, (s, s), order="C"))
+    return out
+
+
 def paper_settings(u_max: float = U_MAX_NM, **overrides) -> OnlineProblemSettings:
     """The note's online settings (T = 0.01 s, ub, w_max = 10 N m, Bryson weights, alpha,
     eps, q_min), with keyword overrides."""

@@ -84,3 +84,91 @@ def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
     """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert)."""
     Q, Y, _, _, _ = prob.unpack(z)
     return np.linalg.solve(Q, Y.T).T
+
+
+def _block_eigs_py(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, min_eig, max_abs):
+    """Minimum eigenvalue and largest |eigenvalue| (LAPACK) of every block G_b(z)."""
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        G = np.empty((s, s))
+        for i in range(s):
+            for j in range(s):
+                G[i, j] = H0[a2 + i * s + j]
+        for k in range(kptr[b], kptr[b + 1]):
+            zi = z[kvar[k]]
+            for q in range(eptr[k], eptr[k + 1]):
+                G[er[q], ec[q]] += zi * ev[q]
+        for i in range(s):
+            for j in range(i + 1, s):
+                a = 0.5 * (G[i, j] + G[j, i])
+                G[i, j] = a
+                G[j, i] = a
+        w = np.linalg.eigvalsh(G)
+        min_eig[b] = w[0]
+        max_abs[b] = max(abs(w[0]), abs(w[s - 1]))
+
+
+try:
+    from numba import njit as _njit
+
+    _block_eigs = _njit(cache=True)(_block_eigs_py)
+except Exception:  # pragma: no cover - numba missing or no cache dir: plain Python
+    _block_eigs = _block_eigs_py
+
+
+class Verifier:
+    """:func:`verify` for one problem, with the block data prepared once (the MPC's hot path).
+
+    The blocks are evaluated from the LMI form ``G_b(z) = F0_b + sum_i z_i F_b[i]`` (derived
+    from :func:`lmi_blocks` by evaluation, stored sparse) and their eigenvalues computed by
+    LAPACK (``eigvalsh``, compiled); the verdict and the numbers are those of :func:`verify`
+    (a test checks that the two agree).
+    """
+
+    def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES) -> None:
+        from camt_mpc.online.solvers.ipm.solver import _sparse_structure
+
+        self.prob = prob
+        self.tol = tol
+        n, nw = prob.n, prob.nw
+        F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
+        self._names = prob.block_names()
+        struct, self._H0_base = _sparse_structure(F0, Fi)
+        bsz, _o1, o2, kptr, kvar, _fo, eptr, er, ec, ev = struct
+        self._struct = (bsz, o2, kptr, kvar, eptr, er, ec, ev)
+        j0, s17 = 1 + nw, 1 + nw + n
+        b17 = [self._names.index(f"(17)_{l + 1}") for l in range(prob.p)]
+        self._idx_row = np.concatenate([o2[b] + j0 + np.arange(n) for b in b17])
+        self._idx_col = np.concatenate([o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
+        self._min = np.empty(len(bsz))
+        self._max = np.empty(len(bsz))
+        self._iu = np.triu_indices(n)
+
+    def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
+        """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""
+        prob = self.prob
+        z = np.asarray(z, dtype=float)
+        if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
+            return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
+        V = prob.vertex_images(xs, Fs_prev).ravel()
+        H0 = self._H0_base.copy()
+        H0[self._idx_row] = V
+        H0[self._idx_col] = V
+        bsz, o2, kptr, kvar, eptr, er, ec, ev = self._struct
+        _block_eigs(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, self._min, self._max)
+        scale = np.maximum(1.0, self._max)
+        rel = np.maximum(0.0, -self._min) / scale
+        w = int(np.argmax(rel))
+        worst, worst_name = float(rel[w]), self._names[w]
+        min_eigs = dict(zip(self._names, self._min.tolist(), strict=True))
+        scales = dict(zip(self._names, scale.tolist(), strict=True))
+        Q = np.zeros((prob.n, prob.n))
+        Q[self._iu] = z[:len(self._iu[0])]
+        Q = Q + np.triu(Q, 1).T
+        if np.linalg.eigvalsh(Q)[0] <= 0:
+            return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
+        if worst > self.tol.verify_rel_tol:
+            return Verification(False, min_eigs, worst_name, worst,
+                                f"block {worst_name} violated by {worst:.2e} (relative)", scales)
+        return Verification(True, min_eigs, worst_name, worst, scales=scales)

@@ -116,7 +116,7 @@ class ClosedLoopSetup:
             budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
             return LPVMPCController(self.model, self.online_settings(), solver or c.solver,
                                     alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
-                                    time_budget_s=budget, tol=tol)
+                                    time_budget_s=budget, tol=tol, tie_break=c.tie_break)
         if kind == "baseline":
             b = self.config.baseline
             return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,

@@ -165,7 +165,12 @@ class ControllerConfig:
     state_scale : tuple of float
         State scaling S.
     gain_hold : bool
-        Keep F(k-1) without solving while ``xhat^T Q(k-1)^-1 xhat <= 1``.
+        Shortcut (off by default): keep F(k-1) without solving while
+        ``xhat^T Q(k-1)^-1 xhat <= 1``; turns the MPC into a piecewise-constant gain.
+    tie_break : float or None
+        delta of the tie-break: the applied point is the analytic centre of the points with
+        ``gamma <= (1 + delta) gamma_min`` (:mod:`camt_mpc.online.tiebreak`); ``None`` (TOML
+        ``"none"``) applies the minimum-gamma point as the solver returns it.
     solver : str
         ``"ipm"`` (tailored, default), ``"reference"`` (CVXPY + Clarabel) or ``"clarabel"``.
     time_budget_ms : float or None
@@ -182,7 +187,8 @@ class ControllerConfig:
     eps: float | str | None = EPS
     q_min: float = Q_MIN
     state_scale: tuple[float, ...] = STATE_SCALE
-    gain_hold: bool = True
+    gain_hold: bool = False
+    tie_break: float | None = 0.01
     solver: str = "ipm"
     time_budget_ms: float | None = None
 
@@ -469,6 +475,12 @@ def _controller(d: Mapping[str, Any]) -> ControllerConfig:
     if not isinstance(gh, bool):
         raise ConfigError("controller.gain_hold", gh, "true or false")
     kw["gain_hold"] = gh
+    tb_ = d.get("tie_break", c.tie_break)
+    if tb_ == "none":
+        tb_ = None
+    elif tb_ is not None:
+        tb_ = check_real("controller.tie_break", tb_, positive=True, hi=1.0)
+    kw["tie_break"] = tb_
     solver = d.get("solver", c.solver)
     if solver not in ("ipm", "reference", "clarabel"):
         raise ConfigError("controller.solver", solver, "\"ipm\", \"reference\" or \"clarabel\"")

@@ -77,13 +77,23 @@ def tracking_metrics(r: SimulationResult) -> dict[str, Any]:
 
 
 def input_metrics(r: SimulationResult) -> dict[str, Any]:
-    """Peak |u| and |T_m| (N m) and the fraction of time at the bound the controller applied."""
+    """Peak, peak-to-peak and RMS of u and T_m (N m), the fraction of time at the bound the
+    controller applied, and the total variation of u (N m): ``sum |u(k+1) - u(k)|`` over the
+    run and over its last second (for a sampled controller the sum over the samples, since u is
+    held between them)."""
     d = r.data
+    u, t = d["u"], d["t"]
     u_max = float(r.info["u_max"])
+    last = t >= t[-1] - 1.0 - 1e-12
     return {
-        "max_abs_u_Nm": float(np.max(np.abs(d["u"]))),
+        "max_abs_u_Nm": float(np.max(np.abs(u))),
         "max_abs_Tm_Nm": float(np.max(np.abs(d["T_m"]))),
-        "u_saturated_fraction": float(np.mean(np.abs(d["u"]) >= u_max * (1 - 1e-9))),
+        "p2p_u_Nm": float(np.ptp(u)),
+        "rms_u_Nm": float(np.sqrt(np.mean(u ** 2))),
+        "rms_Tm_Nm": float(np.sqrt(np.mean(d["T_m"] ** 2))),
+        "u_saturated_fraction": float(np.mean(np.abs(u) >= u_max * (1 - 1e-9))),
+        "u_total_variation_Nm": float(np.sum(np.abs(np.diff(u)))),
+        "u_total_variation_last_1s_Nm": float(np.sum(np.abs(np.diff(u[last])))),
     }
 
 
@@ -129,6 +139,54 @@ def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
         "u_unsat_exceed_steps": sum(1 for x in recs
                                     if np.isfinite(x.u_unsat) and abs(x.u_unsat) > u_max),
         "solve_time_ms": summary([x.solve_time_ms for x in attempted]),
+        **gain_and_cost_metrics(r),
+    }
+
+
+def disturbance_change_samples(r: SimulationResult) -> np.ndarray:
+    """Sample indices k whose interval ((k-1)T, kT] contains a change of the disturbance or of
+    the reference (a road switch, a reference step)."""
+    cfg = r.config
+    T = cfg.controller.T
+    times = list(cfg.road.switch_times)
+    if cfg.reference.cycle is None:
+        times += [ts for ts, _ in cfg.reference.steps[1:]]
+    return np.unique(np.ceil(np.asarray(times, dtype=float) / T - 1e-9).astype(int))
+
+
+def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Smoothness of the gain and the decreasing-cost argument, over consecutive solved samples.
+
+    ``max_gain_change`` is ``max_k ||F(k) - F(k-1)||_inf`` (physical units);
+    ``gamma_increase_steps`` counts the samples where the minimum gamma rose above the previous
+    sample's (by more than 1e-6 relative), split into those at a disturbance or reference change
+    (where the paper's argument does not apply) and the others; ``tie_break_gamma_excess_max``
+    is ``max_k gamma(k) / gamma_min(k) - 1`` of the applied points, and ``tie_break_failed_steps``
+    counts the samples where the minimum-gamma point was applied instead of the centre.
+    """
+    from camt_mpc.control.mpc import Branch
+
+    solved = [x for x in r.mpc_records if x.branch == Branch.SOLVED]
+    change = set(disturbance_change_samples(r).tolist())
+    dF, up_change, up_other = [], 0, 0
+    for a, b in zip(solved[:-1], solved[1:], strict=True):
+        if b.k != a.k + 1:
+            continue
+        dF.append(float(np.max(np.abs(np.subtract(b.F, a.F)))))
+        if b.gamma_min > a.gamma_min * (1 + 1e-6):
+            if b.k in change:
+                up_change += 1
+            else:
+                up_other += 1
+    excess = [x.gamma / x.gamma_min - 1.0 for x in solved
+              if np.isfinite(x.gamma) and np.isfinite(x.gamma_min) and x.gamma_min > 0]
+    return {
+        "max_gain_change": max(dF) if dF else None,
+        "gamma_increase_steps": up_change + up_other,
+        "gamma_increase_steps_at_disturbance_change": up_change,
+        "gamma_increase_steps_otherwise": up_other,
+        "tie_break_gamma_excess_max": max(excess) if excess else None,
+        "tie_break_failed_steps": sum(1 for x in solved if x.tie_break.startswith("failed")),
     }
 
 

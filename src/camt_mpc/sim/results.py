@@ -13,6 +13,7 @@ import numpy as np
 from camt_mpc.serialize import atomic_write_json, atomic_write_text, jsonable, versions
 from camt_mpc.sim.config import ScenarioConfig
 
+
 @dataclass
 class SimulationResult:
     """One closed-loop run.
@@ -78,6 +79,20 @@ class SimulationResult:
         from camt_mpc.sim.metrics import compute_metrics
 
         return compute_metrics(self)
+
+    def warnings(self) -> list[str]:
+        """One-line warnings about the run: the true theta left the design box of the
+        observer's certificate (the guarantees of Theorem 2 and of the polytope assume it
+        stays inside)."""
+        out = []
+        m = self.metrics()
+        if m.get("theta_outside_box_s", 0.0) > 0:
+            lo, hi = self.config.observer.theta_bounds
+            out.append(f"theta left the design box [{lo:g}, {hi:g}] for "
+                       f"{m['theta_outside_box_s']:.3g} s (range {m['theta_min']:.3g} .. "
+                       f"{m['theta_max']:.3g} N m s/rad): the certificate does not cover that "
+                       "time")
+        return out
 
     def plot(self, ax=None):
         """Plot states, references, estimates and input (needs matplotlib)."""

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from camt_mpc.paper import PAPER_L
+from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
-from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.results import SimulationResult
 from camt_mpc.study.claims import Claim, evaluate_claims, format_claims_table
 

@@ -121,3 +121,65 @@ class CvxpyClarabelSolver:
 
     def reset(self) -> None:
         """Stateless between solves (every solve starts cold)."""
+
+
+class CvxpyAnalyticCentre:
+    """Analytic centre of the near-optimal set (the tie-break, :mod:`camt_mpc.online.tiebreak`)
+    by CVXPY: maximise ``sum_b log det G_b(z) + log((1 + delta) gamma* - gamma)``, solved by
+    Clarabel (exponential and semidefinite cones). The independent check of
+    :class:`camt_mpc.online.tiebreak.AnalyticCentre`.
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    rel_gap : float
+        delta (> 0).
+    tol : Tolerances
+    """
+
+    name = "reference-centre"
+
+    def __init__(self, prob: OnlineProblem, rel_gap: float,
+                 tol: Tolerances = DEFAULT_TOLERANCES) -> None:
+        from camt_mpc.online.problem import lmi_blocks_expr
+
+        self.prob = prob
+        self.rel_gap = float(rel_gap)
+        self.tol = tol
+        n = prob.n
+        self._v = [cp.Parameter(n, name=f"v{l}") for l in range(prob.p)]
+        self._gmax = cp.Parameter(nonneg=True, name="gamma_max")
+        self._z = cp.Variable(prob.n_vars, name="z")
+        terms = []
+        for G in lmi_blocks_expr(prob, self._z, self._v):
+            if G.shape == (1, 1):
+                terms.append(cp.log(G[0, 0]))
+            else:
+                terms.append(cp.log_det(0.5 * (G + G.T)))
+        terms.append(cp.log(self._gmax - self._z[prob.n_vars - 2]))
+        self._problem = cp.Problem(cp.Maximize(sum(terms)))
+
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
+        """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``."""
+        for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
+            par.value = v
+        self._gmax.value = (1.0 + self.rel_gap) * float(np.asarray(z_star)[-2])
+        t0 = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                self._problem.solve(solver=cp.CLARABEL, **self.tol.clarabel.cvxpy_options())
+        except cp.SolverError as err:
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+                            str(err))
+        dt = time.perf_counter() - t0
+        raw_status = str(self._problem.status)
+        status = STATUS_MAP.get(raw_status, SolverStatus.NUMERICAL_ERROR)
+        if status.has_point and self._z.value is not None:
+            return Solution(status, np.asarray(self._z.value, dtype=float).copy(), -1, dt,
+                            raw_status)
+        return Solution(status if not status.has_point else SolverStatus.NUMERICAL_ERROR, None,
+                        -1, dt, raw_status)
+
+    def reset(self) -> None:
+        """Stateless."""

@@ -1,0 +1,371 @@
+"""Tie-break of the online problem: the analytic centre of the near-optimal set.
+
+The minimiser (Q, Y) of min gamma s.t. (16)-(18)+(50) is not unique (the optimal face is flat),
+so two correct solvers return different gains at the same gamma, and one solver's gain jumps
+between samples. The tie-break makes the returned point unique and smooth in the data: after
+the minimum gamma* is known, the applied point is the **analytic centre** of
+
+    S_delta = { z :  G_b(z) >= 0 for every block b,   gamma <= (1 + delta) gamma* },
+
+i.e. the unique minimiser of the strictly convex barrier
+
+    phi(z) = - sum_b log det G_b(z) - log((1 + delta) gamma* - gamma).
+
+S_delta is bounded (gamma bounds Q and Y through the weight rows of (16); Z_jj <= 1; beta in
+[0, 1]) and has an interior for delta > 0, and the LMI map is injective, so phi has exactly one
+minimiser, which depends smoothly on (x(k), F(k-1)) and gamma*. Its gamma is within
+``delta gamma*`` of the minimum; every block keeps a margin, so the point is far from the
+degenerate boundary where the gains blow up. (As delta -> 0 it tends to the analytic centre of
+the optimal face, the limit of the central path an exact interior-point method follows.)
+
+Two independent implementations solve it: :class:`AnalyticCentre` (damped Newton with an
+infeasible start on the block slacks, numba, warm-started from the previous sample's centre;
+used with the ``ipm`` and ``clarabel`` solvers) and
+:class:`camt_mpc.online.solvers.reference.CvxpyAnalyticCentre` (CVXPY ``log_det`` through
+Clarabel; used with the ``reference`` solver).
+
+Infeasible-start Newton (Boyd & Vandenberghe, Convex Optimization, 10.3): variables z and slacks
+S_b > 0 with S_b = G_b(z); with W_b = S_b^-1 and r_b = S_b - G_b(z) the Newton system is
+
+    H dz = a,   H_ij = sum_b tr(W_b F_bi W_b F_bj),   a_i = sum_b tr((W_b + W_b r_b W_b) F_bi),
+    dS_b = -r_b + sum_i dz_i F_bi,
+
+so a full step makes S_b = G_b(z) exactly; once feasible, the step is the Newton step of phi,
+damped by 1/(1 + lambda) while the Newton decrement lambda > 1/4 (self-concordance).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.solvers.base import Solution, SolverStatus
+from camt_mpc.online.solvers.ipm.solver import _chol, _cholsolve, _jit, _sparse_structure
+
+DEFAULT_REL_GAP = 0.01
+"""Default delta: the applied gamma is within 1 % of the minimum."""
+
+NEWTON_TOL = 1e-9
+"""Convergence: Newton decrement lambda <= this (the point is then accurate to ~lambda^2 in phi
+and ~lambda in the local norm)."""
+
+MAX_NEWTON = 80
+
+
+@_jit
+def _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
+    """out[:s, :s] = G_b(z) = F0_b + sum_k z_kvar[k] F_k (sparse entries, both triangles)."""
+    a2 = o2[b]
+    for i in range(s):
+        for j in range(s):
+            out[i, j] = H0[a2 + i * s + j]
+    for k in range(kptr[b], kptr[b + 1]):
+        zi = z[kvar[k]]
+        for q in range(eptr[k], eptr[k + 1]):
+            out[er[q], ec[q]] += zi * ev[q]
+
+
+@_jit
+def _inverse_from_chol(L, s, W, col):
+    """W = (L L^T)^-1, column by column."""
+    for j in range(s):
+        for i in range(s):
+            col[i] = 1.0 if i == j else 0.0
+        _cholsolve(L, col, s)
+        for i in range(s):
+            W[i, j] = col[i]
+
+
+@_jit
+def _slacks_pd(S, dS, t, o2, bsz, A, L):
+    """Whether S_b + t dS_b is positive definite for every block."""
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        for i in range(s):
+            for j in range(s):
+                A[i, j] = S[a2 + i * s + j] + t * dS[a2 + i * s + j]
+        if not _chol(A, L, s):
+            return False
+    return True
+
+
+@_jit
+def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, tol, z_out):
+    """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
+
+    code 0 converged, 1 iteration limit, 2 singular Newton system, 3 no admissible step.
+    """
+    nb = bsz.shape[0]
+    smax = 1
+    for b in range(nb):
+        smax = max(smax, bsz[b])
+    T2n = o2[nb]
+    S = np.empty(T2n)
+    dS = np.empty(T2n)
+    Wall = np.empty(T2n)
+    Mall = np.empty(T2n)
+    A = np.empty((smax, smax))
+    L = np.empty((smax, smax))
+    W = np.empty((smax, smax))
+    R = np.empty((smax, smax))
+    T1 = np.empty((smax, smax))
+    col = np.empty(smax)
+    H = np.empty((N, N))
+    LH = np.empty((N, N))
+    a = np.empty(N)
+    dz = np.empty(N)
+    z = z_out
+    for i in range(N):
+        z[i] = z0[i]
+    # slacks: S_b = G_b(z0), shifted into the interior where needed (r_b = shift I)
+    feasible = True
+    for b in range(nb):
+        s = bsz[b]
+        a2 = o2[b]
+        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        nrm = 0.0
+        for i in range(s):
+            nrm = max(nrm, abs(A[i, i]))
+        shift = 0.0
+        for _ in range(60):
+            for i in range(s):
+                for j in range(s):
+                    T1[i, j] = A[i, j] + (shift if i == j else 0.0)
+            if _chol(T1, L, s):
+                break
+            shift = 1e-6 * max(nrm, 1e-12) if shift == 0.0 else 4.0 * shift
+        if shift > 0.0:
+            feasible = False
+        for i in range(s):
+            for j in range(s):
+                S[a2 + i * s + j] = A[i, j] + (shift if i == j else 0.0)
+    lam = np.inf
+    it = 0
+    code = 1
+    for it in range(max_iter):
+        # W_b = S_b^-1, M_b = W_b + W_b r_b W_b with r_b = S_b - G_b(z)
+        for b in range(nb):
+            s = bsz[b]
+            a2 = o2[b]
+            for i in range(s):
+                for j in range(s):
+                    A[i, j] = S[a2 + i * s + j]
+            if not _chol(A, L, s):
+                return 3, it, lam
+            _inverse_from_chol(L, s, W, col)
+            for i in range(s):
+                for j in range(s):
+                    Wall[a2 + i * s + j] = W[i, j]
+                    Mall[a2 + i * s + j] = W[i, j]
+            if not feasible:
+                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+                for i in range(s):
+                    for j in range(s):
+                        R[i, j] = S[a2 + i * s + j] - A[i, j]
+                for i in range(s):      # T1 = W R
+                    for j in range(s):
+                        acc = 0.0
+                        for q in range(s):
+                            acc += W[i, q] * R[q, j]
+                        T1[i, j] = acc
+                for i in range(s):      # M += T1 W
+                    for j in range(s):
+                        acc = 0.0
+                        for q in range(s):
+                            acc += T1[i, q] * W[q, j]
+                        Mall[a2 + i * s + j] += acc
+        # Newton system: H_ij = sum_b tr(W F_i W F_j), a_i = sum_b tr(M F_i) (sparse F)
+        for i in range(N):
+            a[i] = 0.0
+            for j in range(N):
+                H[i, j] = 0.0
+        for b in range(nb):
+            s = bsz[b]
+            a2 = o2[b]
+            for k in range(kptr[b], kptr[b + 1]):
+                vi = kvar[k]
+                acc = 0.0
+                for q in range(eptr[k], eptr[k + 1]):
+                    acc += ev[q] * Mall[a2 + ec[q] * s + er[q]]
+                a[vi] += acc
+                for k2 in range(kptr[b], kptr[b + 1]):
+                    vj = kvar[k2]
+                    if vj < vi:
+                        continue
+                    acc = 0.0
+                    for q in range(eptr[k], eptr[k + 1]):
+                        p_ = er[q]
+                        q_ = ec[q]
+                        fv = ev[q]
+                        for q2 in range(eptr[k2], eptr[k2 + 1]):
+                            acc += (fv * ev[q2] * Wall[a2 + q_ * s + er[q2]]
+                                    * Wall[a2 + ec[q2] * s + p_])
+                    H[vi, vj] += acc
+        for i in range(N):
+            for j in range(i):
+                H[i, j] = H[j, i]
+        if not _chol(H, LH, N):
+            return 2, it, lam
+        for i in range(N):
+            dz[i] = a[i]
+        _cholsolve(LH, dz, N)
+        lam2 = 0.0
+        for i in range(N):
+            lam2 += a[i] * dz[i]
+        lam = math.sqrt(max(lam2, 0.0))
+        if feasible and lam <= tol:
+            code = 0
+            break
+        # dS_b = -r_b + sum_i dz_i F_bi  ( = G_b(z + dz) - S_b )
+        for b in range(nb):
+            s = bsz[b]
+            a2 = o2[b]
+            _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+            for k in range(kptr[b], kptr[b + 1]):
+                di = dz[kvar[k]]
+                for q in range(eptr[k], eptr[k + 1]):
+                    A[er[q], ec[q]] += di * ev[q]
+            for i in range(s):
+                for j in range(s):
+                    dS[a2 + i * s + j] = A[i, j] - S[a2 + i * s + j]
+        t = 1.0
+        if feasible and lam > 0.25:
+            t = 1.0 / (1.0 + lam)
+        ok = False
+        for _ in range(60):
+            if _slacks_pd(S, dS, t, o2, bsz, A, L):
+                ok = True
+                break
+            t *= 0.5
+        if not ok:
+            return 3, it, lam
+        for i in range(N):
+            z[i] += t * dz[i]
+        if t == 1.0 and not feasible:
+            feasible = True
+            for b in range(nb):
+                s = bsz[b]
+                a2 = o2[b]
+                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+                for i in range(s):
+                    for j in range(s):
+                        S[a2 + i * s + j] = A[i, j]
+        elif feasible:
+            for b in range(nb):
+                s = bsz[b]
+                a2 = o2[b]
+                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+                for i in range(s):
+                    for j in range(s):
+                        S[a2 + i * s + j] = A[i, j]
+        else:
+            for i in range(T2n):
+                S[i] += t * dS[i]
+    return code, it + 1, lam
+
+
+class AnalyticCentre:
+    """Analytic centre of the near-optimal set of an :class:`OnlineProblem` (numba Newton).
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    rel_gap : float
+        delta: the set is ``gamma <= (1 + delta) gamma*`` (> 0).
+    warm_start : bool
+        Start from the previous centre (else from the minimum-gamma point).
+    """
+
+    name = "analytic-centre"
+
+    def __init__(self, prob: OnlineProblem, rel_gap: float = DEFAULT_REL_GAP,
+                 warm_start: bool = True) -> None:
+        if not rel_gap > 0:
+            raise ValueError(f"rel_gap must be > 0, got {rel_gap!r}")
+        self.prob = prob
+        self.rel_gap = float(rel_gap)
+        self.warm_start = warm_start
+        n, p, nw, N = prob.n, prob.p, prob.nw, prob.n_vars
+        F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
+        # the level block gamma_max - gamma >= 0, appended as a 1 x 1 block
+        lvl = np.zeros((N, 1, 1))
+        lvl[N - 2, 0, 0] = -1.0
+        F0 = [*F0, np.zeros((1, 1))]
+        Fi = [*Fi, lvl]
+        struct, H0 = _sparse_structure(F0, Fi)
+        self._bsz, _o1, self._o2, self._kptr, self._kvar, _fo, self._eptr, self._er, \
+            self._ec, self._ev = struct
+        self._H0_base = H0
+        self._level_index = int(self._o2[len(F0) - 1])
+        names = prob.block_names()
+        j0, s17 = 1 + nw, 1 + nw + n
+        b17 = [names.index(f"(17)_{l + 1}") for l in range(p)]
+        self._idx_row = np.concatenate([self._o2[b] + j0 + np.arange(n) for b in b17])
+        self._idx_col = np.concatenate([self._o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
+        self._N = N
+        self._prev: np.ndarray | None = None
+        self._z_out = np.zeros(N)
+        self.last_lambda = math.nan
+
+    def _h0(self, xs: np.ndarray, Fs_prev: np.ndarray, gamma_max: float) -> np.ndarray:
+        V = self.prob.vertex_images(xs, Fs_prev)
+        H0 = self._H0_base.copy()
+        H0[self._idx_row] = V.ravel()
+        H0[self._idx_col] = V.ravel()
+        H0[self._level_index] = gamma_max
+        return H0
+
+    def reset(self) -> None:
+        """Forget the previous centre."""
+        self._prev = None
+
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
+        """The analytic centre for data ``(xs, Fs_prev)`` given a minimum-gamma point ``z_star``.
+
+        Returns ``OPTIMAL`` with the centre, or ``NUMERICAL_ERROR`` (no point) when Newton did
+        not converge; the caller then keeps the minimum-gamma point.
+        """
+        t0 = time.perf_counter()
+        xs = np.asarray(xs, dtype=float).reshape(-1)
+        Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
+        z_star = np.asarray(z_star, dtype=float)
+        gamma_max = (1.0 + self.rel_gap) * float(z_star[-2])
+        H0 = self._h0(xs, Fs_prev, gamma_max)
+        starts = [z_star]
+        if self.warm_start and self._prev is not None:
+            starts.insert(0, self._prev)
+        total = 0
+        code, lam = -1, math.nan
+        for z0 in starts:
+            code, iters, lam = _centre_kernel(
+                self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
+                self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), MAX_NEWTON,
+                NEWTON_TOL, self._z_out)
+            total += int(iters)
+            if code == 0:
+                break
+        self.last_lambda = float(lam)
+        dt = time.perf_counter() - t0
+        if code != 0:
+            self._prev = None
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
+                            f"analytic centre: Newton code {code}, lambda {lam:.2e}")
+        z = self._z_out.copy()
+        self._prev = z.copy()
+        return Solution(SolverStatus.OPTIMAL, z, total, dt, "")
+
+    def warmup(self) -> float:
+        """Compile (or load) the kernel with one centring at the origin; returns ms."""
+        from camt_mpc.online.solvers.ipm import InteriorPointSolver
+
+        t0 = time.perf_counter()
+        xs, Fs = np.zeros(self.prob.n), np.zeros((self.prob.m, self.prob.n))
+        sol = InteriorPointSolver(self.prob).solve(xs, Fs)
+        if sol.solved:
+            self.solve(xs, Fs, sol.z)
+        self.reset()
+        return 1e3 * (time.perf_counter() - t0)
