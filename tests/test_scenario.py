@@ -57,3 +57,65 @@ def test_unreadable_and_malformed_files(tmp_path):
     bad.write_text("[controller\nT = 0.01\n")
     with pytest.raises(ConfigError, match="valid TOML"):
         load_scenario(bad)
+
+
+def test_unknown_name_lists_the_shipped_scenarios():
+    with pytest.raises(ConfigError) as exc:
+        load_scenario("scenario3")
+    assert exc.value.field == "scenario"
+    msg = str(exc.value)
+    assert "scenario1, scenario2, udds" in msg and "did you mean 'scenario" in msg
+
+
+def test_unknown_key_suggests_the_closest():
+    with pytest.raises(ConfigError, match="did you mean 'solver'") as exc:
+        scenario_from_dict({"controller": {"solvr": "ipm"}})
+    assert exc.value.field == "controller.solvr"
+    with pytest.raises(ConfigError, match="did you mean 'controller'"):
+        scenario_from_dict({"controler": {}})
+    with pytest.raises(ConfigError, match="did you mean 'ipm'"):
+        scenario_from_dict({"controller": {"solver": "ipn"}})
+
+
+def test_any_shipped_scenario_is_a_base():
+    cfg = scenario_from_dict({"scenario": {"base": "udds", "name": "udds-short"},
+                              "simulation": {"t_end_s": 10.0}})
+    udds = load_scenario("udds")
+    assert cfg.name == "udds-short" and cfg.simulation.t_end_s == 10.0
+    assert cfg.reference == udds.reference and cfg.observer == udds.observer
+    assert cfg.simulation.dt_s == udds.simulation.dt_s
+    with pytest.raises(ConfigError, match="did you mean 'udds'") as exc:
+        scenario_from_dict({"scenario": {"base": "uds"}})
+    assert exc.value.field == "scenario.base"
+
+
+def test_sections_validate_themselves_on_replace():
+    from dataclasses import replace
+
+    from camt_mpc.sim.config import ControllerConfig, ObserverConfig, ScenarioConfig
+
+    cfg = load_scenario("scenario1")
+    with pytest.raises(ConfigError) as exc:
+        replace(cfg.controller, alpha=1.0)
+    assert exc.value.field == "controller.alpha"
+    with pytest.raises(ConfigError) as exc:
+        ObserverConfig(gains="explicit")
+    assert exc.value.field == "observer.L"
+    with pytest.raises(ConfigError) as exc:   # cross-section: T on the dt grid
+        replace(cfg, controller=replace(cfg.controller, T=0.0105))
+    assert exc.value.field == "simulation.dt_s"
+    with pytest.raises(ConfigError) as exc:
+        replace(cfg, simulation=replace(cfg.simulation, t_end_s=1.005))
+    assert exc.value.field == "simulation.t_end_s"
+    assert ControllerConfig(eps="none").eps is None
+    assert ControllerConfig(u_max=200).u_max == 200.0 and isinstance(ControllerConfig().T, float)
+    assert ScenarioConfig().to_dict()["controller"]["solver"] == "ipm"
+
+
+def test_to_dict_round_trips():
+    for name in ("scenario1", "scenario2", "udds"):
+        cfg = load_scenario(name)
+        d = cfg.to_dict()
+        ref = d["reference"]
+        ref.pop("wheel_radius_m", None)
+        assert scenario_from_dict(d) == cfg

@@ -70,3 +70,30 @@ BRYSON_L_DIAG: tuple[float, ...] = bryson_state_weight_diag()
 def bryson_weights(u_max: float = U_MAX_NM) -> tuple[np.ndarray, np.ndarray]:
     """The Bryson weights ``(L, R)`` as matrices (note 5)."""
     return np.diag(BRYSON_L_DIAG), np.array([[bryson_input_weight(u_max)]])
+
+
+# ----------------------------------------------------------------------------- scenario defaults
+OMEGA_W_REF_RAD_S: float = 18.0
+"""Wheel-speed reference omega_w* of scenario 1 (rad/s), Section IV.A."""
+
+INITIAL_STATE: tuple[float, float, float] = (200.0, 13.0, 0.0)
+"""Initial plant state [omega_m (rad/s), omega_w (rad/s), phi (rad)], Section IV, read as
+absolute (note)."""
+
+INITIAL_ESTIMATE: tuple[float, float, float] = (0.0, 0.0, 0.0)
+"""Initial observer estimate xhat(0) of the error state, Section IV."""
+
+ALPHA_RETRIES: int = 2
+"""Retries with alpha/2, alpha/4 before keeping F(k-1), note 5."""
+
+OBSERVER_REFINE_GAIN: float = 1.1
+"""Theorem 2 second stage: smallest gains with gamma <= 1.1 gamma_min (note 6.1)."""
+
+SIM_T_END_S: float = 5.0
+"""Default simulated horizon (s), note 5."""
+
+SIM_DT_S: float = 0.001
+"""Fixed RK4 step (s) of the joint plant and observer integration, note 5."""
+
+SIM_DT_MAX_S: float = 0.002
+"""Largest admissible RK4 step (s): the observer poles are near -480 1/s."""

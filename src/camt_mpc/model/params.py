@@ -55,13 +55,18 @@ def check_real(field: str, value: Any, *, positive: bool = False, nonnegative: b
 
 
 def check_keys(section: str, data: Mapping[str, Any], allowed: Sequence[str]) -> None:
-    """Raise :class:`ConfigError` for the first key of ``data`` not in ``allowed``."""
+    """Raise :class:`ConfigError` for the first key of ``data`` not in ``allowed``.
+
+    The error's value is the unknown key, so the message suggests the closest allowed key
+    ("did you mean ...?").
+    """
     if not isinstance(data, Mapping):
         raise ConfigError(section, data, "a table (mapping)")
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{section}.{key}", data[key],
-                              f"a known key; allowed keys are {', '.join(allowed)}")
+            raise ConfigError(f"{section}.{key}", key,
+                              f"a known key; allowed keys are {', '.join(allowed)}",
+                              choices=list(allowed))
 
 
 @dataclass(frozen=True)
@@ -277,4 +282,4 @@ def _from_dict(cls: Any, data: Mapping[str, Any], section: str) -> Any:
         return cls(**dict(data))
     except ConfigError as err:
         name = err.field.replace(default_section, section, 1)
-        raise ConfigError(name, err.value, err.allowed) from None
+        raise ConfigError(name, err.value, err.allowed, choices=err.choices) from None

@@ -1,79 +1,161 @@
-"""Scenario configuration: TOML files -> validated dataclasses (the do-mpc "settings" style).
+"""Scenario configuration: one frozen dataclass per section, each validating itself.
 
-A scenario file has the sections ``[scenario]``, ``[vehicle]`` (fields of
-:class:`~camt_mpc.model.params.VehicleParams`: the nominal vehicle the design uses), an optional
-``[plant]`` (the same fields, overriding ``[vehicle]`` for the simulated plant only: model
-mismatch), ``[[road]]`` (piecewise-constant
-:class:`~camt_mpc.model.params.RoadConditions` with ``t_start_s``), ``[reference]``, ``[initial]``,
-``[controller]``, ``[observer]``, ``[baseline]`` and ``[simulation]``. Every key is optional
-(the defaults are the paper's values and the errata note's recommendations); unknown keys are
-errors. ``[scenario] base = "scenario1"`` starts from a shipped scenario and overrides it
-(tables key by key; ``[reference]`` and the ``[[road]]`` list are replaced as a whole).
+A :class:`ScenarioConfig` is made of :class:`ReferenceConfig`, :class:`InitialConfig`,
+:class:`ControllerConfig`, :class:`ObserverConfig`, :class:`BaselineConfig` and
+:class:`SimulationConfig` (plus the vehicle and road of :mod:`camt_mpc.model.params`). Every
+section checks its own fields in ``__post_init__`` and raises :class:`~camt_mpc.errors.ConfigError`
+naming the field as ``section.key`` (``controller.alpha``); :class:`ScenarioConfig` checks what
+involves two sections (``dt`` divides ``T``, reference steps and the horizon on the ``T`` grid,
+the horizon within the drive cycle). Defaults are the paper's values and the errata note's
+recommendations, all taken from :mod:`camt_mpc.paper`. ``dataclasses.replace`` validates again.
 
-Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
-``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
-cycle, an extension).
+Reading TOML files, the shipped scenarios and ``base`` overrides live in
+:mod:`camt_mpc.sim.loader`; ``load_scenario``, ``scenario_from_dict`` and ``SHIPPED_SCENARIOS``
+are re-exported here for compatibility.
 """
 
 from __future__ import annotations
 
-import copy
 import math
-import tomllib
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
-from importlib import resources
-from pathlib import Path
+from dataclasses import asdict, dataclass, field
+from numbers import Integral
 from typing import Any
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.model.params import RoadSchedule, VehicleParams, check_keys, check_real
+from camt_mpc.model.params import RoadSchedule, VehicleParams, check_real
+from camt_mpc.online.solvers import DEFAULT_SOLVER, check_solver_name
 from camt_mpc.paper import (
     ALPHA,
+    ALPHA_RETRIES,
     BRYSON_L_DIAG,
     EPS,
+    INITIAL_ESTIMATE,
+    INITIAL_STATE,
+    OBSERVER_REFINE_GAIN,
+    OMEGA_W_REF_RAD_S,
     PAPER_K,
     Q_MIN,
     SAMPLING_PERIOD_S,
+    SIM_DT_MAX_S,
+    SIM_DT_S,
+    SIM_T_END_S,
     STATE_SCALE,
     THETA_BOX,
     U_MAX_NM,
     W_MAX_NM,
 )
 
-SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
+OBSERVER_GAINS = ("paper", "design", "explicit")
+"""Sources of the observer gains (:attr:`ObserverConfig.gains`)."""
+
+EPS_WORDS = ("design", "none")
+"""Words allowed for :attr:`ControllerConfig.eps` besides a number."""
+
+_LOADER_NAMES = ("load_scenario", "scenario_from_dict", "SHIPPED_SCENARIOS", "shipped_path")
 
 
+def __getattr__(name: str) -> Any:
+    """Re-export the loader's public names (lazily: the loader imports this module)."""
+    if name in _LOADER_NAMES:
+        from camt_mpc.sim import loader
 
+        return getattr(loader, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+# ----------------------------------------------------------------------------- field checks
+def _set(obj: Any, name: str, value: Any) -> None:
+    object.__setattr__(obj, name, value)
+
+
+def _is_seq(value: Any) -> bool:
+    """A list, tuple or array (not a string or a mapping)."""
+    return (not isinstance(value, str | bytes | Mapping) and hasattr(value, "__len__")
+            and hasattr(value, "__getitem__"))
+
+
+def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
+    """A sequence of ``length`` finite reals, as a tuple of float."""
+    if not _is_seq(value) or len(value) != length:
+        raise ConfigError(name, value, f"a list of {length} numbers")
+    return tuple(check_real(f"{name}[{k}]", v) for k, v in enumerate(value))
+
+
+def _int(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, Integral) or not lo <= value <= hi:
+        raise ConfigError(name, value, f"an integer in [{lo}, {hi}]")
+    return int(value)
+
+
+def _bool(name: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(name, value, "true or false")
+    return value
+
+
+def _optional_positive(name: str, value: Any) -> float | None:
+    return None if value is None else check_real(name, value, positive=True)
+
+
+def on_grid(t: float, step: float) -> bool:
+    """Whether ``t`` is an integer multiple of ``step`` (relative tolerance 1e-6)."""
+    r = t / step
+    return abs(r - round(r)) < 1e-6
+
+
+# ----------------------------------------------------------------------------- sections
 @dataclass(frozen=True)
 class ReferenceConfig:
     """Wheel-speed reference omega_w*(t).
 
-    Either piecewise-constant ``steps`` (the paper's scenarios), or a drive ``cycle`` (an
-    extension): ``omega_w*(t) = speed_scale v(t + cycle_offset_s) / r_w``.
+    Either piecewise-constant ``steps`` (the paper's scenarios; TOML key ``omega_w``), or a
+    drive ``cycle`` (an extension): ``omega_w*(t) = speed_scale v(t + cycle_offset_s) / r_w``.
 
     Attributes
     ----------
     steps : tuple of (float, float)
-        ``(t_start_s, omega_w_ref_rad_s)`` pairs.
+        ``(t_start_s, omega_w_ref_rad_s)`` pairs; the first starts at 0, times increase.
     cycle : str or None
         Name of a shipped drive cycle (:data:`camt_mpc.model.cycles.CYCLES`).
     cycle_offset_s : float
-        Where in the cycle the simulation starts (s).
+        Where in the cycle the simulation starts (s); only with a cycle.
     speed_scale : float
-        Factor on the cycle's speeds (-).
+        Factor on the cycle's speeds (-); only with a cycle.
     accel_feedforward : bool
         Add the acceleration term to T_m* and phi* (:func:`camt_mpc.model.lpv.steady_state`).
     wheel_radius_m : float
-        r_w used to turn speed into wheel speed (taken from ``[vehicle]``).
+        r_w used to turn speed into wheel speed (the loader takes it from ``[vehicle]``).
     """
 
-    steps: tuple[tuple[float, float], ...] = ((0.0, 18.0),)
+    steps: tuple[tuple[float, float], ...] = ((0.0, OMEGA_W_REF_RAD_S),)
     cycle: str | None = None
     cycle_offset_s: float = 0.0
     speed_scale: float = 1.0
     accel_feedforward: bool = True
-    wheel_radius_m: float = 0.281
+    wheel_radius_m: float = VehicleParams.r_w
+
+    def __post_init__(self) -> None:
+        _set(self, "steps", _steps(self.steps))
+        _set(self, "cycle_offset_s", check_real("reference.cycle_offset_s", self.cycle_offset_s,
+                                                nonnegative=True))
+        _set(self, "speed_scale", check_real("reference.speed_scale", self.speed_scale,
+                                             positive=True))
+        _bool("reference.accel_feedforward", self.accel_feedforward)
+        _set(self, "wheel_radius_m", check_real("reference.wheel_radius_m", self.wheel_radius_m,
+                                                positive=True))
+        if self.cycle is None:
+            for key, default in (("cycle_offset_s", 0.0), ("speed_scale", 1.0),
+                                 ("accel_feedforward", True)):
+                if getattr(self, key) != default:
+                    raise ConfigError(f"reference.{key}", getattr(self, key),
+                                      "only with reference.cycle")
+            return
+        from camt_mpc.model.cycles import CYCLES
+
+        if self.cycle not in CYCLES:
+            raise ConfigError("reference.cycle", self.cycle, f"one of {', '.join(CYCLES)}",
+                              choices=CYCLES)
 
     def _cycle(self):
         from camt_mpc.model.cycles import load_cycle
@@ -110,6 +192,33 @@ class ReferenceConfig:
             return self.at(self._cycle().duration_s - self.cycle_offset_s)
         return self.steps[-1][1]
 
+    @property
+    def cycle_left_s(self) -> float:
+        """Duration (s) of the cycle after the offset (``inf`` for steps)."""
+        if self.cycle is None:
+            return math.inf
+        return self._cycle().duration_s - self.cycle_offset_s
+
+
+def _steps(raw: Any) -> tuple[tuple[float, float], ...]:
+    if not _is_seq(raw) or len(raw) == 0:
+        raise ConfigError("reference.omega_w", raw,
+                          "a number (rad/s) or a list of [t_start_s, omega_w_rad_s] pairs")
+    steps = []
+    t_prev = -math.inf
+    for k, item in enumerate(raw):
+        if not _is_seq(item) or len(item) != 2:
+            raise ConfigError(f"reference.omega_w[{k}]", item, "a pair [t_start_s, omega_w]")
+        t = check_real(f"reference.omega_w[{k}][0]", item[0], nonnegative=True)
+        w = check_real(f"reference.omega_w[{k}][1]", item[1], positive=True)
+        if k == 0 and t != 0:
+            raise ConfigError("reference.omega_w[0][0]", t, "0 (the first step starts at t = 0)")
+        if not t > t_prev:
+            raise ConfigError(f"reference.omega_w[{k}][0]", t, "strictly increasing times")
+        t_prev = t
+        steps.append((t, w))
+    return tuple(steps)
+
 
 _CYCLE_CACHE: dict[str, Any] = {}
 
@@ -132,8 +241,12 @@ class InitialConfig:
         Initial observer estimate of the *error* state ``xhat(0)``.
     """
 
-    state: tuple[float, float, float] = (200.0, 13.0, 0.0)
-    estimate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    state: tuple[float, float, float] = INITIAL_STATE
+    estimate: tuple[float, float, float] = INITIAL_ESTIMATE
+
+    def __post_init__(self) -> None:
+        _set(self, "state", _vector("initial.state", self.state, 3))
+        _set(self, "estimate", _vector("initial.estimate", self.estimate, 3))
 
 
 @dataclass(frozen=True)
@@ -143,33 +256,33 @@ class ControllerConfig:
     Attributes
     ----------
     T : float
-        Sampling period (s).
+        Sampling period (s), in (0, 1].
     u_max : float
-        Input bound ub on ``u = T_m - T_m*`` (N m).
+        Input bound ub on ``u = T_m - T_m*`` (N m), > 0.
     w_max : float
-        Disturbance bound for ``Eb = T E w_max`` (N m).
+        Disturbance bound for ``Eb = T E w_max`` (N m), > 0.
     L_weight_diag : tuple of float
-        Diagonal of the state weight L (Bryson: 1/50^2, 1/5^2, 1/0.01^2).
+        Diagonal of the state weight L (Bryson: 1/50^2, 1/5^2, 1/0.01^2), >= 0.
     R_weight : float or None
-        Input weight R; ``None`` means Bryson ``1/u_max^2``.
+        Input weight R > 0; ``None`` means Bryson ``1/u_max^2``.
     alpha : float
         Fixed S-procedure multiplier of (16), in (0, 1).
     alpha_retries : int
-        On a failed or unverified solve, retry with alpha/2, alpha/4, ... this many times,
-        then keep F(k-1) (the documented fallback).
+        On a failed or unverified solve, retry with alpha/2, alpha/4, ... this many times
+        (0 to 10), then keep F(k-1) (the documented fallback).
     eps : float or str or None
         Decay rate of (50) (1/s, < 0); ``"design"`` takes the offline GEVP value; ``None`` (or
-        the string ``"none"``) drops (50).
+        the string ``"none"``, stored as ``None``) drops (50).
     q_min : float
-        Floor ``Q >= q_min I`` in scaled coordinates.
+        Floor ``Q >= q_min I`` in scaled coordinates, >= 0.
     state_scale : tuple of float
-        State scaling S.
+        State scaling S, > 0.
     gain_hold : bool
         Keep F(k-1) without solving while ``xhat^T Q(k-1)^-1 xhat <= 1``.
     solver : str
-        ``"ipm"`` (tailored, default), ``"reference"`` (CVXPY + Clarabel) or ``"clarabel"``.
+        A name of :data:`camt_mpc.online.solvers.SOLVER_NAMES` (``"ipm"`` by default).
     time_budget_ms : float or None
-        Optional per-solve time budget; exceeding it keeps F(k-1).
+        Optional per-solve time budget (> 0); exceeding it keeps F(k-1).
     """
 
     T: float = SAMPLING_PERIOD_S
@@ -178,13 +291,53 @@ class ControllerConfig:
     L_weight_diag: tuple[float, ...] = BRYSON_L_DIAG
     R_weight: float | None = None
     alpha: float = ALPHA
-    alpha_retries: int = 2
+    alpha_retries: int = ALPHA_RETRIES
     eps: float | str | None = EPS
     q_min: float = Q_MIN
     state_scale: tuple[float, ...] = STATE_SCALE
     gain_hold: bool = True
-    solver: str = "ipm"
+    solver: str = DEFAULT_SOLVER
     time_budget_ms: float | None = None
+
+    def __post_init__(self) -> None:
+        c = "controller"
+        _set(self, "T", check_real(f"{c}.T", self.T, positive=True, hi=1.0))
+        _set(self, "u_max", check_real(f"{c}.u_max", self.u_max, positive=True))
+        _set(self, "w_max", check_real(f"{c}.w_max", self.w_max, positive=True))
+        Ld = _vector(f"{c}.L_weight_diag", self.L_weight_diag, 3)
+        if any(v < 0 for v in Ld):
+            raise ConfigError(f"{c}.L_weight_diag", list(Ld), "three numbers >= 0")
+        _set(self, "L_weight_diag", Ld)
+        _set(self, "R_weight", _optional_positive(f"{c}.R_weight", self.R_weight))
+        alpha = check_real(f"{c}.alpha", self.alpha, positive=True)
+        if not alpha < 1:
+            raise ConfigError(f"{c}.alpha", alpha, "a number in (0, 1)")
+        _set(self, "alpha", alpha)
+        _set(self, "alpha_retries", _int(f"{c}.alpha_retries", self.alpha_retries, 0, 10))
+        _set(self, "eps", _eps(self.eps))
+        _set(self, "q_min", check_real(f"{c}.q_min", self.q_min, nonnegative=True))
+        sc = _vector(f"{c}.state_scale", self.state_scale, 3)
+        if any(not v > 0 for v in sc):
+            raise ConfigError(f"{c}.state_scale", list(sc), "three numbers > 0")
+        _set(self, "state_scale", sc)
+        _bool(f"{c}.gain_hold", self.gain_hold)
+        check_solver_name(self.solver, f"{c}.solver")
+        _set(self, "time_budget_ms", _optional_positive(f"{c}.time_budget_ms",
+                                                        self.time_budget_ms))
+
+
+def _eps(eps: Any) -> float | str | None:
+    if isinstance(eps, str):
+        if eps not in EPS_WORDS:
+            raise ConfigError("controller.eps", eps, "a number < 0, \"design\" or \"none\"",
+                              choices=EPS_WORDS)
+        return None if eps == "none" else eps
+    if eps is None:
+        return None
+    eps = check_real("controller.eps", eps)
+    if not eps < 0:
+        raise ConfigError("controller.eps", eps, "a number < 0 (1/s), \"design\" or \"none\"")
+    return eps
 
 
 @dataclass(frozen=True)
@@ -197,19 +350,44 @@ class ObserverConfig:
         ``"paper"`` (eq. (51), the reproduction default), ``"design"`` (recomputed by Theorem 2)
         or ``"explicit"`` (use ``L``).
     L : tuple of tuple of float or None
-        Explicit gains, one per vertex, when ``gains = "explicit"``.
+        Explicit gains, one 3-vector per vertex, exactly when ``gains = "explicit"``.
     theta_bounds : tuple of float
-        Box ``[theta_lo, theta_hi]`` (N m s/rad) of the polytope; the paper's is +-0.58.
+        Box ``[theta_lo, theta_hi]`` (N m s/rad) of the polytope, hi > lo; the paper's is +-0.58.
     refine_gain : float or None
         For ``gains = "design"``: the second Theorem 2 stage picks the smallest gains with
-        ``gamma <= refine_gain * gamma_min`` (the minimum-gamma point is degenerate, note 6.1);
-        ``None`` (TOML: ``"none"``) keeps the plain minimum-gamma point.
+        ``gamma <= refine_gain * gamma_min`` (> 1; the minimum-gamma point is degenerate, note
+        6.1); ``None`` (TOML: ``"none"``) keeps the plain minimum-gamma point.
     """
 
     gains: str = "paper"
     L: tuple[tuple[float, ...], ...] | None = None
     theta_bounds: tuple[float, float] = THETA_BOX
-    refine_gain: float | None = 1.1
+    refine_gain: float | None = OBSERVER_REFINE_GAIN
+
+    def __post_init__(self) -> None:
+        if self.gains not in OBSERVER_GAINS:
+            raise ConfigError("observer.gains", self.gains, "\"paper\", \"design\" or \"explicit\"",
+                              choices=OBSERVER_GAINS)
+        if self.L is not None:
+            if not _is_seq(self.L) or len(self.L) != 2:
+                raise ConfigError("observer.L", self.L, "a list of two gain vectors [L_1, L_2]")
+            _set(self, "L", tuple(_vector(f"observer.L[{j}]", v, 3) for j, v in enumerate(self.L)))
+        if self.gains == "explicit" and self.L is None:
+            raise ConfigError("observer.L", None, "gain vectors when observer.gains = \"explicit\"")
+        if self.gains != "explicit" and self.L is not None:
+            raise ConfigError("observer.gains", self.gains, "\"explicit\" when observer.L is given")
+        tb = _vector("observer.theta_bounds", self.theta_bounds, 2)
+        if not tb[1] > tb[0]:
+            raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
+        _set(self, "theta_bounds", tb)
+        rg = self.refine_gain
+        if rg == "none":
+            rg = None
+        elif rg is not None:
+            rg = check_real("observer.refine_gain", rg)
+            if not rg > 1:
+                raise ConfigError("observer.refine_gain", rg, "a number > 1, or \"none\"")
+        _set(self, "refine_gain", rg)
 
 
 @dataclass(frozen=True)
@@ -221,14 +399,19 @@ class BaselineConfig:
     K : tuple of float
         Gain (53).
     period_s : float
-        Sampling period (s) of the baseline; 0 means continuous-time feedback.
+        Sampling period (s) of the baseline, >= 0; 0 means continuous-time feedback.
     u_max : float or None
-        Saturation bound (N m); ``None`` uses the controller's u_max.
+        Saturation bound (N m), > 0; ``None`` uses the controller's u_max.
     """
 
     K: tuple[float, ...] = PAPER_K
     period_s: float = 0.0
     u_max: float | None = None
+
+    def __post_init__(self) -> None:
+        _set(self, "K", _vector("baseline.K", self.K, 3))
+        _set(self, "period_s", check_real("baseline.period_s", self.period_s, nonnegative=True))
+        _set(self, "u_max", _optional_positive("baseline.u_max", self.u_max))
 
 
 @dataclass(frozen=True)
@@ -238,24 +421,48 @@ class SimulationConfig:
     Attributes
     ----------
     t_end_s : float
-        Horizon (s).
+        Horizon (s), in (0, 3600]; a multiple of T (checked by :class:`ScenarioConfig`).
     dt_s : float
-        Fixed RK4 step (s) of the joint plant + observer integration; must divide T.
+        Fixed RK4 step (s) of the joint plant + observer integration, <= 0.002 s; must divide T.
     noise_std : float
         Standard deviation of white measurement noise on y (rad/s), 0 for none.
     seed : int
-        Seed of the noise generator (recorded with every result).
+        Seed of the noise generator (recorded with every result), in [0, 2^32 - 1].
     """
 
-    t_end_s: float = 5.0
-    dt_s: float = 0.001
+    t_end_s: float = SIM_T_END_S
+    dt_s: float = SIM_DT_S
     noise_std: float = 0.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        _set(self, "t_end_s", check_real("simulation.t_end_s", self.t_end_s, positive=True,
+                                         hi=3600))
+        dt = check_real("simulation.dt_s", self.dt_s, positive=True)
+        if dt > SIM_DT_MAX_S:
+            raise ConfigError("simulation.dt_s", dt,
+                              f"a step <= {SIM_DT_MAX_S} s (observer poles ~ -480 1/s)")
+        _set(self, "dt_s", dt)
+        _set(self, "noise_std", check_real("simulation.noise_std", self.noise_std,
+                                           nonnegative=True))
+        _set(self, "seed", _int("simulation.seed", self.seed, 0, 2**32 - 1))
+
+
+_SECTION_TYPES = (("vehicle", VehicleParams), ("road", RoadSchedule),
+                  ("reference", ReferenceConfig), ("initial", InitialConfig),
+                  ("controller", ControllerConfig), ("observer", ObserverConfig),
+                  ("baseline", BaselineConfig), ("simulation", SimulationConfig))
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """A complete, validated scenario."""
+    """A complete, validated scenario.
+
+    Besides the sections' own checks, ``__post_init__`` checks what ties sections together:
+    ``simulation.dt_s`` divides ``controller.T``; ``simulation.t_end_s``, the reference steps
+    are multiples of T; the horizon fits in what is left of a drive cycle; a sampled baseline's
+    period is a multiple of ``dt_s``; a cycle's wheel radius is the vehicle's.
+    """
 
     name: str = "custom"
     description: str = ""
@@ -269,6 +476,44 @@ class ScenarioConfig:
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     plant: VehicleParams | None = None
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name or "/" in self.name:
+            raise ConfigError("scenario.name", self.name, "a non-empty string without '/'")
+        if not isinstance(self.description, str):
+            raise ConfigError("scenario.description", self.description, "a string")
+        for name, cls in _SECTION_TYPES:
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(name, getattr(self, name), f"a {cls.__name__}")
+        if self.plant is not None and not isinstance(self.plant, VehicleParams):
+            raise ConfigError("plant", self.plant, "a VehicleParams or None")
+        self._check_grids()
+
+    def _check_grids(self) -> None:
+        T, sim, ref = self.controller.T, self.simulation, self.reference
+        if not on_grid(T, sim.dt_s):
+            raise ConfigError("simulation.dt_s", sim.dt_s,
+                              f"a divisor of the sampling period T = {T} s")
+        if not on_grid(sim.t_end_s, T):
+            raise ConfigError("simulation.t_end_s", sim.t_end_s, f"a multiple of T = {T} s")
+        if ref.cycle is not None:
+            left = ref.cycle_left_s
+            if sim.t_end_s > left + 1e-9:
+                raise ConfigError("simulation.t_end_s", sim.t_end_s,
+                                  f"<= {left:g} s (what is left of cycle {ref.cycle} after the "
+                                  f"offset)")
+            if not math.isclose(ref.wheel_radius_m, self.vehicle.r_w):
+                raise ConfigError("reference.wheel_radius_m", ref.wheel_radius_m,
+                                  f"the vehicle's r_w = {self.vehicle.r_w} m")
+        else:
+            for k, (t, _) in enumerate(ref.steps):
+                if not on_grid(t, T):
+                    raise ConfigError(f"reference.omega_w[{k}][0]", t,
+                                      f"a multiple of the sampling period T = {T} s")
+        per = self.baseline.period_s
+        if per > 0 and not on_grid(per, sim.dt_s):
+            raise ConfigError("baseline.period_s", per,
+                              f"0 (continuous) or a multiple of simulation.dt_s = {sim.dt_s} s")
+
     @property
     def true_vehicle(self) -> VehicleParams:
         """The simulated vehicle: ``plant`` when given (model mismatch), else ``vehicle``."""
@@ -276,13 +521,7 @@ class ScenarioConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """The fully resolved configuration as plain data (JSON/TOML-able)."""
-        out = self._to_dict()
-        if self.plant is not None:
-            out["plant"] = self.plant.to_dict()
-        return out
-
-    def _to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "scenario": {"name": self.name, "description": self.description},
             "vehicle": self.vehicle.to_dict(),
             "road": self.road.to_list(),
@@ -293,275 +532,9 @@ class ScenarioConfig:
             "baseline": _plain(asdict(self.baseline)),
             "simulation": asdict(self.simulation),
         }
-
-
-SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
-            "observer", "baseline", "simulation")
-
-
-def shipped_path(name: str) -> Path:
-    """Path of a shipped scenario file (``scenario1`` or ``scenario2``)."""
-    if name not in SHIPPED_SCENARIOS:
-        raise ConfigError("scenario", name, f"one of {', '.join(SHIPPED_SCENARIOS)}")
-    return Path(str(resources.files("camt_mpc") / "data" / "scenarios" / f"{name}.toml"))
-
-
-def load_scenario(source: str | Path) -> ScenarioConfig:
-    """Load a scenario by shipped name (``"scenario1"``) or from a TOML file path."""
-    if isinstance(source, str) and source in SHIPPED_SCENARIOS:
-        path = shipped_path(source)
-    else:
-        path = Path(source)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ConfigError("scenario file", str(path), f"a readable TOML file ({err.strerror})")\
-            from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError("scenario file", str(path), f"valid TOML ({err})") from None
-    return scenario_from_dict(data)
-
-
-def scenario_from_dict(data: Mapping[str, Any], _depth: int = 0) -> ScenarioConfig:
-    """Validate a scenario mapping (parsed TOML) and build a :class:`ScenarioConfig`."""
-    check_keys("scenario file", data, SECTIONS)
-    head = data.get("scenario", {})
-    check_keys("scenario", head, ("name", "description", "base"))
-    if "base" in head:
-        if _depth > 0:
-            raise ConfigError("scenario.base", head["base"], "a shipped scenario (no chains)")
-        base_name = head["base"]
-        if base_name not in ("scenario1", "scenario2"):
-            raise ConfigError("scenario.base", base_name, "scenario1 or scenario2")
-        base = tomllib.loads(shipped_path(base_name).read_text(encoding="utf-8"))
-        merged = _deep_merge(base, {k: v for k, v in data.items()})
-        merged["scenario"] = {k: v for k, v in merged.get("scenario", {}).items() if k != "base"}
-        merged["scenario"].setdefault("name", f"{base_name}-custom")
-        return scenario_from_dict(merged, _depth + 1)
-
-    name = head.get("name", "custom")
-    if not isinstance(name, str) or not name or "/" in name:
-        raise ConfigError("scenario.name", name, "a non-empty string without '/'")
-    desc = head.get("description", "")
-    if not isinstance(desc, str):
-        raise ConfigError("scenario.description", desc, "a string")
-    vehicle = VehicleParams.from_dict(data.get("vehicle", {}), "vehicle")
-    plant = None
-    if "plant" in data:
-        check_keys("plant", data["plant"], [f.name for f in fields(VehicleParams)])
-        plant = VehicleParams.from_dict({**vehicle.to_dict(), **data["plant"]}, "plant")
-    road = (RoadSchedule.from_list(data["road"], "road") if "road" in data
-            else RoadSchedule.constant())
-    ref = _reference(data.get("reference", {}), vehicle.r_w)
-    ini = _initial(data.get("initial", {}))
-    ctrl = _controller(data.get("controller", {}))
-    obs = _observer(data.get("observer", {}))
-    base = _baseline(data.get("baseline", {}))
-    sim = _simulation(data.get("simulation", {}), ctrl.T)
-    if ref.cycle is not None:
-        from camt_mpc.model.cycles import load_cycle
-
-        left = load_cycle(ref.cycle).duration_s - ref.cycle_offset_s
-        if sim.t_end_s > left + 1e-9:
-            raise ConfigError("simulation.t_end_s", sim.t_end_s,
-                              f"<= {left:g} s (what is left of cycle {ref.cycle} after the "
-                              f"offset)")
-    for k, (t, _) in enumerate(ref.steps):
-        if not _on_grid(t, ctrl.T):
-            raise ConfigError(f"reference.omega_w[{k}][0]", t,
-                              f"a multiple of the sampling period T = {ctrl.T} s")
-    if base.period_s > 0 and not _on_grid(base.period_s, sim.dt_s):
-        raise ConfigError("baseline.period_s", base.period_s,
-                          f"0 (continuous) or a multiple of simulation.dt_s = {sim.dt_s} s")
-    return ScenarioConfig(name, desc, vehicle, road, ref, ini, ctrl, obs, base, sim, plant)
-
-
-# ----------------------------------------------------------------------------- sections
-def _reference(d: Mapping[str, Any], r_w: float) -> ReferenceConfig:
-    check_keys("reference", d, ("omega_w", "cycle", "cycle_offset_s", "speed_scale",
-                                "accel_feedforward"))
-    if "cycle" in d:
-        from camt_mpc.model.cycles import CYCLES
-
-        if "omega_w" in d:
-            raise ConfigError("reference.omega_w", d["omega_w"],
-                              "absent when reference.cycle is given (one or the other)")
-        if d["cycle"] not in CYCLES:
-            raise ConfigError("reference.cycle", d["cycle"], f"one of {', '.join(CYCLES)}")
-        off = check_real("reference.cycle_offset_s", d.get("cycle_offset_s", 0.0),
-                         nonnegative=True)
-        scale = check_real("reference.speed_scale", d.get("speed_scale", 1.0), positive=True)
-        ff = d.get("accel_feedforward", True)
-        if not isinstance(ff, bool):
-            raise ConfigError("reference.accel_feedforward", ff, "true or false")
-        return ReferenceConfig(cycle=d["cycle"], cycle_offset_s=off, speed_scale=scale,
-                               accel_feedforward=ff, wheel_radius_m=r_w)
-    for key in ("cycle_offset_s", "speed_scale", "accel_feedforward"):
-        if key in d:
-            raise ConfigError(f"reference.{key}", d[key], "only with reference.cycle")
-    raw = d.get("omega_w", [[0.0, 18.0]])
-    if isinstance(raw, int | float) and not isinstance(raw, bool):
-        raw = [[0.0, raw]]
-    if not isinstance(raw, list) or not raw:
-        raise ConfigError("reference.omega_w", raw,
-                          "a number (rad/s) or a list of [t_start_s, omega_w_rad_s] pairs")
-    steps = []
-    t_prev = -math.inf
-    for k, item in enumerate(raw):
-        if not isinstance(item, list) or len(item) != 2:
-            raise ConfigError(f"reference.omega_w[{k}]", item, "a pair [t_start_s, omega_w]")
-        t = check_real(f"reference.omega_w[{k}][0]", item[0], nonnegative=True)
-        w = check_real(f"reference.omega_w[{k}][1]", item[1], positive=True)
-        if k == 0 and t != 0:
-            raise ConfigError("reference.omega_w[0][0]", t, "0 (the first step starts at t = 0)")
-        if not t > t_prev:
-            raise ConfigError(f"reference.omega_w[{k}][0]", t, "strictly increasing times")
-        t_prev = t
-        steps.append((t, w))
-    return ReferenceConfig(tuple(steps), wheel_radius_m=r_w)
-
-
-def _initial(d: Mapping[str, Any]) -> InitialConfig:
-    check_keys("initial", d, ("state", "estimate"))
-    out = {}
-    for key, default in (("state", InitialConfig.state), ("estimate", InitialConfig.estimate)):
-        out[key] = _vector(f"initial.{key}", d.get(key, list(default)), 3)
-    return InitialConfig(**out)
-
-
-def _controller(d: Mapping[str, Any]) -> ControllerConfig:
-    names = [f.name for f in fields(ControllerConfig)]
-    check_keys("controller", d, names)
-    c = ControllerConfig()
-    kw: dict[str, Any] = {}
-    kw["T"] = check_real("controller.T", d.get("T", c.T), positive=True, hi=1.0)
-    kw["u_max"] = check_real("controller.u_max", d.get("u_max", c.u_max), positive=True)
-    kw["w_max"] = check_real("controller.w_max", d.get("w_max", c.w_max), positive=True)
-    Ld = _vector("controller.L_weight_diag", d.get("L_weight_diag", list(c.L_weight_diag)), 3)
-    if any(v < 0 for v in Ld):
-        raise ConfigError("controller.L_weight_diag", list(Ld), "three numbers >= 0")
-    kw["L_weight_diag"] = Ld
-    r = d.get("R_weight", None)
-    kw["R_weight"] = None if r is None else check_real("controller.R_weight", r, positive=True)
-    kw["alpha"] = check_real("controller.alpha", d.get("alpha", c.alpha), positive=True)
-    if not kw["alpha"] < 1:
-        raise ConfigError("controller.alpha", kw["alpha"], "a number in (0, 1)")
-    kw["alpha_retries"] = _int("controller.alpha_retries", d.get("alpha_retries", c.alpha_retries),
-                               0, 10)
-    eps = d.get("eps", c.eps)
-    if isinstance(eps, str):
-        if eps not in ("design", "none"):
-            raise ConfigError("controller.eps", eps, "a number < 0, \"design\" or \"none\"")
-        eps = None if eps == "none" else eps
-    elif eps is not None:
-        eps = check_real("controller.eps", eps)
-        if not eps < 0:
-            raise ConfigError("controller.eps", eps, "a number < 0 (1/s), \"design\" or \"none\"")
-    kw["eps"] = eps
-    kw["q_min"] = check_real("controller.q_min", d.get("q_min", c.q_min), nonnegative=True)
-    sc = _vector("controller.state_scale", d.get("state_scale", list(c.state_scale)), 3)
-    if any(not v > 0 for v in sc):
-        raise ConfigError("controller.state_scale", list(sc), "three numbers > 0")
-    kw["state_scale"] = sc
-    gh = d.get("gain_hold", c.gain_hold)
-    if not isinstance(gh, bool):
-        raise ConfigError("controller.gain_hold", gh, "true or false")
-    kw["gain_hold"] = gh
-    solver = d.get("solver", c.solver)
-    if solver not in ("ipm", "reference", "clarabel"):
-        raise ConfigError("controller.solver", solver, "\"ipm\", \"reference\" or \"clarabel\"")
-    kw["solver"] = solver
-    tb = d.get("time_budget_ms", None)
-    kw["time_budget_ms"] = None if tb is None else check_real("controller.time_budget_ms", tb,
-                                                              positive=True)
-    return ControllerConfig(**kw)
-
-
-def _observer(d: Mapping[str, Any]) -> ObserverConfig:
-    check_keys("observer", d, ("gains", "L", "theta_bounds", "refine_gain"))
-    gains = d.get("gains", "paper")
-    if gains not in ("paper", "design", "explicit"):
-        raise ConfigError("observer.gains", gains, "\"paper\", \"design\" or \"explicit\"")
-    L = None
-    if "L" in d:
-        raw = d["L"]
-        if not isinstance(raw, list) or len(raw) != 2:
-            raise ConfigError("observer.L", raw, "a list of two gain vectors [L_1, L_2]")
-        L = tuple(_vector(f"observer.L[{j}]", v, 3) for j, v in enumerate(raw))
-    if gains == "explicit" and L is None:
-        raise ConfigError("observer.L", None, "gain vectors when observer.gains = \"explicit\"")
-    if gains != "explicit" and L is not None:
-        raise ConfigError("observer.gains", gains, "\"explicit\" when observer.L is given")
-    tb = _vector("observer.theta_bounds", d.get("theta_bounds", list(THETA_BOX)), 2)
-    if not tb[1] > tb[0]:
-        raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
-    rg = d.get("refine_gain", ObserverConfig.refine_gain)
-    if rg == "none":
-        rg = None
-    elif rg is not None:
-        rg = check_real("observer.refine_gain", rg)
-        if not rg > 1:
-            raise ConfigError("observer.refine_gain", rg, "a number > 1, or \"none\"")
-    return ObserverConfig(gains, L, (tb[0], tb[1]), rg)
-
-
-def _baseline(d: Mapping[str, Any]) -> BaselineConfig:
-    check_keys("baseline", d, ("K", "period_s", "u_max"))
-    K = _vector("baseline.K", d.get("K", list(PAPER_K)), 3)
-    per = check_real("baseline.period_s", d.get("period_s", 0.0), nonnegative=True)
-    um = d.get("u_max", None)
-    um = None if um is None else check_real("baseline.u_max", um, positive=True)
-    return BaselineConfig(K, per, um)
-
-
-def _simulation(d: Mapping[str, Any], T: float) -> SimulationConfig:
-    check_keys("simulation", d, ("t_end_s", "dt_s", "noise_std", "seed"))
-    s = SimulationConfig()
-    t_end = check_real("simulation.t_end_s", d.get("t_end_s", s.t_end_s), positive=True, hi=3600)
-    dt = check_real("simulation.dt_s", d.get("dt_s", s.dt_s), positive=True)
-    if dt > 0.002:
-        raise ConfigError("simulation.dt_s", dt, "a step <= 0.002 s (observer poles ~ -480 1/s)")
-    if not _on_grid(T, dt):
-        raise ConfigError("simulation.dt_s", dt, f"a divisor of the sampling period T = {T} s")
-    if not _on_grid(t_end, T):
-        raise ConfigError("simulation.t_end_s", t_end, f"a multiple of T = {T} s")
-    noise = check_real("simulation.noise_std", d.get("noise_std", 0.0), nonnegative=True)
-    seed = _int("simulation.seed", d.get("seed", 0), 0, 2**32 - 1)
-    return SimulationConfig(t_end, dt, noise, seed)
-
-
-# ----------------------------------------------------------------------------- helpers
-def _vector(name: str, value: Any, length: int) -> tuple[float, ...]:
-    if not isinstance(value, list | tuple) or len(value) != length:
-        raise ConfigError(name, value, f"a list of {length} numbers")
-    return tuple(check_real(f"{name}[{k}]", v) for k, v in enumerate(value))
-
-
-def _int(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise ConfigError(name, value, f"an integer in [{lo}, {hi}]")
-    return int(value)
-
-
-def _on_grid(t: float, step: float) -> bool:
-    r = t / step
-    return abs(r - round(r)) < 1e-6
-
-
-_REPLACED_WHOLE = ("reference",)
-"""Tables an override replaces as a whole (a step list and a cycle exclude each other)."""
-
-
-def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k not in _REPLACED_WHOLE:
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
+        if self.plant is not None:
+            out["plant"] = self.plant.to_dict()
+        return out
 
 
 def _reference_dict(r: ReferenceConfig) -> dict[str, Any]:
