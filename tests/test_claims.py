@@ -1,4 +1,5 @@
-"""Claims are computed from runs: changing a run changes the verdict (issue 3, item 9)."""
+"""Claims are computed from runs: a table of small functions over a typed set of runs (issue 7
+item 5, issue 8 item 5). Changing a run changes the verdict; a missing run is reported."""
 
 from __future__ import annotations
 
@@ -8,9 +9,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from camt_mpc.errors import ConfigError
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
-from camt_mpc.study.claims import evaluate_claims, format_claims_table
+from camt_mpc.study.claims import (
+    CLAIM_TABLE,
+    ReproductionRuns,
+    evaluate_claims,
+    format_claims_table,
+)
+from camt_mpc.study.reproduce import without_aero_change
+
+CERT = {"certified": True, "max_eig_41": -1e-6}
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +32,9 @@ def runs():
         setup = build(cfg)
         for kind in ("proposed", "baseline"):
             out[f"s{s}_{kind}"] = simulate(setup, kind, solver="reference")
+        if s == "1":
+            out["s1_proposed_no_aero"] = simulate(build(without_aero_change(cfg)), "proposed",
+                                                  solver="reference")
     return out
 
 
@@ -29,31 +42,100 @@ def _by_id(claims):
     return {c.id: c for c in claims}
 
 
+def test_the_table_has_every_claim_once():
+    ids = [spec.id for spec in CLAIM_TABLE]
+    assert len(ids) == len(set(ids))
+    assert {"G-1", "G-2a", "G-2b", "S1-3", "S1-8", "S2-4", "S2-6"} <= set(ids)
+    for spec in CLAIM_TABLE:
+        assert spec.criterion and spec.why and spec.needs
+
+
+def test_a_mistyped_run_name_raises():
+    with pytest.raises(ConfigError, match="did you mean 's1_proposed'") as exc:
+        ReproductionRuns.from_mapping({"s1_propsed": None})
+    assert exc.value.field == "runs.s1_propsed"
+    with pytest.raises(ConfigError, match="did you mean"):
+        evaluate_claims({"s2_baseline_": None}, model=None)
+    with pytest.raises(ConfigError, match="SimulationResult"):
+        ReproductionRuns(s1_proposed="not a run")
+
+
+def test_missing_runs_are_listed_not_dropped():
+    claims = evaluate_claims(ReproductionRuns(), model=None)
+    assert [c.id for c in claims] == [spec.id for spec in CLAIM_TABLE]
+    assert not any(c.evaluated or c.passed for c in claims)
+    s13 = _by_id(claims)["S1-3"]
+    assert s13.verdict == "NOT EVALUATED"
+    assert set(s13.missing) == {"s1_proposed", "s1_proposed_no_aero"}
+    text = format_claims_table(claims)
+    assert "0 of 0 evaluated claims pass" in text and "not evaluated (" in text
+    assert "observer_certificate" in _by_id(claims)["G-1"].missing
+
+
+@pytest.mark.slow
 def test_all_claims_evaluated(runs, paper_model):
-    claims = _by_id(evaluate_claims(runs, paper_model))
-    expected = {"G-1", "G-2", "S1-1", "S1-2", "S1-3", "S1-4", "S1-5", "S1-6", "S1-7", "S1-8",
-                "S1-9", "S2-1", "S2-2", "S2-3", "S2-4"}
-    assert expected <= set(claims)
-    assert claims["G-1"].passed and claims["G-2"].passed
-    assert claims["S1-7"].passed          # |u| <= ub by construction (saturation)
+    claims = _by_id(evaluate_claims(runs, paper_model, CERT))
+    not_run = {"S2-5", "S2-6"}                     # their extra runs are not in the fixture
+    assert all(c.evaluated for k, c in claims.items() if k not in not_run)
+    assert all(not claims[k].evaluated for k in not_run)
+    assert claims["G-1"].passed and claims["G-2a"].passed
+    assert claims["G-2b"].passed and claims["G-2b"].baseline["spectral_radius_at_T"] > 1
     assert not claims["S1-9"].passed      # theta = 0.5815 > 0.58 after t = 1 s (note)
     assert claims["S1-9"].proposed["theta_max"] > 0.58
-    assert "claims pass" in format_claims_table(list(claims.values()))
+    s17 = claims["S1-7"].proposed         # the unsaturated law, not the clipped output
+    assert s17["max_abs_u_applied_Nm"] <= s17["u_max_Nm"]
+    assert claims["S1-7"].passed == (s17["exceed_samples"] == 0)
+    s18 = claims["S1-8"].proposed
+    assert s18["solves"] == sum(len([x for x in runs[k].mpc_records
+                                     if x.branch in ("solved", "fallback")])
+                                for k in ("s1_proposed", "s2_proposed"))
+    text = format_claims_table(list(claims.values()))
+    assert "evaluated claims pass" in text and "why:" in text
 
 
+@pytest.mark.slow
+def test_s1_3_uses_the_run_without_the_change(runs, paper_model):
+    c = _by_id(evaluate_claims(runs, paper_model))["S1-3"]
+    assert c.passed
+    diff = np.max(np.abs(runs["s1_proposed"].data["x2"][runs["s1_proposed"].data["t"] >= 1.0]
+                         - runs["s1_proposed_no_aero"].data["x2"][
+                             runs["s1_proposed_no_aero"].data["t"] >= 1.0]))
+    assert c.proposed["max_abs_x2_diff_after_1s"] == pytest.approx(diff)
+    shifted = copy.deepcopy(runs["s1_proposed_no_aero"])     # as if the change moved x2 by 1
+    shifted.data["x2"] = shifted.data["x2"] + np.where(shifted.data["t"] >= 1.0, 1.0, 0.0)
+    c2 = _by_id(evaluate_claims(dict(runs, s1_proposed_no_aero=shifted), paper_model))["S1-3"]
+    assert not c2.passed
+    assert c2.proposed["max_abs_x2_diff_after_1s"] == pytest.approx(1.0, abs=0.05)
+
+
+@pytest.mark.slow
 def test_verdicts_follow_the_data(runs, paper_model):
     base = _by_id(evaluate_claims(runs, paper_model))
     assert base["S1-5"].passed
-    tampered = dict(runs)
     quiet = copy.deepcopy(runs["s1_baseline"])
     t = quiet.data["t"]
     for i in (1, 2, 3):   # make the baseline as quiet as the proposed loop after 1.5 s
         quiet.data[f"x{i}"] = np.where(t >= 1.5, runs["s1_proposed"].data[f"x{i}"],
                                        quiet.data[f"x{i}"])
-    tampered["s1_baseline"] = quiet
-    assert not _by_id(evaluate_claims(tampered, paper_model))["S1-5"].passed
+    assert not _by_id(evaluate_claims(dict(runs, s1_baseline=quiet), paper_model))["S1-5"].passed
+    # S2-3: halving the baseline's torque deviation takes it off the bound -> verdict flips
     low = copy.deepcopy(runs["s2_baseline"])
     low.data["u"] = 0.5 * low.data["u"]
-    tampered = dict(runs, s2_baseline=low)
-    c = _by_id(evaluate_claims(tampered, paper_model))["S2-3"]
-    assert c.baseline["max_abs_u_Nm"] == pytest.approx(0.5 * base["S2-3"].baseline["max_abs_u_Nm"])
+    low.data["T_m"] = low.data["T_m_ref"] + low.data["u"]
+    c = _by_id(evaluate_claims(dict(runs, s2_baseline=low), paper_model))["S2-3"]
+    assert base["S2-3"].passed and not c.passed
+    assert c.baseline["u_saturated_fraction_after_0p1s"] == 0
+    # S2-4 reads the road torque of the run, not only the schedule
+    flat = copy.deepcopy(runs["s2_proposed"])
+    flat.data["T_road"] = np.full_like(flat.data["T_road"], flat.data["T_road"][0])
+    assert base["S2-4"].passed
+    assert not _by_id(evaluate_claims(dict(runs, s2_proposed=flat), paper_model))["S2-4"].passed
+    # S1-7 counts the unsaturated law of the MPC log
+    big = copy.deepcopy(runs["s1_proposed"])
+    ub = big.info["u_max"]
+    big.mpc_records = [replace(x, u_unsat=2 * ub) if k == 30 else replace(x, u_unsat=0.0)
+                       for k, x in enumerate(big.mpc_records)]
+    c7 = _by_id(evaluate_claims(dict(runs, s1_proposed=big), paper_model))["S1-7"]
+    assert not c7.passed and c7.proposed["exceed_samples"] == 1
+    big.mpc_records = [replace(x, u_unsat=0.0) for x in big.mpc_records]
+    assert _by_id(evaluate_claims(dict(runs, s1_proposed=big), paper_model))["S1-7"].passed

@@ -1,10 +1,11 @@
 """The paper reproduction pipeline: scenarios 1 and 2, proposed vs baseline [4], claims, figures.
 
 ``reproduce()`` runs, per scenario, the proposed observer-based LPV-MPC and the baseline, plus
-the two extra scenario-2 runs the claims need (recomputed Theorem 2 observer gains; the
-polytope box [0, 0.9]), evaluates every claim of the note's section 7 and writes::
+the extra runs the claims need (:func:`extra_runs`: scenario 1 without the aerodynamic change;
+scenario 2 with recomputed Theorem 2 observer gains and with the polytope box [0, 0.9]),
+evaluates every claim of the note's section 7 and writes::
 
-    OUT/scenario1/{proposed,baseline}/{trajectory.csv, mpc_steps.csv, metrics.json, config.json}
+    OUT/scenario1/{proposed,baseline,proposed_no_aero}/{trajectory.csv, mpc_steps.csv, ...}
     OUT/scenario2/{proposed,baseline,proposed_design_L,proposed_box09}/...
     OUT/figures/fig5.{png,pdf}, fig6.{png,pdf}, fig7.{png,pdf}
     OUT/claims.json, OUT/claims.txt
@@ -25,12 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from camt_mpc.model.params import RoadSchedule
 from camt_mpc.paper import PAPER_L
+from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
-from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.results import SimulationResult
-from camt_mpc.study.claims import Claim, evaluate_claims, format_claims_table
+from camt_mpc.study.claims import Claim, ReproductionRuns, evaluate_claims, format_claims_table
 
 Reporter = Callable[[str, float], None]
 
@@ -98,24 +100,41 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None 
     for s, cfg in configs.items():
         pair = run_scenario_pair(cfg, solver, report)
         runs[f"s{s}_proposed"], runs[f"s{s}_baseline"] = pair["proposed"], pair["baseline"]
-        if s == "2":
-            cfg_d = replace(cfg, observer=replace(cfg.observer, gains="design"))
-            runs["s2_proposed_design_L"] = _run(cfg_d, "proposed", "scenario2 proposed, L=thm2",
-                                                solver, report)
-            cfg_b = replace(cfg, observer=replace(cfg.observer, gains="design",
-                                                  theta_bounds=(0.0, 0.9)))
-            runs["s2_proposed_box09"] = _run(cfg_b, "proposed", "scenario2 proposed, box[0,.9]",
-                                             solver, report)
+        for key, (label, variant) in extra_runs(s, cfg).items():
+            runs[key] = _run(variant, "proposed", label, solver, report)
     first = next(iter(configs.values()))
     setup = build(replace(first, observer=replace(first.observer, gains="paper")))
     cert = certify_observer_gains(setup.model, np.array(PAPER_L))
     certificate = {"certified": bool(cert.certified),
                    "max_eig_41": float(np.max(cert.certificate_max_eig))}
-    claims = evaluate_claims(runs, setup.model, certificate)
+    claims = evaluate_claims(ReproductionRuns.from_mapping(runs), setup.model, certificate)
     result = Reproduction(runs, claims, None)
     if out_dir is not None:
         result.out_dir = write_reproduction(result, Path(out_dir), figures)
     return result
+
+
+def without_aero_change(cfg: ScenarioConfig) -> ScenarioConfig:
+    """``cfg`` with the road schedule cut to its first segment (no change at t = 1 s)."""
+    return replace(cfg, name=f"{cfg.name}-no-aero", road=RoadSchedule(cfg.road.segments[:1]))
+
+
+def extra_runs(scenario: str, cfg: ScenarioConfig) -> dict[str, tuple[str, ScenarioConfig]]:
+    """The proposed-controller variants the claims need beside the pairs, by run name.
+
+    Scenario 1: without the aerodynamic change (S1-3). Scenario 2: recomputed Theorem 2
+    observer gains (S2-5) and the polytope box [0, 0.9] (S2-6).
+    """
+    if scenario == "1":
+        return {"s1_proposed_no_aero": ("scenario1 proposed, no aero change",
+                                        without_aero_change(cfg))}
+    if scenario == "2":
+        design = replace(cfg, observer=replace(cfg.observer, gains="design"))
+        box = replace(cfg, observer=replace(cfg.observer, gains="design",
+                                            theta_bounds=(0.0, 0.9)))
+        return {"s2_proposed_design_L": ("scenario2 proposed, L=thm2", design),
+                "s2_proposed_box09": ("scenario2 proposed, box[0,.9]", box)}
+    return {}
 
 
 @contextmanager
@@ -138,6 +157,7 @@ def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Pa
     with staged(out) as stage:
         layout = {
             "s1_proposed": "scenario1/proposed", "s1_baseline": "scenario1/baseline",
+            "s1_proposed_no_aero": "scenario1/proposed_no_aero",
             "s2_proposed": "scenario2/proposed", "s2_baseline": "scenario2/baseline",
             "s2_proposed_design_L": "scenario2/proposed_design_L",
             "s2_proposed_box09": "scenario2/proposed_box09",
