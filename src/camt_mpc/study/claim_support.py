@@ -137,7 +137,8 @@ class ClaimContext:
     def run(self, name: str) -> SimulationResult:
         """The run ``name`` (present: the table checked ``needs``)."""
         r = getattr(self.runs, name)
-        assert r is not None, name
+        if r is None:
+            raise KeyError(f"run {name!r} is not in the set (the claim table lists it in needs)")
         return r
 
     def metrics(self, name: str) -> dict[str, Any]:

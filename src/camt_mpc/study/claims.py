@@ -179,10 +179,9 @@ def _s1_2(ctx: ClaimContext) -> Outcome:
        "tracking itself' (S1-1's band), not as 'no effect' (there is no integral action).")
 def _s1_3(ctx: ClaimContext) -> Outcome:
     rw, rn = ctx.run("s1_proposed"), ctx.run("s1_proposed_no_aero")
-    n = min(len(rw.data["t"]), len(rn.data["t"]))
-    t = rw.data["t"][:n]
-    after = t >= 1.0 - 1e-12
-    diff = rw.data["x2"][:n][after] - rn.data["x2"][:n][after]
+    t = rw.data["t"]
+    after = (t >= 1.0 - 1e-12) & (t <= rn.data["t"][-1] + 1e-12)
+    diff = rw.data["x2"][after] - np.interp(t[after], rn.data["t"], rn.data["x2"])
     d_max = float(np.max(np.abs(diff)))
     ss_with, ss_without = steady(rw), steady(rn)
     bd = band(rw)
@@ -378,7 +377,8 @@ def _road_torque_events(r: SimulationResult, t_switch: float, t_step: float) -> 
     t, T = r.data["t"], r.data["T_road"]
     i = int(np.searchsorted(t, t_switch - 1e-9))
     jump = float(T[i] - T[i - 1])
-    noise = float(np.max(np.abs(np.diff(window(r, "T_road", t_switch - 0.5, t_switch - 1e-9)))))
+    quiet = np.diff(window(r, "T_road", t_switch - 0.5, t_switch - 1e-9))
+    noise = float(np.max(np.abs(quiet))) if len(quiet) else 0.0
     before = window(r, "T_road", t_step - 0.5, t_step - 1e-9)
     return {"T_road_jump_at_switch_Nm": jump, "max_one_step_change_before_switch_Nm": noise,
             "T_road_before_step_Nm": float(np.mean(before)),
@@ -404,9 +404,8 @@ def _s2_4(ctx: ClaimContext) -> Outcome:
     if not sw or t_step <= 0:
         return Outcome({"switch_times": list(sw), "t_step": t_step}, {}, False)
     ep, eb = (_road_torque_events(r, t_switch, t_step) for r in (rp, rb))
-    n = min(len(rp.data["t"]), len(rb.data["t"]))
-    eb["max_abs_T_road_proposed_minus_baseline_Nm"] = float(
-        np.max(np.abs(rp.data["T_road"][:n] - rb.data["T_road"][:n])))
+    eb["max_abs_T_road_proposed_minus_baseline_Nm"] = float(np.max(np.abs(
+        rp.data["T_road"] - np.interp(rp.data["t"], rb.data["t"], rb.data["T_road"]))))
     w, t = rp.data["w_eff"], rp.data["t"]
     i = int(np.searchsorted(t, t_switch - 1e-9))
     ep["w_eff_jump_at_switch_Nm_schedule_only"] = float(w[i] - w[i - 1])
