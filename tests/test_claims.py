@@ -139,3 +139,13 @@ def test_verdicts_follow_the_data(runs, paper_model):
     assert not c7.passed and c7.proposed["exceed_samples"] == 1
     big.mpc_records = [replace(x, u_unsat=0.0) for x in big.mpc_records]
     assert _by_id(evaluate_claims(dict(runs, s1_proposed=big), paper_model))["S1-7"].passed
+
+
+@pytest.mark.slow
+def test_general_claims_use_either_scenario(runs, paper_model):
+    only2 = {k: v for k, v in runs.items() if k.startswith("s2_")}
+    claims = _by_id(evaluate_claims(only2, paper_model, CERT))
+    assert claims["G-1"].passed and claims["G-2a"].passed and claims["G-2b"].evaluated
+    assert not claims["S1-1"].evaluated and claims["S1-1"].missing == ("s1_proposed",
+                                                                       "s1_baseline")
+    assert claims["S1-8"].missing == ("s1_proposed",)

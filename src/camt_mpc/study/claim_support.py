@@ -135,11 +135,12 @@ class ClaimContext:
     _metrics: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def run(self, name: str) -> SimulationResult:
-        """The run ``name`` (present: the table checked ``needs``)."""
-        r = getattr(self.runs, name)
-        if r is None:
-            raise KeyError(f"run {name!r} is not in the set (the claim table lists it in needs)")
-        return r
+        """The run ``name``; ``"a|b"`` is the first of ``a``, ``b`` present."""
+        for alt in name.split("|"):
+            r = getattr(self.runs, alt)
+            if r is not None:
+                return r
+        raise KeyError(f"run {name!r} is not in the set (the claim table lists it in needs)")
 
     def metrics(self, name: str) -> dict[str, Any]:
         """:func:`camt_mpc.sim.metrics.compute_metrics` of a run, computed once."""
@@ -160,6 +161,7 @@ class ClaimSpec:
     id: str
     statement: str
     needs: tuple[str, ...]
+    """Run names (or :data:`CERTIFICATE`) the claim reads; ``"a|b"`` needs either."""
     criterion: str
     why: str
     measure: Callable[[ClaimContext], Outcome]

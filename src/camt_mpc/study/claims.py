@@ -76,15 +76,15 @@ EVENT_TO_NOISE = 10.0
 
 # ----------------------------------------------------------------------------- general
 @claim("G-1", "The observer gains (51) give a stable estimation error for all vertex pairs, "
-       "and (39) is feasible with them.", ("s1_proposed", CERTIFICATE),
-       "max Re eig(A_i - L_j C) < 0 over the 4 pairs (gains of the s1 run) and the numpy "
+       "and (39) is feasible with them.", ("s1_proposed|s2_proposed", CERTIFICATE),
+       "max Re eig(A_i - L_j C) < 0 over the 4 pairs (gains of the proposed run) and the numpy "
        "recheck of (39)/(41) with those gains certifies",
        "Re < 0 at every frozen vertex pair is the definition of a stable error at that pair; "
        "(39) is the paper's own certificate for the whole polytope, rechecked by eigenvalues "
        "rather than trusting a solver status; no margin is claimed, so none is required.")
 def _g1(ctx: ClaimContext) -> Outcome:
     m = ctx.model
-    L = np.asarray(ctx.run("s1_proposed").info["observer_L"], dtype=float)
+    L = np.asarray(ctx.run("s1_proposed|s2_proposed").info["observer_L"], dtype=float)
     max_re = float(max(np.max(np.linalg.eigvals(A - L[j][:, None] @ m.C).real)
                        for A in ctx.A_vertices for j in range(m.p)))
     cert = dict(ctx.certificate or {})
@@ -98,13 +98,13 @@ def _baseline_rho(ctx: ClaimContext, K: np.ndarray, period: float) -> float:
 
 
 @claim("G-2a", "The baseline gain K (53), applied as the run applies it (u = +K x~, continuous "
-       "unless baseline.period_s > 0), stabilises every vertex.", ("s1_baseline",),
+       "unless baseline.period_s > 0), stabilises every vertex.", ("s1_baseline|s2_baseline",),
        "continuous: max Re eig(A_j + B K) < 0; sampled: spectral radius of the ZOH loop < 1 at "
        "the period the run used",
        "stability of the loop that was actually simulated is what makes the comparison "
        "meaningful; vertices bound the frozen-theta range since A is affine in theta.")
 def _g2a(ctx: ClaimContext) -> Outcome:
-    rb = ctx.run("s1_baseline")
+    rb = ctx.run("s1_baseline|s2_baseline")
     K, per = baseline_K(rb), rb.config.baseline.period_s
     if per == 0:
         val = float(max(np.max(np.linalg.eigvals(A + ctx.model.B @ K).real)
@@ -116,14 +116,14 @@ def _g2a(ctx: ClaimContext) -> Outcome:
 
 @claim("G-2b", "(note 6.3, not the paper) Sampled with zero-order hold at the MPC period T, the "
        "same K is NOT stabilising, so [4] must run as continuous feedback (or T <= 2 ms).",
-       ("s1_baseline",),
+       ("s1_baseline|s2_baseline",),
        "spectral radius of the ZOH loop with u = +K x~ at T > 1 (confirms the note's finding); "
        "2 ms given for contrast",
        "a separate fact from G-2a, reported on its own so that one PASS does not mix 'stable "
        "as run' with 'unstable as the paper's discrete-time [4] would be run'; rho > 1 is the "
        "exact instability test of a linear sampled loop.")
 def _g2b(ctx: ClaimContext) -> Outcome:
-    rb = ctx.run("s1_baseline")
+    rb = ctx.run("s1_baseline|s2_baseline")
     K, T = baseline_K(rb), rb.config.controller.T
     rho_T = _baseline_rho(ctx, K, T)
     return Outcome({}, {"T_s": T, "spectral_radius_at_T": rho_T,
@@ -486,7 +486,7 @@ def evaluate_claims(runs: ReproductionRuns | Mapping[str, SimulationResult], mod
         present.add(CERTIFICATE)
     out = []
     for spec in CLAIM_TABLE:
-        missing = tuple(n for n in spec.needs if n not in present)
+        missing = tuple(n for n in spec.needs if not set(n.split("|")) & present)
         if missing:
             out.append(Claim(spec.id, spec.statement, spec.criterion, spec.why,
                              evaluated=False, missing=missing))
