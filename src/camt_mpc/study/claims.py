@@ -117,8 +117,8 @@ def _g2a(ctx: ClaimContext) -> Outcome:
 @claim("G-2b", "(note 6.3, not the paper) Sampled with zero-order hold at the MPC period T, the "
        "same K is NOT stabilising, so [4] must run as continuous feedback (or T <= 2 ms).",
        ("s1_baseline|s2_baseline",),
-       "spectral radius of the ZOH loop with u = +K x~ at T > 1 (confirms the note's finding); "
-       "2 ms given for contrast",
+       "spectral radius rho of the ZOH loop u = +K x~(kT) at the MPC period T: rho > 1 "
+       "(PASS confirms the note's finding); rho at 2 ms given for contrast",
        "a separate fact from G-2a, reported on its own so that one PASS does not mix 'stable "
        "as run' with 'unstable as the paper's discrete-time [4] would be run'; rho > 1 is the "
        "exact instability test of a linear sampled loop.")
