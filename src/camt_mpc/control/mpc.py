@@ -31,7 +31,7 @@ import numpy as np
 
 from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
-from camt_mpc.online.solvers import DEFAULT_SOLVER, SolverStatus, make_solver
+from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
 from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre
 from camt_mpc.online.verify import Verifier, gain_from_solution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances

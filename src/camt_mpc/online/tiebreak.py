@@ -44,8 +44,9 @@ import numpy as np
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm.solver import _chol, _cholsolve, _jit, _sparse_structure
+from camt_mpc.paper import TIE_BREAK_REL_GAP
 
-DEFAULT_REL_GAP = 0.01
+DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
 """Default delta: the applied gamma is within 1 % of the minimum."""
 
 NEWTON_TOL = 1e-9
