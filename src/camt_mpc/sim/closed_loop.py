@@ -27,7 +27,14 @@ import numpy as np
 from camt_mpc.control.baseline import StateFeedbackBaseline
 from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.control.observer import LPVObserver
-from camt_mpc.control.peers import ObserverLQR, SpeedPI
+from camt_mpc.control.peers import (
+    LinearMPC,
+    NonlinearMPC,
+    ObserverLQR,
+    SpeedPI,
+    default_covariances,
+    default_decay_rate,
+)
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
@@ -39,7 +46,7 @@ from camt_mpc.sim.results import SimulationResult
 
 ProgressFn = Callable[[float], None]
 
-CONTROLLER_KINDS = ("proposed", "baseline", "lqr", "pi")
+CONTROLLER_KINDS = ("proposed", "baseline", "lqr", "pi", "linear-mpc", "nmpc")
 
 
 class Controller(Protocol):
@@ -110,7 +117,7 @@ class ClosedLoopSetup:
     def make_controller(self, kind: str, solver: str | None = None,
                         tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
         """``"proposed"`` (the LPV-MPC), ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``,
-        see :mod:`camt_mpc.control.peers`)."""
+        ``"linear-mpc"``, ``"nmpc"``, see :mod:`camt_mpc.control.peers`)."""
         c = self.config.controller
         if kind == "proposed":
             budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
@@ -121,9 +128,18 @@ class ClosedLoopSetup:
             b = self.config.baseline
             return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,
                                          b.period_s)
-        if kind == "lqr":
-            st = self.online_settings()
-            return ObserverLQR(self.model, st.L_weight, st.R_weight, c.T, c.u_max)
+        if kind in ("lqr", "linear-mpc", "nmpc"):
+            st, cfg = self.online_settings(), self.config
+            sigma = default_decay_rate(cfg.vehicle, c.u_max, c.state_scale[1])
+            if kind == "lqr":
+                return ObserverLQR(self.model, st.L_weight, st.R_weight, c.T, c.u_max, sigma)
+            if kind == "linear-mpc":
+                return LinearMPC(self.model, self.observer, cfg.reference, st.L_weight,
+                                 st.R_weight, c.T, c.u_max, c.state_scale, sigma)
+            return NonlinearMPC(
+                cfg.vehicle, cfg.road.nominal, self.model, cfg.reference, st.L_weight,
+                st.R_weight, c.T, c.u_max, c.state_scale, sigma, np.array(cfg.initial.estimate),
+                ekf_covariances=default_covariances(c.T, cfg.simulation.noise_std))
         if kind == "pi":
             return SpeedPI(self.config.vehicle, c.T, c.u_max)
         raise ConfigError("controller", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
