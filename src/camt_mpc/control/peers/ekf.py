@@ -13,9 +13,12 @@ Covariances (defaults; per sample, variances in the state's units squared)
 * ``R_ekf = (0.01 rad/s)^2``: a wheel-speed sensor of encoder class (the scenarios are
   noise-free; when ``simulation.noise_std`` is larger it is used instead, see
   :func:`default_covariances`).
-* ``Q_ekf = T diag(q_m, q_w, q_phi, q_d)`` with ``q_d = (5 N m)^2/s``: the road-torque mismatch
-  is the dominant model error and it steps by up to ~3.4 N m; a random walk of 5 N m/sqrt(s) lets
-  ``d`` follow such a step within a few tenths of a second while filtering noise.
+* ``Q_ekf = T diag(q_m, q_w, q_phi, q_d)`` with ``q_d = (20 N m)^2/s``: the road-torque
+  mismatch is the dominant model error and it steps by up to ~3.4 N m. ``d`` reaches the
+  measurement only through the slow rigid-body acceleration ``d / J_eq`` (0.01 rad/s^2 per
+  N m), so its estimate is slow unless its random walk is allowed to be fast: open loop
+  (constant T_m, scenario 1 road), the error on ``d`` 0.5 s after the t = 1 s step is 0.73 N m
+  with 5 N m/sqrt(s), 0.17 N m with 20 and 0.02 N m with 50 (noisier); 20 is the compromise.
   ``q_m = (1 rad/s)^2/s``, ``q_w = (0.05 rad/s)^2/s``, ``q_phi = (1e-4 rad)^2/s`` cover the
   one-step RK4 discretisation error (~1e-4 relative on the 43 rad/s torsional mode) and the
   motor-side friction uncertainty (c_m), which is not measured directly.
@@ -63,7 +66,7 @@ def casadi_rk4_step(vehicle: VehicleParams, road: RoadConditions, T: float) -> c
 def default_covariances(T: float, noise_std: float = 0.0
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Q_ekf, R_ekf, P0)`` of the module docstring for sample period ``T`` (s)."""
-    Q = T * np.diag([1.0**2, 0.05**2, 1e-4**2, 5.0**2])
+    Q = T * np.diag([1.0**2, 0.05**2, 1e-4**2, 20.0**2])
     R = np.array([[max(0.01, float(noise_std)) ** 2]])
     P0 = np.diag([50.0**2, 5.0**2, 0.01**2, 10.0**2])
     return Q, R, P0

@@ -21,10 +21,13 @@ solves, in Bryson-scaled error coordinates around the target ``(z_t, T_t)``
   weighted DARE solution of the exact (ZOH) linearisation at the box centre, the cost-to-go of
   the LQR peer, so the horizon only has to cover the nonlinear/saturated part.
 * **Horizon**: N = 25 (0.25 s) by default: 1.7 periods of the torsional mode and longer than the
-  saturated phase of scenario 1 (~0.13 s); the NLP has 100 variables and stays well below the
-  20 ms per sample target (measured median ~5 ms).
+  saturated phase of scenario 1 (~0.13 s); the NLP has 100 variables (IPOPT's own CPU time
+  ~4 ms per sample at 1-3 iterations).
 * **Solver**: ``nlpsol("ipopt")`` built once in the constructor, with parameters
-  ``[z_0, d, z_t, T_t]``; warm started from the previous solution shifted by one sample. A
+  ``[z_0, d, z_t, T_t]``; warm started from the previous solution shifted by one sample and
+  its multipliers (``warm_start_init_point``, bound pushes 1e-6, ``mu_init = 1e-4``, adaptive
+  mu: 1-3 iterations per sample after the first, against 8-9 cold; ``mumps_mem_percent = 5``
+  avoids MUMPS' large default work-space allocation on every call). A
   solve is accepted only when ``stats()["success"]`` is true and ``return_status`` is
   ``Solve_Succeeded`` or ``Solved_To_Acceptable_Level`` and the point is finite; otherwise the
   previous plan shifted by one sample (or, when used up, the LQR gain on the EKF error
@@ -159,7 +162,10 @@ class NonlinearMPC:
             z = zt + Sd * xs
         wvar = ca.vertcat(ca.reshape(Xs, -1, 1), Us.T)
         opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                "ipopt.max_iter": 100, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4}
+                "ipopt.max_iter": 100, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4,
+                "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4,
+                "ipopt.mu_strategy": "adaptive", "ipopt.mumps_mem_percent": 5}
         opts.update({f"ipopt.{k}": val for k, val in ipopt_options.items()})
         self._solver = ca.nlpsol("nmpc", "ipopt", {"x": wvar, "p": p, "f": cost,
                                                    "g": ca.vertcat(*g)}, opts)
@@ -170,6 +176,7 @@ class NonlinearMPC:
         self.ekf.reset()
         self._w_prev: np.ndarray | None = None
         self._lam_g: np.ndarray | None = None
+        self._lam_x: np.ndarray | None = None
         self._plan_age = 0
         self._Tm_applied: float | None = None
         self.fallback_count = 0
@@ -225,7 +232,7 @@ class NonlinearMPC:
         args = {"x0": np.clip(self._warm(), lbx, ubx), "p": np.concatenate([s[:3], [d], zt, [Tt]]),
                 "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
         if self._lam_g is not None:
-            args["lam_g0"] = self._lam_g
+            args["lam_g0"], args["lam_x0"] = self._lam_g, self._lam_x
         try:
             sol = self._solver(**args)
             stats = self._solver.stats()
@@ -238,6 +245,7 @@ class NonlinearMPC:
         if ok and status in ACCEPTED_STATUSES and np.all(np.isfinite(w)):
             self._w_prev, self._plan_age = w, 0
             self._lam_g = np.asarray(sol["lam_g"], dtype=float).ravel()
+            self._lam_x = np.asarray(sol["lam_x"], dtype=float).ravel()
             u_unsat = Tt + self.u_max * float(w[3 * self.N]) - ss.T_m
             branch = Branch.SOLVED
         else:
