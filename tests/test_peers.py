@@ -162,6 +162,7 @@ def test_nmpc_forced_failure_falls_back_and_counts(s1):
     u = nm.control(0, 0.0, np.zeros(3), x)[0]
     assert nm.fallback_count == 1 and nm.records[-1].branch == Branch.FALLBACK
     assert nm.status_counts["Maximum_Iterations_Exceeded"] == 1
+    assert nm.records[-1].status == SolverStatus.MAX_ITER
     assert abs(u) <= 100.0 and np.isfinite(u)
     # a solver that raises (CasADi evaluation error) is a counted fallback, not a crash
     ok = _peer(s1, NonlinearMPC)
@@ -174,7 +175,7 @@ def test_nmpc_forced_failure_falls_back_and_counts(s1):
 
     ok._solver = broken
     u1 = ok.control(1, 0.01, np.zeros(3), x)[0]
-    assert ok.fallback_count == 1 and ok.records[-1].status.startswith("error")
+    assert ok.fallback_count == 1 and ok.records[-1].status == SolverStatus.NUMERICAL_ERROR
     d = ok.ekf.s[3]
     ss = steady_state(s1.config.vehicle, s1.config.road.nominal, 18.0)
     expected = ss.T_m + d / s1.config.vehicle.i + 100.0 * plan_u1 - ss.T_m

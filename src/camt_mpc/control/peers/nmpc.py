@@ -32,7 +32,10 @@ solves, in Bryson-scaled error coordinates around the target ``(z_t, T_t)``
   ``Solve_Succeeded`` or ``Solved_To_Acceptable_Level`` and the point is finite; otherwise the
   previous plan shifted by one sample (or, when used up, the LQR gain on the EKF error
   estimate) is applied, saturated, and the step is counted (``fallback_count``,
-  ``status_counts``, ``records`` with branch ``fallback``).
+  ``status_counts`` with IPOPT's own status strings, ``records`` with branch ``fallback`` and
+  the common :class:`~camt_mpc.online.solvers.SolverStatus`, see :func:`ipopt_status`).
+  ``ekf_log`` keeps ``(t, [x_hat (error state), d_hat])`` per sample: the simulator's
+  estimation metrics are those of the LPV observer, not of this EKF.
 """
 
 from __future__ import annotations
@@ -50,12 +53,28 @@ from camt_mpc.control.peers.lqr import decay_weighted_lqr
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.lpv import PolytopicErrorModel, discretize_zoh, steady_state
 from camt_mpc.model.params import RoadConditions, VehicleParams
+from camt_mpc.online.solvers import SolverStatus
 
 DEFAULT_HORIZON = 25
 """Default prediction horizon (samples); 0.25 s at T = 0.01 s (see the module docstring)."""
 
 ACCEPTED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """IPOPT return statuses whose point is used."""
+
+_IPOPT_STATUS = {
+    "Solve_Succeeded": SolverStatus.OPTIMAL,
+    "Solved_To_Acceptable_Level": SolverStatus.OPTIMAL_INACCURATE,
+    "Infeasible_Problem_Detected": SolverStatus.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": SolverStatus.MAX_ITER,
+    "Maximum_CpuTime_Exceeded": SolverStatus.TIME_LIMIT,
+    "Maximum_WallTime_Exceeded": SolverStatus.TIME_LIMIT,
+}
+
+
+def ipopt_status(return_status: str) -> SolverStatus:
+    """The common :class:`SolverStatus` of an IPOPT ``return_status`` (anything unlisted --
+    restoration failure, evaluation error, exception -- is a numerical error)."""
+    return _IPOPT_STATUS.get(return_status, SolverStatus.NUMERICAL_ERROR)
 
 
 class NonlinearMPC:
@@ -246,7 +265,8 @@ class NonlinearMPC:
             self._w_prev, self._plan_age = w, 0
             self._lam_g = np.asarray(sol["lam_g"], dtype=float).ravel()
             self._lam_x = np.asarray(sol["lam_x"], dtype=float).ravel()
-            u_unsat = Tt + self.u_max * float(w[3 * self.N]) - ss.T_m
+            us0 = float(np.clip(w[3 * self.N], lbx[3 * self.N], ubx[3 * self.N]))
+            u_unsat = Tt + self.u_max * us0 - ss.T_m      # IPOPT relaxes bounds by ~1e-8
             branch = Branch.SOLVED
         else:
             self.fallback_count += 1
@@ -260,14 +280,14 @@ class NonlinearMPC:
             branch = Branch.FALLBACK
         u = float(np.clip(u_unsat, -self.u_max, self.u_max)) if np.isfinite(u_unsat) else 0.0
         self._Tm_applied = ss.T_m + u
-        self._record(k, t, branch, status, iters, t0, u_unsat, u)
+        self._record(k, t, branch, ipopt_status(status), iters, t0, u_unsat, u)
         return np.array([u])
 
     def _record(self, k: int, t: float, branch: Branch, status: str, iters: int, t0: float,
                 u_unsat: float, u: float) -> None:
         nan = float("nan")
         self.records.append(MPCStepRecord(
-            k=k, t=t, branch=branch, status=status, attempts=int(branch != Branch.NAN_GUARD),
+            k=k, t=t, branch=branch, status=str(status), attempts=int(branch != Branch.NAN_GUARD),
             alpha=nan, iterations=iters, solve_time_ms=1e3 * (time.perf_counter() - t0),
             gamma=nan, beta=nan, max_violation=nan, coupling_active=False, u_unsat=u_unsat,
             u=u, F=()))
