@@ -238,6 +238,11 @@ def test_new_kinds_are_registered(s1):
     assert lm.period_s == nm.period_s == 0.01 and lm.u_max == nm.u_max == 100.0
 
 
+@pytest.mark.slow
+def test_pi_settles_in_scenario1():
+    assert _settling(simulate(_short("scenario1", 2.5), "pi")) < 2.0
+
+
 def test_pi_removes_the_offset_a_grade_causes():
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=4.0))
