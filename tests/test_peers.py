@@ -182,6 +182,14 @@ def test_nmpc_forced_failure_falls_back_and_counts(s1):
     assert u1 == pytest.approx(float(np.clip(expected, -100.0, 100.0)))
 
 
+def test_nmpc_reads_only_the_measurement(s1):
+    """NaN everywhere but x[1] = y (and the LPV estimate): the NMPC and its EKF still solve."""
+    nm = _peer(s1, NonlinearMPC)
+    u = nm.control(0, 0.0, np.full(3, np.nan), np.array([np.nan, -4.0, np.nan]))[0]
+    assert np.isfinite(u) and nm.records[-1].branch == Branch.SOLVED
+    assert nm.ekf.s[1] == pytest.approx(14.0, abs=0.01)         # y = -4 + 18 rad/s
+
+
 def test_nmpc_twist_bound_is_respected_by_the_plan(s1):
     nm = _peer(s1, NonlinearMPC, twist_bound=0.05)
     x = np.array([-40.0, -4.0, 0.0])

@@ -28,7 +28,9 @@ requirement is added the standard way (Anderson & Moore, *Optimal Control*, sec.
 sigma). The default sigma is not tuned: :func:`default_decay_rate` is the rate at which a
 wheel-speed error of the Bryson scale (``state_scale[1]`` = 5 rad/s) asks for exactly ``u_max`` of
 rigid-body torque, ``sigma = i u_max / (J_eq s2)`` = 2.92 1/s for Table 1; the rigid-body pole
-moves to -5.85 1/s. The same (sigma, L, R) define the terminal cost of the linear MPC and of the
+moves to -5.85 1/s. Measured (full horizons): 2 % settling 0.514 s in scenario 1 and 0.569 s
+after the step of scenario 2, final |x2| 0.0036 and 0.0070 rad/s (plain LQR: inf, 1.659 and
+4.157 rad/s). The same (sigma, L, R) define the terminal cost of the linear MPC and of the
 NMPC peers (:func:`decay_weighted_lqr`).
 """
 

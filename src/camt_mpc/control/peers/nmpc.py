@@ -21,8 +21,9 @@ solves, in Bryson-scaled error coordinates around the target ``(z_t, T_t)``
   weighted DARE solution of the exact (ZOH) linearisation at the box centre, the cost-to-go of
   the LQR peer, so the horizon only has to cover the nonlinear/saturated part.
 * **Horizon**: N = 25 (0.25 s) by default: 1.7 periods of the torsional mode and longer than the
-  saturated phase of scenario 1 (~0.13 s); the NLP has 100 variables (IPOPT's own CPU time
-  ~4 ms per sample at 1-3 iterations).
+  saturated phase of scenario 1 (~0.13 s); the NLP has 100 variables. Measured on scenario 1
+  (2 s): 5-7 ms CPU per sample for the whole law (EKF + NLP), 13-20 ms wall median on the
+  shared, loaded 2-core machine (load average ~9).
 * **Solver**: ``nlpsol("ipopt")`` built once in the constructor, with parameters
   ``[z_0, d, z_t, T_t]``; warm started from the previous solution shifted by one sample and
   its multipliers (``warm_start_init_point``, bound pushes 1e-6, ``mu_init = 1e-4``, adaptive
