@@ -251,6 +251,7 @@ def test_pi_settles_in_scenario1():
     assert _settling(simulate(_short("scenario1", 2.5), "pi")) < 2.0
 
 
+@pytest.mark.slow
 def test_pi_removes_the_offset_a_grade_causes():
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=4.0))
