@@ -79,33 +79,25 @@ def test_noise_is_seeded():
     assert not np.array_equal(a.data["xhat2"], c.data["xhat2"])
 
 
-def test_ipm_and_reference_give_the_same_trajectory():
-    """Issue 4: the tailored solver is a drop-in replacement of the CVXPY reference.
-
-    With the default gain hold the loop solves at the first samples and then holds, so the two
-    runs must coincide. (Without the hold the optimal *value* gamma agrees to ~1e-5 at every
-    step, but the minimiser (Q, Y) is not unique and the two solvers pick different points of
-    the optimal face, so the gains drift apart; see the second half of this test.)
-    """
+@pytest.mark.slow
+def test_ipm_and_reference_give_the_same_gains_and_trajectory():
+    """The tailored path (IPM + numba analytic centre) and the reference path (CVXPY + Clarabel
+    for both stages) give the same gain at every solved sample (1e-3 relative) and the same
+    trajectory, because the tie-break makes the applied point unique."""
     cfg = load_scenario("scenario1")
-    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=1.0))
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.4))
     setup = build(cfg)
     a = simulate(setup, "proposed", solver="ipm")
     b = simulate(setup, "proposed", solver="reference")
     assert a.info["solver"] == "ipm" and b.info["solver"] == "reference"
     assert [r.branch for r in a.mpc_records] == [r.branch for r in b.mpc_records]
+    solved = [(ra, rb) for ra, rb in zip(a.mpc_records, b.mpc_records, strict=True)
+              if ra.branch == "solved"]
+    assert len(solved) == len(a.mpc_records) - 1          # every sample but k = 0
+    for ra, rb in solved:
+        Fa, Fb = np.asarray(ra.F), np.asarray(rb.F)
+        assert np.max(np.abs(Fa - Fb)) <= 1e-3 * np.max(np.abs(Fb)), (ra.k, Fa, Fb)
+        assert ra.tie_break == rb.tie_break == "centre"
+        assert ra.gamma <= 1.01 * ra.gamma_min * (1 + 1e-9)
     for key in ("omega_m", "omega_w", "phi"):   # relative to the trajectory's own size
-        assert np.max(np.abs(a.data[key] - b.data[key])) < 1e-5 * np.max(np.abs(b.data[key]))
-
-    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.1),
-                  controller=replace(cfg.controller, gain_hold=False))
-    setup = build(cfg)
-    a = simulate(setup, "proposed", solver="ipm")
-    b = simulate(setup, "proposed", solver="reference")
-    ga = np.array([r.gamma for r in a.mpc_records])
-    gb = np.array([r.gamma for r in b.mpc_records])
-    plain = np.array([r.status == "optimal" for r in b.mpc_records])   # not optimal_inaccurate
-    assert plain.sum() >= 5
-    assert np.all(np.abs(ga - gb)[plain] <= 1e-5 * np.abs(gb)[plain])
-    assert np.all(np.abs(ga - gb) <= 5e-5 * np.abs(gb))
-    assert np.max(np.abs(a.data["omega_w"] - b.data["omega_w"])) < 1e-3
+        assert np.max(np.abs(a.data[key] - b.data[key])) < 1e-4 * np.max(np.abs(b.data[key]))

@@ -120,15 +120,15 @@ class MPCStepRecord:
     iterations: int
     solve_time_ms: float
     gamma: float
-    gamma_min: float
     beta: float
     max_violation: float
     coupling_active: bool
-    tie_break: str
-    tie_break_iterations: int
     u_unsat: float
     u: float
     F: tuple[float, ...]
+    gamma_min: float = float("nan")
+    tie_break: str = ""
+    tie_break_iterations: int = 0
 
 
 class LPVMPCController:

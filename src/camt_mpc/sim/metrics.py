@@ -8,7 +8,9 @@ input          peak / saturation of u and T_m                           every ru
 twist          peak twist deviation after the last reference change     every run
 scheduling     range of theta, time outside the design box              every run
 estimation     final estimation error of the LPV observer               controllers that use it
+               (the EKF of ``nmpc`` is its own estimator: not reported here)
 mpc            per-sample branches, statuses, solve times of the MPC    controllers with an MPC log
+lmi            gain changes, gamma increases, tie-break of the LMI MPC  the proposed controller
 compute        per-sample compute time of the control law               sampled controllers
 ============== ======================================================== ========================
 """
@@ -139,19 +141,21 @@ def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
         "u_unsat_exceed_steps": sum(1 for x in recs
                                     if np.isfinite(x.u_unsat) and abs(x.u_unsat) > u_max),
         "solve_time_ms": summary([x.solve_time_ms for x in attempted]),
-        **gain_and_cost_metrics(r),
     }
 
 
 def disturbance_change_samples(r: SimulationResult) -> np.ndarray:
-    """Sample indices k whose interval ((k-1)T, kT] contains a change of the disturbance or of
-    the reference (a road switch, a reference step)."""
+    """Samples at a change of the disturbance or of the reference (a road switch, a reference
+    step at time t_c): the first sample at or after t_c and the next one, whose states are the
+    first the change acts on (a reference step shifts the estimate at its own sample, a road
+    switch acts on the next interval)."""
     cfg = r.config
     T = cfg.controller.T
     times = list(cfg.road.switch_times)
     if cfg.reference.cycle is None:
         times += [ts for ts, _ in cfg.reference.steps[1:]]
-    return np.unique(np.ceil(np.asarray(times, dtype=float) / T - 1e-9).astype(int))
+    k_c = np.ceil(np.asarray(times, dtype=float) / T - 1e-9).astype(int)
+    return np.unique(np.concatenate([k_c, k_c + 1]))
 
 
 def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
@@ -202,8 +206,10 @@ METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
     ("input", lambda r: True, input_metrics),
     ("twist", lambda r: True, twist_metrics),
     ("scheduling", lambda r: True, scheduling_metrics),
-    ("estimation", lambda r: bool(r.info.get("estimator")), estimation_metrics),
+    ("estimation", lambda r: str(r.info.get("estimator") or "").startswith("lpv-observer"),
+     estimation_metrics),
     ("mpc", lambda r: bool(r.mpc_records), mpc_metrics),
+    ("lmi", lambda r: any(np.isfinite(x.gamma_min) for x in r.mpc_records), gain_and_cost_metrics),
     ("compute", lambda r: len(r.compute_times_s) > 0, compute_metrics_group),
 )
 

@@ -1,0 +1,158 @@
+"""The per-sample online MPC: the tie-break, the start, and the smoothness and cost metrics."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import X0_ERR, online_settings
+
+from camt_mpc.control.mpc import Branch, LPVMPCController, MPCStepRecord
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.solvers.ipm import InteriorPointSolver
+from camt_mpc.online.solvers.reference import CvxpyAnalyticCentre, CvxpyClarabelSolver
+from camt_mpc.online.tiebreak import AnalyticCentre
+from camt_mpc.online.verify import Verifier, gain_from_solution, verify
+from camt_mpc.sim.config import load_scenario
+from camt_mpc.sim.metrics import compute_metrics, gain_and_cost_metrics, input_metrics
+from camt_mpc.sim.results import SimulationResult
+
+
+def _F(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
+    return prob.scaling.F_to_physical(gain_from_solution(prob, z))[0]
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.3, 0.02])
+def test_two_independent_solvers_give_the_same_gain(paper_model, scale):
+    """Minimum gamma by the tailored IPM and by CVXPY; the analytic centre by the numba Newton
+    method and by CVXPY log_det: the same gain to 1e-3, while the minimum-gamma points differ."""
+    prob = OnlineProblem.from_model(paper_model, online_settings())
+    xs = scale * prob.scaling.x_to_scaled(X0_ERR)
+    Fs = prob.scaling.F_to_scaled(np.array([[-0.1, -16.0, 5.0]]))
+    a = InteriorPointSolver(prob).solve(xs, Fs)
+    b = CvxpyClarabelSolver(prob).solve(xs, Fs)
+    assert a.solved and b.solved
+    ca = AnalyticCentre(prob, 0.01, warm_start=False).solve(xs, Fs, a.z)
+    cb = CvxpyAnalyticCentre(prob, 0.01).solve(xs, Fs, b.z)
+    assert ca.solved and cb.solved
+    for c, star in ((ca, a), (cb, b)):
+        assert verify(prob, xs, Fs, c.z).ok
+        assert star.z[-2] < c.z[-2] <= 1.01 * star.z[-2] * (1 + 1e-9)   # within delta of min
+    Fa, Fb = _F(prob, ca.z), _F(prob, cb.z)
+    assert np.max(np.abs(Fa - Fb)) <= 1e-3 * np.max(np.abs(Fb))
+
+
+def test_centre_is_unique_whatever_the_start(paper_model):
+    """Newton from the minimum-gamma point and from another interior point end at one centre."""
+    prob = OnlineProblem.from_model(paper_model, online_settings())
+    xs = 0.5 * prob.scaling.x_to_scaled(X0_ERR)
+    Fs = np.zeros((1, 3))
+    star = InteriorPointSolver(prob).solve(xs, Fs)
+    centre = AnalyticCentre(prob, 0.01, warm_start=True)
+    first = centre.solve(xs, Fs, star.z)
+    other = prob.scaling.x_to_scaled(0.45 * X0_ERR)       # previous centre from other data
+    centre.solve(other, Fs, InteriorPointSolver(prob).solve(other, Fs).z)
+    second = centre.solve(xs, Fs, star.z)                  # warm-started from that centre
+    assert first.solved and second.solved
+    assert np.max(np.abs(first.z - second.z)) <= 1e-7 * np.max(np.abs(first.z))
+
+
+def test_verifier_agrees_with_verify(paper_problem):
+    rng = np.random.default_rng(11)
+    fast = Verifier(paper_problem)
+    ipm = InteriorPointSolver(paper_problem)
+    for _ in range(8):
+        xs, Fs = rng.normal(size=3) * 0.5, rng.normal(size=(1, 3)) * 0.3
+        sol = ipm.solve(xs, Fs)
+        for z in ([sol.z] if sol.solved else []) + [rng.normal(size=paper_problem.n_vars)]:
+            slow, quick = verify(paper_problem, xs, Fs, z), fast.check(xs, Fs, z)
+            assert slow.ok == quick.ok and slow.worst_block == quick.worst_block
+            for name, ev in slow.min_eigs.items():
+                assert quick.min_eigs[name] == pytest.approx(ev, rel=1e-9, abs=1e-12)
+
+
+def test_start_is_not_degenerate(paper_model):
+    """k = 0 at the origin keeps F(-1), which is the controller's own moderate gain, and k = 1
+    does not saturate on the observer's first move."""
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm")
+    F_init = ctrl.F.copy()
+    assert np.all(np.isfinite(F_init)) and 0 < np.max(np.abs(F_init)) < 100
+    u0 = ctrl.step(0, 0.0, np.zeros(3))
+    rec = ctrl.records[-1]
+    assert rec.branch == Branch.INITIAL and u0[0] == 0.0
+    assert np.array_equal(ctrl.F, F_init)
+    xhat1 = np.array([-20.0, -4.9, -0.004])        # a typical estimate after the first sample
+    u1 = ctrl.step(1, 0.01, xhat1)
+    assert abs(u1[0]) < 100.0 and ctrl.records[-1].branch == Branch.SOLVED
+    for A in paper_model.A_vertices:                # F(-1) stabilises every Euler vertex
+        Ad = np.eye(3) + 0.01 * A
+        assert np.max(np.abs(np.linalg.eigvals(Ad + 0.01 * paper_model.B @ F_init[None, :]))) < 1
+
+
+def _constructed_result() -> SimulationResult:
+    """A hand-made run with known total variation, gain changes and gamma increases."""
+    cfg = load_scenario("scenario2")           # road switch at 1 s, reference step at 2 s
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=3.0))
+    t = np.round(np.arange(0, 3.0 + 1e-9, 0.001), 6)
+    u = np.zeros_like(t)
+    u[t >= 0.5] = 10.0                         # +10
+    u[t >= 2.5] = -5.0                         # -15, in the last second
+    data = {k: np.zeros_like(t) for k in ("omega_m", "omega_w", "phi", "omega_m_ref",
+                                           "omega_w_ref", "phi_ref", "x1", "x2", "x3",
+                                           "T_m", "theta", "est_err_norm")}
+    data.update(t=t, u=u)
+    data["omega_w"] = data["omega_w_ref"] = np.full_like(t, 18.0)
+    data["omega_m"] = data["omega_m_ref"] = np.full_like(t, 249.0)
+    data["theta"] = np.where(t >= 1.0, 0.6, 0.4)     # leaves the +-0.58 box for 2 s
+    recs = []
+    gammas = {1: 10.0, 2: 9.0, 3: 9.5, 100: 5.0, 101: 6.0, 200: 4.0, 201: 4.5}
+    Fs = {1: (0.0, 0.0, 0.0), 2: (1.0, 0.0, 0.0), 3: (1.0, 3.0, 0.0), 100: (0.0, 0.0, 0.0),
+          101: (0.0, 0.0, 0.5), 200: (0.0, 0.0, 0.0), 201: (0.0, 0.0, 0.0)}
+    for k, g in gammas.items():
+        recs.append(MPCStepRecord(k=k, t=0.01 * k, branch=Branch.SOLVED, status="optimal",
+                                  attempts=1, alpha=0.05, iterations=5, solve_time_ms=0.4,
+                                  gamma=1.005 * g, beta=0.5, max_violation=0.0,
+                                  coupling_active=False, u_unsat=0.0, u=0.0, F=Fs[k],
+                                  gamma_min=g, tie_break="centre", tie_break_iterations=2))
+    info = {"u_max": 100.0, "estimator": "lpv-observer (28)", "wall_time_s": 0.0}
+    return SimulationResult(config=cfg, controller="proposed", data=data, mpc_records=recs,
+                            info=info)
+
+
+def test_new_metrics_on_a_constructed_trajectory():
+    r = _constructed_result()
+    im = input_metrics(r)
+    assert im["u_total_variation_Nm"] == pytest.approx(25.0)
+    assert im["u_total_variation_last_1s_Nm"] == pytest.approx(15.0)
+    gm = gain_and_cost_metrics(r)
+    # consecutive solved pairs: (1,2) dF 1, (2,3) dF 3, (100,101) dF 0.5, (200,201) dF 0
+    assert gm["max_gain_change"] == pytest.approx(3.0)
+    # gamma rises at k = 3 (nothing changed), k = 101 (the sample after the road switch at
+    # 1 s) and k = 201 (the sample after the reference step at 2 s)
+    assert gm["gamma_increase_steps"] == 3
+    assert gm["gamma_increase_steps_at_disturbance_change"] == 2
+    assert gm["gamma_increase_steps_otherwise"] == 1
+    assert gm["tie_break_gamma_excess_max"] == pytest.approx(0.005)
+    assert gm["tie_break_failed_steps"] == 0
+    m = compute_metrics(r)
+    assert "lmi" in m["metric_groups"] and m["theta_outside_box_s"] == pytest.approx(2.0)
+
+
+def test_gamma_increase_at_a_disturbance_change_is_counted_apart():
+    r = _constructed_result()
+    recs = list(r.mpc_records)
+    # an increase at k = 100, the sample of the road switch at 1 s
+    recs.insert(3, replace(recs[3], k=99, gamma_min=4.0, gamma=4.02))
+    r.mpc_records = recs
+    gm = gain_and_cost_metrics(r)
+    assert gm["gamma_increase_steps_at_disturbance_change"] == 3
+    assert gm["gamma_increase_steps_otherwise"] == 1
+
+
+def test_warning_when_theta_leaves_the_box():
+    r = _constructed_result()
+    w = r.warnings()
+    assert len(w) == 1 and "design box" in w[0] and "2 s" in w[0]
+    r.data["theta"] = np.full_like(r.data["t"], 0.4)
+    assert r.warnings() == []
