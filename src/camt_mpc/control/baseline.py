@@ -43,6 +43,12 @@ class StateFeedbackBaseline:
         self.u_max = float(u_max)
         self.period_s = float(period_s)
 
+    @property
+    def continuous_gain(self) -> tuple[np.ndarray, float] | None:
+        """``(K, u_max)`` when the law is continuous-time (``period_s == 0``), else ``None``:
+        the linear-state-feedback description the compiled simulator evaluates itself."""
+        return (self.K, self.u_max) if self.period_s == 0 else None
+
     def law(self, x: np.ndarray) -> np.ndarray:
         """Saturated input for true error state ``x`` (physical units)."""
         return np.clip(self.K @ np.asarray(x, dtype=float), -self.u_max, self.u_max)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from camt_mpc.jit import jit
 from camt_mpc.model.params import RoadConditions, RoadSchedule, VehicleParams
 
 
@@ -76,11 +77,37 @@ class CAMTPlant:
 def rhs_with_conditions(v: VehicleParams, cond: RoadConditions, z: np.ndarray,
                         T_m: float) -> np.ndarray:
     """Right-hand side of (2) for fixed road conditions (see :meth:`CAMTPlant.rhs`)."""
-    i = v.i
-    T_f = v.c_f * (z[0] / i - z[1]) + v.k_f * z[2]
-    T_road = v.k_a(cond) * z[1] * abs(z[1]) + v.w_load(cond)
-    return np.array([
-        (T_m - T_f / i - v.c_m * z[0]) / v.J_mg,
-        (T_f - T_road) / v.J_v,
-        z[0] / i - z[1],
-    ])
+    return np.array(plant_rhs(float(z[0]), float(z[1]), float(z[2]), float(T_m),
+                              *plant_constants(v), v.k_a(cond), v.w_load(cond)))
+
+
+def plant_constants(v: VehicleParams) -> tuple[float, float, float, float, float, float]:
+    """``(i, J_mg, J_v, c_m, c_f, k_f)``: the constants :func:`plant_rhs` takes, in order."""
+    return (v.i, v.J_mg, v.J_v, v.c_m, v.c_f, v.k_f)
+
+
+@jit
+def plant_rhs(omega_m, omega_w, phi, T_m, i, J_mg, J_v, c_m, c_f, k_f, k_a, w_load):
+    """Eq. (2) as a compiled kernel: the one definition of the plant's equations.
+
+    Parameters
+    ----------
+    omega_m, omega_w, phi : float
+        State: motor speed (rad/s), wheel speed (rad/s), shaft twist (rad).
+    T_m : float
+        Motor torque (N m).
+    i, J_mg, J_v, c_m, c_f, k_f : float
+        Total ratio (-), inertias (kg m^2), motor and shaft damping (N m s/rad), shaft
+        stiffness (N m/rad); see :func:`plant_constants`.
+    k_a, w_load : float
+        Road conditions in force: aerodynamic coefficient (N m s^2/rad^2) and rolling + grade
+        torque (N m).
+
+    Returns
+    -------
+    tuple of float
+        ``(domega_m/dt (rad/s^2), domega_w/dt (rad/s^2), dphi/dt (rad/s))``.
+    """
+    T_f = c_f * (omega_m / i - omega_w) + k_f * phi
+    T_road = k_a * omega_w * abs(omega_w) + w_load
+    return ((T_m - T_f / i - c_m * omega_m) / J_mg, (T_f - T_road) / J_v, omega_m / i - omega_w)

@@ -29,17 +29,21 @@ from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.control.observer import LPVObserver
 from camt_mpc.control.peers import ObserverLQR, SpeedPI
 from camt_mpc.errors import ConfigError
-from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState, steady_state
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
 from camt_mpc.online.problem import OnlineProblemSettings
 from camt_mpc.paper import PAPER_L
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.config import ScenarioConfig
+from camt_mpc.sim.engine import RECORD_FIELDS, ReferenceTracker, compiled_gain, compiled_loop
 from camt_mpc.sim.results import SimulationResult
 
 ProgressFn = Callable[[float], None]
 
 CONTROLLER_KINDS = ("proposed", "baseline", "lqr", "pi")
+
+ENGINES = ("compiled", "python")
+"""Closed-loop integrators of :func:`simulate`."""
 
 
 class Controller(Protocol):
@@ -158,8 +162,8 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
 
 def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
              solver: str | None = None,
-             progress: ProgressFn | None = None, tol: Tolerances = DEFAULT_TOLERANCES
-             ) -> SimulationResult:
+             progress: ProgressFn | None = None, tol: Tolerances = DEFAULT_TOLERANCES,
+             engine: str = "compiled") -> SimulationResult:
     """Run one closed loop and return its :class:`~camt_mpc.sim.results.SimulationResult`.
 
     Parameters
@@ -172,7 +176,14 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         Override the scenario's online solver (``"ipm"``, ``"reference"``, ``"clarabel"``).
     progress : callable, optional
         Called with the completed fraction in [0, 1] now and then.
+    engine : {"compiled", "python"}
+        ``"compiled"`` integrates plant and observer between samples in numba
+        (:mod:`camt_mpc.sim.engine`); ``"python"`` is the pure-Python RK4 loop (one Python call
+        per stage). A continuous-time controller without ``continuous_gain`` always runs in
+        the Python loop. ``info["engine"]`` records the loop used.
     """
+    if engine not in ENGINES:
+        raise ConfigError("engine", engine, f"one of {', '.join(ENGINES)}")
     cfg = setup.config
     sim = cfg.simulation
     if isinstance(kind, str):
@@ -180,34 +191,69 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     else:
         ctrl, kind = kind, kind.name
     ctrl.reset()
-    v = cfg.vehicle            # what the controller and observer assume
-    vp = setup.plant.vehicle   # what the plant is (differs under a [plant] override)
-    road = setup.plant.road
-    nominal = road.nominal
-    obs = setup.observer
     model = setup.model
+    obs = setup.observer
     dt = sim.dt_s
-    T = cfg.controller.T
     n_steps = int(round(sim.t_end_s / dt))
-    per_sample = int(round(T / dt))
-    rng = np.random.default_rng(sim.seed)
-    noise = sim.noise_std
-
-    ref = cfg.reference
-    ss: SteadyState = steady_state(v, nominal, ref.at(0.0), ref.accel_at(0.0))
-    a_cur = ref.accel_at(0.0)
-    z = np.array(cfg.initial.state, dtype=float)
-    xhat = np.array(cfg.initial.estimate, dtype=float)
-    u_hold = np.zeros(model.m)
-    rec = {name: np.empty(n_steps + 1) for name in _RECORD_FIELDS}
-    t0_wall = time.perf_counter()
-    compute_times: list[float] = []
-    last_report = -1.0
+    per_sample = int(round(cfg.controller.T / dt))
     continuous = ctrl.period_s == 0
     per_ctrl = 0 if continuous else int(round(ctrl.period_s / dt))
     if not continuous and abs(per_ctrl * dt - ctrl.period_s) > 1e-9:
         raise ConfigError("controller period", ctrl.period_s,
                           f"a multiple of simulation.dt_s = {dt} s")
+    if engine == "compiled" and continuous and compiled_gain(ctrl) is None:
+        engine = "python"
+    t0_wall = time.perf_counter()
+    if engine == "compiled":
+        rec, compute_times = compiled_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
+    else:
+        rec, compute_times = _python_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
+    if progress is not None:
+        progress(1.0)
+    wall = time.perf_counter() - t0_wall
+    records = list(getattr(ctrl, "records", []))
+    info = {
+        "controller": kind,
+        "solver": getattr(ctrl, "solver_name", None),
+        "observer_gains": setup.observer_source,
+        "observer_L": np.asarray(obs.L)[:, :, 0].tolist(),
+        "eps": setup.eps,
+        "theta_bounds": list(model.box.lo + model.box.hi),
+        "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
+        "u_max": float(np.max(ctrl.u_max)),
+        "estimator": getattr(ctrl, "estimator", None),
+        "wall_time_s": wall,
+        "engine": engine,
+        "solver_setup_s": getattr(ctrl, "setup_time_s", None),
+    }
+    return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
+                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
+                            compute_times_s=np.asarray(compute_times))
+
+
+def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sample: int,
+                 per_ctrl: int, progress: ProgressFn | None
+                 ) -> tuple[dict[str, np.ndarray], list[float]]:
+    """The pure-Python RK4 loop (reference for :func:`camt_mpc.sim.engine.compiled_loop`,
+    same arguments and returns); it calls the plant and observer right-hand sides once per
+    RK4 stage and a continuous controller at every stage."""
+    cfg = setup.config
+    sim = cfg.simulation
+    vp = setup.plant.vehicle   # what the plant is (differs under a [plant] override)
+    road = setup.plant.road
+    obs = setup.observer
+    dt = sim.dt_s
+    rng = np.random.default_rng(sim.seed)
+    noise = sim.noise_std
+    tracker = ReferenceTracker(cfg)
+    ss = tracker.ss
+    z = np.array(cfg.initial.state, dtype=float)
+    xhat = np.array(cfg.initial.estimate, dtype=float)
+    u_hold = np.zeros(setup.model.m)
+    rec = {name: np.empty(n_steps + 1) for name in RECORD_FIELDS}
+    compute_times: list[float] = []
+    last_report = -1.0
+    continuous = per_ctrl == 0
 
     def u_at(zz: np.ndarray, xh: np.ndarray) -> np.ndarray:
         if continuous:
@@ -224,14 +270,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     for n in range(n_steps + 1):
         t = n * dt
         if n % per_sample == 0:
-            w_ref, a_ref = ref.at(t), ref.accel_at(t)
-            if w_ref != ss.omega_w or a_ref != a_cur:
-                new = steady_state(v, nominal, w_ref, a_ref)
-                a_cur = a_ref
-                shift = new.z - ss.z
-                xhat = xhat - shift
-                ctrl.shift_reference(shift)
-                ss = new
+            xhat = tracker.update(t, xhat, ctrl)
+            ss = tracker.ss
         if not continuous and n % per_ctrl == 0 and n < n_steps:
             tc = time.perf_counter()
             u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
@@ -251,34 +291,10 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         if progress is not None and (n / n_steps) - last_report >= 0.05:
             last_report = n / n_steps
             progress(last_report)
-    if progress is not None:
-        progress(1.0)
-    wall = time.perf_counter() - t0_wall
-    records = list(getattr(ctrl, "records", []))
-    info = {
-        "controller": kind,
-        "solver": getattr(ctrl, "solver_name", None),
-        "observer_gains": setup.observer_source,
-        "observer_L": np.asarray(obs.L)[:, :, 0].tolist(),
-        "eps": setup.eps,
-        "theta_bounds": list(model.box.lo + model.box.hi),
-        "baseline_K": (ctrl.K[0].tolist() if hasattr(ctrl, "K") else None),
-        "u_max": float(np.max(ctrl.u_max)),
-        "estimator": getattr(ctrl, "estimator", None),
-        "wall_time_s": wall,
-        "solver_setup_s": getattr(ctrl, "setup_time_s", None),
-    }
-    return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
-                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
-                            compute_times_s=np.asarray(compute_times))
+    return rec, compute_times
 
 
-_RECORD_FIELDS = (
-    "t", "omega_m", "omega_w", "phi", "omega_m_ref", "omega_w_ref", "phi_ref",
-    "x1", "x2", "x3", "xhat1", "xhat2", "xhat3", "u", "T_m", "T_m_ref", "theta", "theta_hat",
-    "w_eff", "T_road", "est_err_norm",
-)
-
+_RECORD_FIELDS = RECORD_FIELDS
 
 def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: np.ndarray,
             ss: SteadyState, u: np.ndarray, v, cond, obs: LPVObserver) -> None:
@@ -300,4 +316,4 @@ def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: n
     rec["est_err_norm"][n] = math.sqrt(float(e @ e))
 
 
-__all__ = ["CONTROLLER_KINDS", "ClosedLoopSetup", "Controller", "build", "simulate"]
+__all__ = ["CONTROLLER_KINDS", "ENGINES", "ClosedLoopSetup", "Controller", "build", "simulate"]

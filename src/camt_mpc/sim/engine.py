@@ -1,0 +1,279 @@
+"""Compiled closed loop: the plant (2) and the observer (28) integrated in numba between samples.
+
+The sampled controller is still called from Python once per sample (zero-order hold); the
+kernel :func:`run_interval` then integrates the RK4 steps up to the next event (a sample of the
+controller or a reference check) with ``u`` held, writing every RK4 grid point into the record
+array. It evaluates the *same* compiled right-hand sides the Python classes call
+(:func:`camt_mpc.model.plant.plant_rhs`, :func:`camt_mpc.control.observer.observer_rhs`), so
+there is one definition of the equations. A continuous-time controller that exposes
+``continuous_gain = (K, u_max)`` (saturated linear feedback ``u = sat(K x~)`` on the true error
+state, evaluated at every RK4 stage) is evaluated inside the kernel too; any other continuous
+controller needs the Python loop (:func:`camt_mpc.sim.closed_loop.simulate` with
+``engine="python"``, chosen automatically).
+
+Road conditions are piecewise constant with switch times on the grid: they are tabulated per
+RK4 step (at mid-step for the integration, at the grid point for the record). Measurement noise
+keeps the Python loop's random stream: one ``rng.normal(0, noise)`` per RK4 step, drawn per
+interval as an array in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from camt_mpc.control.observer import observer_rhs, theta_hat_clipped
+from camt_mpc.jit import jit
+from camt_mpc.model.lpv import SteadyState, steady_state
+from camt_mpc.model.plant import plant_constants, plant_rhs
+
+RECORD_FIELDS = (
+    "t", "omega_m", "omega_w", "phi", "omega_m_ref", "omega_w_ref", "phi_ref",
+    "x1", "x2", "x3", "xhat1", "xhat2", "xhat3", "u", "T_m", "T_m_ref", "theta", "theta_hat",
+    "w_eff", "T_road", "est_err_norm",
+)
+"""Fields recorded at every RK4 grid point (rows of the kernel's record array, in order)."""
+
+
+class ReferenceTracker:
+    """The steady-state reference in force and its switches at sample instants.
+
+    A change of ``(omega_w*, domega_w*/dt)`` switches ``(omega_w*, T_m*, z*)`` and shifts the
+    observer's error coordinates by ``-(z*_new - z*_old)`` (see :mod:`camt_mpc.sim.closed_loop`).
+    """
+
+    def __init__(self, config: Any) -> None:
+        self.vehicle = config.vehicle
+        self.nominal = config.road.nominal
+        self.ref = config.reference
+        self.a_cur = self.ref.accel_at(0.0)
+        self.ss: SteadyState = steady_state(self.vehicle, self.nominal, self.ref.at(0.0),
+                                            self.a_cur)
+
+    def update(self, t: float, xhat: np.ndarray, ctrl: Any) -> np.ndarray:
+        """Apply a reference change at time ``t`` (s); return the (shifted) estimate."""
+        w_ref, a_ref = self.ref.at(t), self.ref.accel_at(t)
+        if w_ref != self.ss.omega_w or a_ref != self.a_cur:
+            new = steady_state(self.vehicle, self.nominal, w_ref, a_ref)
+            self.a_cur = a_ref
+            shift = new.z - self.ss.z
+            xhat = xhat - shift
+            ctrl.shift_reference(shift)
+            self.ss = new
+        return xhat
+
+
+def road_tables(setup: Any, n_steps: int, dt: float) -> tuple[np.ndarray, ...]:
+    """``(k_a, w_load)`` of the true plant per grid point, at mid-step and at the point.
+
+    Returns
+    -------
+    ka_mid, wl_mid, ka_rec, wl_rec : ndarray (n_steps + 1,)
+        N m s^2/rad^2 and N m; ``*_mid[n]`` holds on step ``[n dt, (n + 1) dt)``.
+    """
+    vp, road = setup.plant.vehicle, setup.plant.road
+    starts = np.array([t for t, _ in road.segments])
+    ka = np.array([vp.k_a(c) for _, c in road.segments])
+    wl = np.array([vp.w_load(c) for _, c in road.segments])
+    t = np.arange(n_steps + 1) * dt
+    i_mid = np.searchsorted(starts, t + 0.5 * dt, side="right") - 1
+    i_rec = np.searchsorted(starts, t, side="right") - 1
+    return ka[i_mid], wl[i_mid], ka[i_rec], wl[i_rec]
+
+
+@jit
+def _stage(s, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, y_noise, k_nom, lo, hi, A0,
+           Ath, B, C, L, out, u, y):
+    """Derivative of the joint state ``[z, xhat]`` at one RK4 stage (into ``out``)."""
+    m = u.shape[0]
+    if cont:
+        for r in range(m):
+            acc = 0.0
+            for j in range(3):
+                acc += K[r, j] * (s[j] - zref[j])
+            u[r] = min(max(acc, -u_max[r]), u_max[r])
+    else:
+        for r in range(m):
+            u[r] = u_hold[r]
+    d0, d1, d2 = plant_rhs(s[0], s[1], s[2], T_m_ref + u[0], pc[0], pc[1], pc[2], pc[3],
+                           pc[4], pc[5], ka, wl)
+    out[0] = d0
+    out[1] = d1
+    out[2] = d2
+    y[0] = s[1] - zref[1] + y_noise
+    observer_rhs(s[3:], u, y, zref[1], k_nom, lo, hi, A0, Ath, B, C, L, out[3:])
+
+
+@jit
+def _record_point(rec, n, t, s, u0, zref, T_m_ref, w_nom, k_a_ss, ka, wl, k_nom, lo, hi):
+    """Write grid point ``n`` into the record array (rows as :data:`RECORD_FIELDS`)."""
+    x0, x1, x2 = s[0] - zref[0], s[1] - zref[1], s[2] - zref[2]
+    rec[0, n] = t
+    rec[1, n] = s[0]
+    rec[2, n] = s[1]
+    rec[3, n] = s[2]
+    rec[4, n] = zref[0]
+    rec[5, n] = zref[1]
+    rec[6, n] = zref[2]
+    rec[7, n] = x0
+    rec[8, n] = x1
+    rec[9, n] = x2
+    rec[10, n] = s[3]
+    rec[11, n] = s[4]
+    rec[12, n] = s[5]
+    rec[13, n] = u0
+    rec[14, n] = T_m_ref + u0
+    rec[15, n] = T_m_ref
+    rec[16, n] = ka * (s[1] + zref[1])
+    rec[17, n] = theta_hat_clipped(x1, zref[1], k_nom, lo, hi)
+    rec[18, n] = (wl - w_nom) + (ka - k_a_ss) * zref[1] ** 2
+    rec[19, n] = ka * s[1] * abs(s[1]) + wl
+    e0, e1, e2 = x0 - s[3], x1 - s[4], x2 - s[5]
+    rec[20, n] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+
+
+@jit
+def run_interval(n_a, n_b, record_end, dt, s, u_hold, cont, K, u_max, zref, T_m_ref, w_nom,
+                 k_a_ss, pc, ka_mid, wl_mid, ka_rec, wl_rec, noise, k_nom, lo, hi, A0, Ath, B,
+                 C, L, rec):
+    """Record and integrate the RK4 steps ``n_a .. n_b - 1`` with ``u`` held (or the linear
+    continuous law when ``cont``); with ``record_end`` also record grid point ``n_b``.
+
+    ``s`` (the joint state ``[z, xhat]``, shape (6,)) is advanced in place; ``noise[n - n_a]``
+    is the measurement noise (rad/s) of step n.
+    """
+    m = u_hold.shape[0]
+    u = np.empty(m)
+    y = np.empty(1)
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    k3 = np.empty(6)
+    k4 = np.empty(6)
+    tmp = np.empty(6)
+    h = 0.5 * dt
+    for n in range(n_a, n_b + 1):
+        if n == n_b and not record_end:
+            break
+        t = n * dt
+        if cont:
+            acc = 0.0
+            for j in range(3):
+                acc += K[0, j] * (s[j] - zref[j])
+            u0 = min(max(acc, -u_max[0]), u_max[0])
+        else:
+            u0 = u_hold[0]
+        _record_point(rec, n, t, s, u0, zref, T_m_ref, w_nom, k_a_ss, ka_rec[n], wl_rec[n],
+                      k_nom, lo, hi)
+        if n == n_b:
+            break
+        ka, wl, yn = ka_mid[n], wl_mid[n], noise[n - n_a]
+        _stage(s, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0, Ath,
+               B, C, L, k1, u, y)
+        for j in range(6):
+            tmp[j] = s[j] + h * k1[j]
+        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
+               Ath, B, C, L, k2, u, y)
+        for j in range(6):
+            tmp[j] = s[j] + h * k2[j]
+        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
+               Ath, B, C, L, k3, u, y)
+        for j in range(6):
+            tmp[j] = s[j] + dt * k3[j]
+        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
+               Ath, B, C, L, k4, u, y)
+        for j in range(6):
+            s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+def compiled_gain(ctrl: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(K (m, 3), u_max (m,))`` of a continuous controller the kernel can evaluate, else None."""
+    desc = getattr(ctrl, "continuous_gain", None)
+    if desc is None:
+        return None
+    K, u_max = desc
+    K = np.ascontiguousarray(np.atleast_2d(np.asarray(K, dtype=float)))
+    if K.shape != (1, 3):
+        return None
+    return K, np.ascontiguousarray(np.broadcast_to(np.asarray(u_max, dtype=float), (1,)))
+
+
+def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
+                  progress: Callable[[float], None] | None = None
+                  ) -> tuple[dict[str, np.ndarray], list[float]]:
+    """Run the closed loop with the compiled integrator.
+
+    Parameters
+    ----------
+    setup : ClosedLoopSetup
+    ctrl : Controller
+        Sampled (``per_ctrl > 0``), or continuous with a :func:`compiled_gain`.
+    n_steps, per_sample, per_ctrl : int
+        RK4 steps of the horizon, of a reference-check period ``T`` and of the controller
+        period (0: continuous).
+    progress : callable, optional
+        Called with the completed fraction now and then.
+
+    Returns
+    -------
+    rec : dict of ndarray
+        The recorded fields (:data:`RECORD_FIELDS`) on the RK4 grid.
+    compute_times : list of float
+        Wall time (s) of every call of a sampled controller.
+    """
+    cfg = setup.config
+    sim = cfg.simulation
+    dt = sim.dt_s
+    obs = setup.observer
+    m = setup.model.m
+    k_nom, lo, hi, A0, Ath, B, C, L = obs.kernel_args()
+    pc = np.array(plant_constants(setup.plant.vehicle))
+    ka_mid, wl_mid, ka_rec, wl_rec = road_tables(setup, n_steps, dt)
+    cont = per_ctrl == 0
+    gain = compiled_gain(ctrl) if cont else None
+    if cont and gain is None:
+        raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
+    K, u_max = gain if gain is not None else (np.zeros((1, 3)), np.zeros(1))
+    rng = np.random.default_rng(sim.seed)
+    noise = sim.noise_std
+    tracker = ReferenceTracker(cfg)
+    s = np.concatenate([np.array(cfg.initial.state, dtype=float),
+                        np.array(cfg.initial.estimate, dtype=float)])
+    u_hold = np.zeros(m)
+    rec = np.empty((len(RECORD_FIELDS), n_steps + 1))
+    compute_times: list[float] = []
+    last_report = -1.0
+    n = 0
+    while True:
+        t = n * dt
+        if n % per_sample == 0:
+            s[3:] = tracker.update(t, s[3:], ctrl)
+        ss = tracker.ss
+        zref = ss.z
+        if not cont and n % per_ctrl == 0 and n < n_steps:
+            tc = time.perf_counter()
+            u_hold = np.ascontiguousarray(ctrl.control(n // per_ctrl, t, s[3:].copy(),
+                                                       s[:3] - zref), dtype=float).reshape(-1)
+            compute_times.append(time.perf_counter() - tc)
+        nxt = n_steps if n == n_steps else min(
+            n_steps, (n // per_sample + 1) * per_sample,
+            (n // per_ctrl + 1) * per_ctrl if not cont else n_steps)
+        steps = nxt - n
+        w = rng.normal(0.0, noise, size=steps) if noise > 0 and steps else np.zeros(steps)
+        run_interval(n, nxt, n == n_steps, dt, s, u_hold, cont, K, u_max, zref, ss.T_m,
+                     ss.w_nominal, ss.k_a, pc, ka_mid, wl_mid, ka_rec, wl_rec, w, k_nom, lo,
+                     hi, A0, Ath, B, C, L, rec)
+        if n == n_steps:
+            break
+        n = nxt
+        if progress is not None and n / n_steps - last_report >= 0.05:
+            last_report = n / n_steps
+            progress(last_report)
+    return dict(zip(RECORD_FIELDS, rec, strict=True)), compute_times
+
+
+__all__ = ["RECORD_FIELDS", "ReferenceTracker", "compiled_gain", "compiled_loop", "road_tables",
+           "run_interval"]
