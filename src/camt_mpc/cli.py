@@ -47,16 +47,33 @@ def _parser() -> argparse.ArgumentParser:
                    help="number of recorded problems to replay (default: all)")
     b.add_argument("--paths", default=None,
                    help="comma-separated subset of reference,clarabel,ipm")
-    c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)")
-    c.add_argument("--base", default="scenario2", help="base scenario (name or TOML file)")
-    c.add_argument("--runs", type=int, default=40)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--t-end", type=float, default=None, help="horizon override (s)")
-    c.add_argument("--jobs", type=int, default=2, help="worker processes")
-    c.add_argument("--out", default="results/campaign")
-    c.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
+    c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)",
+                       description="Monte Carlo robustness campaign. Rows are written as they "
+                       "complete; rerunning the same command into the same --out resumes an "
+                       "interrupted campaign without recomputing finished pairs.")
+    c.add_argument("--base", default="scenario2",
+                   help="base scenario (name or TOML file; default scenario2)")
+    c.add_argument("--runs", type=int, default=40, help="number of draws (default 40)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    c.add_argument("--t-end", type=float, default=None,
+                   help="horizon override (s; default: the base scenario's)")
+    c.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    c.add_argument("--out", default="results/campaign",
+                   help="output folder (default results/campaign)")
+    c.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None,
+                   help="online solver (default: the scenario's, ipm)")
     c.add_argument("--controllers", default="proposed,baseline",
-                   help="comma-separated subset of proposed,baseline,lqr,pi")
+                   help="comma-separated subset of proposed,baseline,lqr,pi "
+                   "(default proposed,baseline)")
+    c.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local process pool (default) or dask.distributed")
+    c.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster "
+                   "of --jobs workers)")
+    c.add_argument("--progress", action="store_true",
+                   help="show the progress bar even when stderr is not a terminal")
+    c.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    c.add_argument("--no-figures", action="store_true", help="do not write campaign.png")
     return p
 
 
@@ -193,26 +210,60 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _campaign(args: argparse.Namespace) -> int:
+    import time
+    from concurrent.futures import BrokenExecutor
+    from pathlib import Path
+
     from camt_mpc.sim.config import load_scenario
-    from camt_mpc.study.campaign import CampaignSpec, run_campaign, save_campaign, summarise
+    from camt_mpc.study.campaign import CampaignSpec, format_summary, run_campaign, summarise
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")
+    if args.scheduler is not None and args.executor != "dask":
+        raise ConfigError("--scheduler", args.scheduler, "only with --executor dask")
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
                         controllers=_controllers(args.controllers))
     load_scenario(spec.base)  # validate before any work
     _check_out_dir(args.out)
+    bar = None
+    show = not args.quiet and (args.progress or sys.stderr.isatty())
 
-    def prog(i: int, n: int) -> None:
-        if sys.stderr.isatty():
-            sys.stderr.write(f"\rcampaign {i}/{n}")
-            sys.stderr.flush()
-    rows = run_campaign(spec, solver=args.solver, jobs=args.jobs, progress=prog)
-    out = save_campaign(spec, rows, args.out)
-    if sys.stderr.isatty():
-        sys.stderr.write("\n")
-    print(json.dumps(summarise(rows), indent=2, allow_nan=False))
-    print(f"results written to {out}")
+    def prog(done: int, total: int) -> None:
+        nonlocal bar
+        if not show:
+            return
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, initial=done, unit="pair", desc="campaign", file=sys.stderr,
+                       dynamic_ncols=True, smoothing=0.05)
+        else:
+            bar.update(done - bar.n)
+
+    t0 = time.perf_counter()
+    try:
+        rows = run_campaign(spec, solver=args.solver, jobs=args.jobs, progress=prog,
+                            out_dir=args.out, executor=args.executor, scheduler=args.scheduler)
+    except (KeyboardInterrupt, BrokenExecutor) as err:
+        if bar is not None:
+            bar.close()
+        why = "interrupted" if isinstance(err, KeyboardInterrupt) else f"a worker died ({err})"
+        sys.stderr.write(f"camt-mpc: campaign {why}; finished rows are saved in {args.out}; "
+                         "run the same command again to resume\n")
+        return 130 if isinstance(err, KeyboardInterrupt) else 1
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    out = Path(args.out)
+    if not args.no_figures:
+        from camt_mpc.plotting import save_campaign_figure
+
+        save_campaign_figure(rows, out / "campaign.png", spec.controllers)
+    if not args.quiet:
+        print(format_summary(summarise(rows)))
+        print(f"{len(rows)} rows in {elapsed:.1f} s; results written to {out} "
+              "(campaign.parquet, campaign.csv, campaign.json)")
     return 0
 
 

@@ -146,3 +146,75 @@ def save_figure(fig, directory: str | Path, stem: str) -> list[Path]:
         out.append(path)
     plt.close(fig)
     return out
+
+
+_CAMPAIGN_PANELS = (
+    ("settling_time_wheel_speed_s", "settling time (s), settled runs only"),
+    ("final_abs_wheel_speed_err", "final |x2| (rad/s)"),
+    ("iae_wheel_speed", "IAE of x2 (rad)"),
+    ("peak_abs_twist_dev_rad", "peak |x3| (rad)"),
+    ("osc_p2p_wheel_speed", "oscillation p2p of x2 (rad/s)"),
+    ("max_abs_u_Nm", "max |u| (N m)"),
+)
+
+
+def plot_campaign(rows: list[dict], controllers: tuple[str, ...] | None = None):
+    """Per-controller distributions (box plots) of a campaign's main metrics.
+
+    Non-finite values (a run that never settles has an infinite settling time) are left out of
+    the boxes; the settling-time panel states the settled fraction of every controller.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Campaign rows (:func:`camt_mpc.study.campaign.run_campaign`).
+    controllers : tuple of str, optional
+        Order of the boxes (default: order of appearance).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Built without pyplot (no backend is selected or switched).
+    """
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    kinds = list(controllers or dict.fromkeys(r["controller"] for r in rows))
+    fig = Figure(figsize=(11, 6.5), layout="constrained")
+    axes = fig.subplots(2, 3).ravel()
+    for ax, (key, title) in zip(axes, _CAMPAIGN_PANELS, strict=True):
+        data, labels = [], []
+        for k in kinds:
+            x = np.array([np.nan if r.get(key) is None else float(r[key])
+                          for r in rows if r["controller"] == k])
+            fin = x[np.isfinite(x)]
+            data.append(fin if fin.size else np.array([np.nan]))
+            if key == "settling_time_wheel_speed_s":
+                labels.append(f"{k}\n{fin.size}/{x.size} settled")
+            else:
+                labels.append(k)
+        ax.boxplot(data, tick_labels=labels, showfliers=True)
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, axis="y", alpha=0.3)
+    n_runs = len({r["run"] for r in rows})
+    fig.suptitle(f"Robustness campaign: {n_runs} draws of plant and road mismatch")
+    return fig
+
+
+def save_campaign_figure(rows: list[dict], path: str | Path,
+                         controllers: tuple[str, ...] | None = None) -> Path:
+    """Write :func:`plot_campaign` as a PNG via a temporary file and a rename."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    fig = plot_campaign(rows, controllers)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

@@ -5,17 +5,40 @@ conditions after the first switch (air density, drag coefficient, frontal area, 
 resistance, grade) around the nominal values of a base scenario, plus a measurement-noise level.
 The controller and observer keep the nominal design (they only know the base scenario's first
 road segment and its ``[vehicle]``), so every draw is a model-mismatch test. Both controllers see
-the identical draws. The output is one CSV row per (run, controller) with the drawn values and the
-run's metrics, and a JSON summary with the spec, seed, versions and per-controller statistics.
+the identical draws. The output is one row per (run, controller) with the drawn values, the run's
+seed and its metrics, and a JSON record with the spec, seed, versions and per-controller
+statistics.
+
+Scale and robustness (issue 10):
+
+* **Resumable output.** With an output folder, every finished (run, controller) row is written at
+  once as a small Parquet file in ``parts/`` (temporary name + rename, so a file is complete or
+  absent). At the end, and on an interruption (Ctrl-C, SIGTERM, a killed worker), the parts are
+  merged into ``campaign.parquet`` (and exported as ``campaign.csv``), both written atomically.
+  Rerunning the same campaign into the same folder skips the pairs already there; a folder that
+  holds a campaign with another spec is refused.
+* **Deterministic.** The draw of run k depends only on ``(seed, k)`` (and its noise seed is
+  ``seed + k``), and every pair starts from a freshly reset controller, so the rows do not depend
+  on the number of jobs, the executor or the order of completion (except the wall-clock columns
+  :data:`TIMING_COLUMNS`).
+* **Executors.** ``"local"``: a process pool of ``jobs`` workers (in-process when ``jobs == 1``);
+  ``"dask"``: dask.distributed, a ``LocalCluster`` of ``jobs`` single-threaded worker processes,
+  or the scheduler at ``scheduler`` (see ``docs/campaigns.md``).
 
 This is a long job: it is run by ``camt-mpc campaign`` (or ``benchmarks/``), not by the tests.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+import os
+import signal
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -24,7 +47,12 @@ import numpy as np
 
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.params import RoadSchedule, check_real
+from camt_mpc.serialize import atomic_write_json, atomic_write_text, jsonable, versions
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
+from camt_mpc.stats import summary
+
+EXECUTORS = ("local", "dask")
+"""Where the runs execute: a local process pool (default) or dask.distributed."""
 
 
 @dataclass(frozen=True)
@@ -83,9 +111,17 @@ class CampaignSpec:
         if self.C_r_range[0] < 0:
             raise ConfigError("campaign.C_r_range", list(self.C_r_range), "values >= 0")
 
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON data of the spec."""
+        return jsonable(asdict(self))
+
 
 def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConfig, dict]:
-    """The k-th draw: a scenario with a mismatched plant and road, and the drawn values."""
+    """The k-th draw: a scenario with a mismatched plant and road, and the drawn values.
+
+    The draw depends only on ``(spec.seed, k)``; the run's noise seed is ``spec.seed + k``
+    (recorded as ``seed``).
+    """
     rng = np.random.default_rng([spec.seed, k])
 
     def rel(x: float, spread: float) -> float:
@@ -95,7 +131,8 @@ def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConf
     plant = replace(v, m_v=rel(v.m_v, spec.mass_rel), k_f=rel(v.k_f, spec.stiffness_rel),
                     c_f=rel(v.c_f, spec.damping_rel))
     segs = list(base.road.segments)
-    drawn: dict[str, Any] = {"run": k, "m_v": plant.m_v, "k_f": plant.k_f, "c_f": plant.c_f}
+    drawn: dict[str, Any] = {"run": k, "seed": spec.seed + k, "m_v": plant.m_v,
+                             "k_f": plant.k_f, "c_f": plant.c_f}
     new_segs = [segs[0]]
     for j, (t, c) in enumerate(segs[1:], start=1):
         c2 = replace(c, rho_air=rel(c.rho_air, spec.aero_rel), C_d=rel(c.C_d, spec.aero_rel),
@@ -118,76 +155,466 @@ _KEYS = ("iae_wheel_speed", "settling_time_wheel_speed_s", "final_abs_wheel_spee
          "estimation_error_final", "theta_outside_box_s", "mpc_fallback_steps",
          "mpc_infeasible_steps", "mpc_retry_steps")
 
+TIMING_COLUMNS = ("solve_time_ms_max", "wall_time_s")
+"""Wall-clock columns of a row: they vary between repetitions, so identity checks skip them."""
 
-def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
+_CONTROLLERS: dict[str, Any] = {}
+"""Per-process cache of built controllers: their setup (solver construction and warm-up) depends
+only on the nominal design, not on the draw, so a worker builds each once."""
+
+
+def _controller_key(cfg: ScenarioConfig, kind: str, solver: str | None) -> str | None:
+    """What a controller's construction depends on (the nominal design), or None."""
+    try:
+        return json.dumps(jsonable({
+            "kind": kind, "solver": solver, "vehicle": asdict(cfg.vehicle),
+            "controller": asdict(cfg.controller), "observer": asdict(cfg.observer),
+            "baseline": asdict(cfg.baseline), "road0": asdict(cfg.road.nominal)}),
+            sort_keys=True)
+    except (TypeError, ValueError):
+        return None
+
+
+def _reset_fully(ctrl: Any) -> None:
+    """Return a reused controller to the state of a freshly built one: its own ``reset()`` and
+    a ``reset()`` of every online solver it holds (their warm starts)."""
+    ctrl.reset()
+    stack = list(vars(ctrl).values())
+    while stack:
+        obj = stack.pop()
+        if isinstance(obj, list | tuple):
+            stack.extend(obj)
+        elif all(callable(getattr(obj, a, None)) for a in ("solve", "warmup", "reset")):
+            obj.reset()
+
+
+def _fresh_controller(setup: Any, kind: str, solver: str | None) -> Any:
+    key = _controller_key(setup.config, kind, solver)
+    ctrl = _CONTROLLERS.get(key) if key is not None else None
+    if ctrl is None:
+        ctrl = setup.make_controller(kind, solver)
+        if key is not None:
+            if len(_CONTROLLERS) >= 16:
+                _CONTROLLERS.clear()
+            _CONTROLLERS[key] = ctrl
+    else:
+        _reset_fully(ctrl)
+    return ctrl
+
+
+def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = None,
+             reuse_controller: bool = True) -> dict:
+    """One (run, controller) pair: simulate the drawn scenario and return its row.
+
+    Parameters
+    ----------
+    cfg, drawn : ScenarioConfig, dict
+        From :func:`draw`.
+    kind : str
+        Controller kind.
+    solver : str, optional
+        Online solver override.
+    reuse_controller : bool
+        Reuse (after a full reset) a controller this process built for the same nominal design.
+    """
     from camt_mpc.sim.closed_loop import build, simulate
 
-    cfg, drawn, kind, solver = args
-    res = simulate(build(cfg), kind, solver=solver)
+    setup = build(cfg)
+    ctrl = _fresh_controller(setup, kind, solver) if reuse_controller else kind
+    res = simulate(setup, ctrl, solver=solver)
     m = res.metrics()
     row = dict(drawn)
     row["controller"] = kind
     row.update({k: m.get(k) for k in _KEYS})
     row["solve_time_ms_max"] = m.get("solve_time_ms", {}).get("max")
+    row["wall_time_s"] = res.info["wall_time_s"]
     # tracking convergence only: under plant mismatch the observer's model is wrong, so its
     # error keeps a bias (reported separately, as estimation_error_final)
     row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"]))
     return row
 
 
-def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
-                 progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """Run every draw with every controller of the spec; one row per (draw, controller)."""
-    base = load_scenario(spec.base)
-    tasks = []
-    for k in range(spec.runs):
-        cfg, drawn = draw(spec, base, k)
-        for kind in spec.controllers:
-            tasks.append((cfg, drawn, kind, solver))
-    rows: list[dict] = []
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as ex:
-            for i, row in enumerate(ex.map(_one, tasks)):
-                rows.append(row)
-                if progress:
-                    progress(i + 1, len(tasks))
+def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
+    return run_pair(*args)
+
+
+# ------------------------------------------------------------------------------ storage
+def _pair_name(run: int, kind: str) -> str:
+    return f"run{run:07d}-{kind}.parquet"
+
+
+class CampaignStore:
+    """The output folder of a resumable campaign.
+
+    ``campaign.json`` (spec, seed, versions, status, summary), ``parts/`` (one Parquet file per
+    finished pair, each written atomically), ``campaign.parquet`` and ``campaign.csv`` (the
+    merged rows, sorted by run and controller order).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+    identity : dict
+        What must match for a resume: spec, solver and a digest of the base scenario.
+    """
+
+    def __init__(self, out_dir: str | Path, identity: dict[str, Any]) -> None:
+        self.out = Path(out_dir)
+        self.parts = self.out / "parts"
+        self.identity = jsonable(identity)
+
+    def open(self) -> None:
+        """Create the folder, or check that an existing campaign there is the same one."""
+        meta_path = self.out / "campaign.json"
+        if meta_path.exists():
+            try:
+                old = json.loads(meta_path.read_text()).get("identity")
+            except (OSError, ValueError):
+                old = None
+            if old != self.identity:
+                diff = _diff(old, self.identity)
+                raise ConfigError("--out", str(self.out), "a folder without a campaign or with "
+                                  f"this same one (it holds one with {diff}; choose another "
+                                  "--out or delete it)")
+        self.parts.mkdir(parents=True, exist_ok=True)
+
+    def write_meta(self, status: str, **extra: Any) -> None:
+        """Atomically (re)write ``campaign.json``."""
+        atomic_write_json(self.out / "campaign.json",
+                          {"identity": self.identity, "spec": self.identity["spec"],
+                           "seed": self.identity["spec"]["seed"], "status": status,
+                           "versions": versions(), **extra})
+
+    def add(self, row: dict) -> None:
+        """Write one finished pair as ``parts/run<k>-<controller>.parquet`` (temp + rename)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = self.parts / _pair_name(int(row["run"]), str(row["controller"]))
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=self.parts)
+        os.close(fd)
+        try:
+            pq.write_table(pa.Table.from_pylist([row]), tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    def _part_files(self) -> list[Path]:
+        return sorted(self.parts.glob("run*.parquet")) if self.parts.exists() else []
+
+    def rows(self) -> list[dict]:
+        """Every stored row (merged file and parts; a pair present in both counted once)."""
+        import pyarrow.parquet as pq
+
+        by_key: dict[tuple[int, str], dict] = {}
+        merged = self.out / "campaign.parquet"
+        if merged.exists():
+            for r in pq.read_table(merged).to_pylist():
+                by_key[(int(r["run"]), str(r["controller"]))] = r
+        for f in self._part_files():
+            for r in pq.read_table(f).to_pylist():
+                by_key[(int(r["run"]), str(r["controller"]))] = r
+        return list(by_key.values())
+
+    def done(self) -> set[tuple[int, str]]:
+        """The (run, controller) pairs already stored."""
+        return {(int(r["run"]), str(r["controller"])) for r in self.rows()}
+
+    def consolidate(self, order: tuple[str, ...]) -> list[dict]:
+        """Merge the parts into ``campaign.parquet`` and ``campaign.csv`` (atomic writes), then
+        remove the merged parts; returns the rows sorted by run and controller order."""
+        import pandas as pd
+
+        files = self._part_files()
+        rank = {k: i for i, k in enumerate(order)}
+        rows = sorted(self.rows(), key=lambda r: (int(r["run"]),
+                                                  rank.get(r["controller"], len(rank))))
+        df = pd.DataFrame(rows)
+        tmp = self.out / ".campaign.parquet.tmp"
+        try:
+            df.to_parquet(tmp, index=False)
+            os.replace(tmp, self.out / "campaign.parquet")
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        atomic_write_text(self.out / "campaign.csv", df.to_csv(index=False, float_format="%.9g"))
+        for f in files:
+            f.unlink(missing_ok=True)
+        return rows
+
+
+def _diff(old: Any, new: dict) -> str:
+    if not isinstance(old, dict):
+        return "an unreadable or older campaign.json"
+    diffs = []
+    for part in ("spec", "solver", "base_digest"):
+        o, n = old.get(part), new.get(part)
+        if isinstance(o, dict) and isinstance(n, dict):
+            diffs += [f"{part}.{k} {o.get(k)!r} (now {n.get(k)!r})"
+                      for k in sorted(set(o) | set(n)) if o.get(k) != n.get(k)]
+        elif o != n:
+            diffs.append(f"{part} {o!r} (now {n!r})")
+    return ", ".join(diffs) or "another identity"
+
+
+# ------------------------------------------------------------------------------ executors
+Task = tuple[ScenarioConfig, dict, str, str | None]
+
+
+def _ignore_sigint() -> None:  # pool workers: the parent handles Ctrl-C
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_local(tasks: list[Task], jobs: int) -> Iterator[dict]:
+    """Rows as they complete: in this process (``jobs == 1``) or in a process pool."""
+    if jobs == 1:
+        for t in tasks:
+            yield _one(t)
+        return
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ex = ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint)
+    try:
+        futures = [ex.submit(_one, t) for t in tasks]
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(tasks: list[Task], jobs: int, scheduler: str | None) -> Iterator[dict]:
+    """Rows as they complete on dask.distributed (a LocalCluster of ``jobs`` single-threaded
+    worker processes when no scheduler address is given)."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
     else:
-        for i, t in enumerate(tasks):
-            rows.append(_one(t))
-            if progress:
-                progress(i + 1, len(tasks))
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(_one, t, pure=False) for t in tasks]
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        try:
+            client.cancel(futures)
+        except Exception:  # noqa: BLE001 - best effort while tearing down
+            pass
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _TerminateAsInterrupt:
+    """While active (main thread only), SIGTERM raises KeyboardInterrupt like Ctrl-C."""
+
+    def __enter__(self) -> _TerminateAsInterrupt:
+        self.prev = None
+        if threading.current_thread() is threading.main_thread():
+            self.prev = signal.signal(signal.SIGTERM, self._raise)
+        return self
+
+    @staticmethod
+    def _raise(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.prev is not None:
+            signal.signal(signal.SIGTERM, self.prev)
+
+
+# ------------------------------------------------------------------------------ running
+def campaign_identity(spec: CampaignSpec, solver: str | None,
+                      base: ScenarioConfig | None = None) -> dict[str, Any]:
+    """What identifies a campaign's results: spec, solver and a digest of the base scenario."""
+    base = base if base is not None else load_scenario(spec.base)
+    text = json.dumps(jsonable(base.to_dict()), sort_keys=True)
+    return {"spec": spec.to_dict(), "solver": solver,
+            "base_digest": hashlib.sha256(text.encode()).hexdigest()[:16]}
+
+
+def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
+                 progress: Callable[[int, int], None] | None = None,
+                 out_dir: str | Path | None = None, executor: str = "local",
+                 scheduler: str | None = None) -> list[dict]:
+    """Run every draw with every controller of the spec; one row per (draw, controller).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    solver : str, optional
+        Online solver override.
+    jobs : int
+        Worker processes (local pool, or LocalCluster workers for dask).
+    progress : callable, optional
+        ``progress(done, total)`` in pairs; called first with the pairs already stored.
+    out_dir : str or Path, optional
+        Resumable output folder (see :class:`CampaignStore`); rows are written as they complete
+        and merged into ``campaign.parquet``/``campaign.csv`` at the end or on an interruption.
+        Pairs already stored there are not recomputed. Without it nothing is written.
+    executor : {"local", "dask"}
+    scheduler : str, optional
+        Address of a running dask scheduler (``tcp://host:8786``); dask only.
+
+    Returns
+    -------
+    list of dict
+        All rows of the campaign (stored and new), sorted by run and controller order.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C or SIGTERM, after the finished rows were merged and saved.
+    """
+    if executor not in EXECUTORS:
+        raise ConfigError("--executor", executor, f"one of {', '.join(EXECUTORS)}",
+                          choices=EXECUTORS)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError("--jobs", jobs, "an integer >= 1")
+    if scheduler is not None and executor != "dask":
+        raise ConfigError("--scheduler", scheduler, "only with --executor dask")
+    base = load_scenario(spec.base)
+    store, done = None, set()
+    if out_dir is not None:
+        store = CampaignStore(out_dir, campaign_identity(spec, solver, base))
+        store.open()
+        done = store.done()
+    tasks: list[Task] = []
+    for k in range(spec.runs):
+        kinds = [c for c in spec.controllers if (k, c) not in done]
+        if kinds:
+            cfg, drawn = draw(spec, base, k)
+            tasks += [(cfg, drawn, c, solver) for c in kinds]
+    total = spec.runs * len(spec.controllers)
+    n_done = total - len(tasks)
+    if progress is not None:
+        progress(n_done, total)
+    new_rows: list[dict] = []
+    status, t0 = "interrupted", time.perf_counter()
+    if store is not None:
+        store.write_meta("running", pairs_total=total, pairs_done=n_done)
+    rows_iter = (_run_local(tasks, jobs) if executor == "local"
+                 else _run_dask(tasks, jobs, scheduler))
+    try:
+        with _TerminateAsInterrupt():
+            for row in rows_iter:
+                if store is not None:
+                    store.add(row)
+                new_rows.append(row)
+                n_done += 1
+                if progress is not None:
+                    progress(n_done, total)
+        status = "complete"
+    finally:
+        rows_iter.close()
+        if store is not None:
+            rows = store.consolidate(spec.controllers)
+            store.write_meta(status, pairs_total=total, pairs_done=len(rows),
+                             elapsed_s_this_session=time.perf_counter() - t0,
+                             summary=summarise(rows) if status == "complete" else None)
+    if store is None:
+        rank = {c: i for i, c in enumerate(spec.controllers)}
+        rows = sorted(new_rows, key=lambda r: (int(r["run"]), rank[r["controller"]]))
     return rows
 
 
+# ------------------------------------------------------------------------------ summary
+SUMMARY_METRICS = ("final_abs_wheel_speed_err", "iae_wheel_speed", "peak_abs_twist_dev_rad",
+                   "max_abs_u_Nm", "u_saturated_fraction", "osc_p2p_wheel_speed",
+                   "estimation_error_final")
+"""Metrics summarised per controller (besides the settling time)."""
+
+_QUANTILES = (("median", 50.0), ("p90", 90.0))
+
+
+def _values(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([np.nan if r.get(key) is None else float(r[key]) for r in rows])
+
+
 def summarise(rows: list[dict]) -> dict[str, Any]:
-    """Per-controller statistics of a campaign."""
+    """Per-controller statistics of a campaign, counting non-settled runs explicitly.
+
+    For every controller: ``runs``, ``settled_runs`` and ``settled_fraction`` (the wheel speed
+    enters and stays in the 2 % band after the last reference change), the settling time over
+    the *settled runs only* (``settling_time_s_settled_runs_only``), and median / p90 / max of
+    :data:`SUMMARY_METRICS` over the runs where the metric is finite (``n`` of them; ``None``
+    when the metric does not apply to the controller).
+    """
     out: dict[str, Any] = {}
-    for kind in sorted({r["controller"] for r in rows}):
+    kinds = list(dict.fromkeys(r["controller"] for r in rows))
+    for kind in kinds:
         rs = [r for r in rows if r["controller"] == kind]
-        d: dict[str, Any] = {"runs": len(rs),
-                             "converged_fraction": float(np.mean([r["converged"] for r in rs]))}
-        for key in ("final_abs_wheel_speed_err", "peak_abs_twist_dev_rad", "max_abs_u_Nm",
-                    "u_saturated_fraction", "osc_p2p_wheel_speed", "settling_time_wheel_speed_s",
-                    "estimation_error_final"):
-            x = np.array([r[key] for r in rs], dtype=float)
-            x = x[np.isfinite(x)]
-            d[key] = ({"median": float(np.median(x)), "p90": float(np.percentile(x, 90)),
-                       "max": float(np.max(x))} if len(x) else None)
-        d["fallback_steps_total"] = int(sum(r["mpc_fallback_steps"] or 0 for r in rs))
+        st = _values(rs, "settling_time_wheel_speed_s")
+        settled = np.isfinite(st)
+        d: dict[str, Any] = {"runs": len(rs), "settled_runs": int(settled.sum()),
+                             "settled_fraction": float(settled.mean()) if len(rs) else None}
+        d["settling_time_s_settled_runs_only"] = (
+            summary(st[settled], _QUANTILES) | {"n": int(settled.sum())})
+        for key in SUMMARY_METRICS:
+            x = _values(rs, key)
+            fin = np.isfinite(x)
+            d[key] = summary(x[fin], _QUANTILES) | {"n": int(fin.sum())} if fin.any() else None
+        d["fallback_steps_total"] = int(np.nansum(_values(rs, "mpc_fallback_steps")))
         out[kind] = d
     return out
 
 
-def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path) -> Path:
-    """Write ``campaign.csv`` and ``campaign.json`` atomically into ``out_dir``."""
-    import pandas as pd
+_LABELS = {"final_abs_wheel_speed_err": "final |x2| (rad/s)",
+           "iae_wheel_speed": "IAE x2 (rad)",
+           "peak_abs_twist_dev_rad": "peak |x3| (rad)",
+           "max_abs_u_Nm": "max |u| (N m)",
+           "u_saturated_fraction": "saturated fraction",
+           "osc_p2p_wheel_speed": "oscillation p2p (rad/s)",
+           "estimation_error_final": "final |x - xhat|"}
 
-    from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
+
+def format_summary(summ: dict[str, Any]) -> str:
+    """A readable table of :func:`summarise` (one column per controller; median / p90 / max)."""
+    kinds = list(summ)
+
+    def stats(s: dict | None) -> str:
+        if not s or s.get("median") is None:
+            return "n/a"
+        return f"{s['median']:.3g} / {s['p90']:.3g} / {s['max']:.3g}"
+
+    table: list[tuple[str, list[str]]] = [
+        ("runs", [str(summ[k]["runs"]) for k in kinds]),
+        ("settled (2 % band)", [f"{summ[k]['settled_runs']} "
+                                f"({100 * summ[k]['settled_fraction']:.1f} %)" for k in kinds]),
+        ("settling time (s), settled only", [stats(summ[k]["settling_time_s_settled_runs_only"])
+                                             for k in kinds])]
+    table += [(_LABELS[m], [stats(summ[k][m]) for k in kinds]) for m in SUMMARY_METRICS]
+    table.append(("MPC fallback steps (total)", [str(summ[k]["fallback_steps_total"])
+                                                 for k in kinds]))
+    w0 = max(len(name) for name, _ in table)
+    widths = [max(len(k), *(len(cells[i]) for _, cells in table)) for i, k in enumerate(kinds)]
+    lines = [" " * w0 + "  " + "  ".join(k.rjust(w) for k, w in zip(kinds, widths, strict=True)),
+             f"{'':{w0}}  (statistics: median / p90 / max over the runs where finite)"]
+    for name, cells in table:
+        lines.append(name.ljust(w0) + "  " + "  ".join(
+            c.rjust(w) for c, w in zip(cells, widths, strict=True)))
+    return "\n".join(lines)
+
+
+def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path,
+                  solver: str | None = None) -> Path:
+    """Write ``campaign.parquet``, ``campaign.csv`` and ``campaign.json`` of in-memory rows
+    (atomically) into ``out_dir``."""
+    import pandas as pd
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "campaign.csv", pd.DataFrame(rows).to_csv(index=False,
-                                                                     float_format="%.9g"))
-    atomic_write_json(out / "campaign.json", {"spec": asdict(spec), "summary": summarise(rows),
-                                              "versions": versions()})
+    df = pd.DataFrame(rows)
+    tmp = out / ".campaign.parquet.tmp"
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, out / "campaign.parquet")
+    atomic_write_text(out / "campaign.csv", df.to_csv(index=False, float_format="%.9g"))
+    ident = campaign_identity(spec, solver)
+    atomic_write_json(out / "campaign.json", {
+        "identity": ident, "spec": ident["spec"], "seed": spec.seed, "status": "complete",
+        "pairs_total": spec.runs * len(spec.controllers), "pairs_done": len(rows),
+        "summary": summarise(rows), "versions": versions()})
     return out
