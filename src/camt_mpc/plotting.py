@@ -194,6 +194,8 @@ def plot_campaign(rows: list[dict], controllers: tuple[str, ...] | None = None):
             else:
                 labels.append(k)
         ax.boxplot(data, tick_labels=labels, showfliers=True)
+        if all(np.isnan(d).all() for d in data):
+            ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center")
         ax.set_title(title, fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)
     n_runs = len({r["run"] for r in rows})

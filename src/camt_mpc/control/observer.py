@@ -125,19 +125,15 @@ def observer_rhs(xhat, u, y, omega_w_ref, k_a_nominal, theta_lo, theta_hi, A0, A
     th = theta_hat_clipped(y[0], omega_w_ref, k_a_nominal, theta_lo, theta_hi)
     s = (th - theta_lo) / (theta_hi - theta_lo)
     n = xhat.shape[0]
-    ny = y.shape[0]
-    innov = np.empty(ny)
-    for r in range(ny):
-        acc = 0.0
-        for j in range(n):
-            acc += C[r, j] * xhat[j]
-        innov[r] = y[r] - acc
     for i in range(n):
         acc = 0.0
         for j in range(n):
             acc += (A0[i, j] + th * A_theta[i, j]) * xhat[j]
         for j in range(u.shape[0]):
             acc += B[i, j] * u[j]
-        for r in range(ny):
-            acc += ((1.0 - s) * L[0, i, r] + s * L[1, i, r]) * innov[r]
+        for r in range(y.shape[0]):
+            innov = y[r]
+            for j in range(n):
+                innov -= C[r, j] * xhat[j]
+            acc += ((1.0 - s) * L[0, i, r] + s * L[1, i, r]) * innov
         out[i] = acc

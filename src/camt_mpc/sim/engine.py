@@ -85,34 +85,40 @@ def road_tables(setup: Any, n_steps: int, dt: float) -> tuple[np.ndarray, ...]:
     return ka[i_mid], wl[i_mid], ka[i_rec], wl[i_rec]
 
 
+# indices into the parameter vector ``par`` of the kernels
+_DT, _TM, _WN, _KSS, _Z0, _KNOM, _LO, _HI, _PC, _UMAX, _CONT = 0, 1, 2, 3, 4, 7, 8, 9, 10, 16, 17
+_NPAR = 18
+
+
 @jit
-def _stage(s, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, y_noise, k_nom, lo, hi, A0,
-           Ath, B, C, L, out, u, y):
+def _stage(s, u_hold, par, K, ka, wl, y_noise, A0, Ath, B, C, L, out, u, y, zref):
     """Derivative of the joint state ``[z, xhat]`` at one RK4 stage (into ``out``)."""
     m = u.shape[0]
-    if cont:
+    if par[_CONT] != 0.0:
         for r in range(m):
             acc = 0.0
             for j in range(3):
                 acc += K[r, j] * (s[j] - zref[j])
-            u[r] = min(max(acc, -u_max[r]), u_max[r])
+            u[r] = min(max(acc, -par[_UMAX]), par[_UMAX])
     else:
         for r in range(m):
             u[r] = u_hold[r]
-    d0, d1, d2 = plant_rhs(s[0], s[1], s[2], T_m_ref + u[0], pc[0], pc[1], pc[2], pc[3],
-                           pc[4], pc[5], ka, wl)
+    d0, d1, d2 = plant_rhs(s[0], s[1], s[2], par[_TM] + u[0], par[_PC], par[_PC + 1],
+                           par[_PC + 2], par[_PC + 3], par[_PC + 4], par[_PC + 5], ka, wl)
     out[0] = d0
     out[1] = d1
     out[2] = d2
     y[0] = s[1] - zref[1] + y_noise
-    observer_rhs(s[3:], u, y, zref[1], k_nom, lo, hi, A0, Ath, B, C, L, out[3:])
+    observer_rhs(s[3:], u, y, zref[1], par[_KNOM], par[_LO], par[_HI], A0, Ath, B, C, L,
+                 out[3:])
 
 
 @jit
-def _record_point(rec, n, t, s, u0, zref, T_m_ref, w_nom, k_a_ss, ka, wl, k_nom, lo, hi):
+def _record_point(rec, n, s, u0, par, zref, ka, wl):
     """Write grid point ``n`` into the record array (rows as :data:`RECORD_FIELDS`)."""
     x0, x1, x2 = s[0] - zref[0], s[1] - zref[1], s[2] - zref[2]
-    rec[0, n] = t
+    T_m_ref = par[_TM]
+    rec[0, n] = n * par[_DT]
     rec[1, n] = s[0]
     rec[2, n] = s[1]
     rec[3, n] = s[2]
@@ -129,22 +135,38 @@ def _record_point(rec, n, t, s, u0, zref, T_m_ref, w_nom, k_a_ss, ka, wl, k_nom,
     rec[14, n] = T_m_ref + u0
     rec[15, n] = T_m_ref
     rec[16, n] = ka * (s[1] + zref[1])
-    rec[17, n] = theta_hat_clipped(x1, zref[1], k_nom, lo, hi)
-    rec[18, n] = (wl - w_nom) + (ka - k_a_ss) * zref[1] ** 2
+    rec[17, n] = theta_hat_clipped(x1, zref[1], par[_KNOM], par[_LO], par[_HI])
+    rec[18, n] = (wl - par[_WN]) + (ka - par[_KSS]) * zref[1] ** 2
     rec[19, n] = ka * s[1] * abs(s[1]) + wl
     e0, e1, e2 = x0 - s[3], x1 - s[4], x2 - s[5]
     rec[20, n] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
 
 
 @jit
-def run_interval(n_a, n_b, record_end, dt, s, u_hold, cont, K, u_max, zref, T_m_ref, w_nom,
-                 k_a_ss, pc, ka_mid, wl_mid, ka_rec, wl_rec, noise, k_nom, lo, hi, A0, Ath, B,
-                 C, L, rec):
+def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, B, C, L, rec):
     """Record and integrate the RK4 steps ``n_a .. n_b - 1`` with ``u`` held (or the linear
-    continuous law when ``cont``); with ``record_end`` also record grid point ``n_b``.
+    continuous law ``sat(K x~)`` when ``par[_CONT]`` is set); with ``record_end`` also record
+    grid point ``n_b``.
 
-    ``s`` (the joint state ``[z, xhat]``, shape (6,)) is advanced in place; ``noise[n - n_a]``
-    is the measurement noise (rad/s) of step n.
+    Parameters
+    ----------
+    s : ndarray (6,)
+        Joint state ``[z, xhat]``, advanced in place.
+    u_hold : ndarray (m,)
+        Held input (N m).
+    par : ndarray (_NPAR,)
+        ``dt``, ``T_m*``, ``w*``, ``k_a`` of the reference, ``z*`` (3), ``k_a,nom``,
+        ``theta_lo``, ``theta_hi``, the plant constants (6, :func:`plant_constants`), ``u_max``
+        of the continuous law and its flag.
+    K : ndarray (1, 3)
+        Gain of the continuous law.
+    road : ndarray (4, n_steps + 1)
+        ``k_a`` and ``w_load`` at mid-step, then at the grid point (:func:`road_tables`).
+    noise : ndarray
+        ``noise[n - n_a]`` is the measurement noise (rad/s) of step n.
+    A0, Ath, B, C, L : ndarray
+        Observer data (:meth:`LPVObserver.kernel_args`).
+    rec : ndarray (len(RECORD_FIELDS), n_steps + 1)
     """
     m = u_hold.shape[0]
     u = np.empty(m)
@@ -154,37 +176,34 @@ def run_interval(n_a, n_b, record_end, dt, s, u_hold, cont, K, u_max, zref, T_m_
     k3 = np.empty(6)
     k4 = np.empty(6)
     tmp = np.empty(6)
+    zref = par[_Z0:_Z0 + 3].copy()
+    dt = par[_DT]
     h = 0.5 * dt
+    cont = par[_CONT] != 0.0
     for n in range(n_a, n_b + 1):
         if n == n_b and not record_end:
             break
-        t = n * dt
         if cont:
             acc = 0.0
             for j in range(3):
                 acc += K[0, j] * (s[j] - zref[j])
-            u0 = min(max(acc, -u_max[0]), u_max[0])
+            u0 = min(max(acc, -par[_UMAX]), par[_UMAX])
         else:
             u0 = u_hold[0]
-        _record_point(rec, n, t, s, u0, zref, T_m_ref, w_nom, k_a_ss, ka_rec[n], wl_rec[n],
-                      k_nom, lo, hi)
+        _record_point(rec, n, s, u0, par, zref, road[2, n], road[3, n])
         if n == n_b:
             break
-        ka, wl, yn = ka_mid[n], wl_mid[n], noise[n - n_a]
-        _stage(s, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0, Ath,
-               B, C, L, k1, u, y)
+        ka, wl, yn = road[0, n], road[1, n], noise[n - n_a]
+        _stage(s, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k1, u, y, zref)
         for j in range(6):
             tmp[j] = s[j] + h * k1[j]
-        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
-               Ath, B, C, L, k2, u, y)
+        _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k2, u, y, zref)
         for j in range(6):
             tmp[j] = s[j] + h * k2[j]
-        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
-               Ath, B, C, L, k3, u, y)
+        _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k3, u, y, zref)
         for j in range(6):
             tmp[j] = s[j] + dt * k3[j]
-        _stage(tmp, u_hold, cont, K, u_max, zref, T_m_ref, ka, wl, pc, yn, k_nom, lo, hi, A0,
-               Ath, B, C, L, k4, u, y)
+        _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k4, u, y, zref)
         for j in range(6):
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -227,19 +246,22 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     cfg = setup.config
     sim = cfg.simulation
     dt = sim.dt_s
-    obs = setup.observer
     m = setup.model.m
-    k_nom, lo, hi, A0, Ath, B, C, L = obs.kernel_args()
-    pc = np.array(plant_constants(setup.plant.vehicle))
-    ka_mid, wl_mid, ka_rec, wl_rec = road_tables(setup, n_steps, dt)
+    k_nom, lo, hi, A0, Ath, B, C, L = setup.observer.kernel_args()
+    road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
     cont = per_ctrl == 0
     gain = compiled_gain(ctrl) if cont else None
     if cont and gain is None:
         raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
     K, u_max = gain if gain is not None else (np.zeros((1, 3)), np.zeros(1))
+    par = np.zeros(_NPAR)
+    par[[_DT, _KNOM, _LO, _HI, _UMAX, _CONT]] = dt, k_nom, lo, hi, u_max[0], float(cont)
+    par[_PC:_PC + 6] = plant_constants(setup.plant.vehicle)
     rng = np.random.default_rng(sim.seed)
     noise = sim.noise_std
+    no_noise = np.zeros(max(per_sample, per_ctrl, 1))
     tracker = ReferenceTracker(cfg)
+    ss_in_par = None
     s = np.concatenate([np.array(cfg.initial.state, dtype=float),
                         np.array(cfg.initial.estimate, dtype=float)])
     u_hold = np.zeros(m)
@@ -252,20 +274,25 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
         if n % per_sample == 0:
             s[3:] = tracker.update(t, s[3:], ctrl)
         ss = tracker.ss
-        zref = ss.z
+        if ss is not ss_in_par:
+            zref = ss.z
+            par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
+            par[_Z0:_Z0 + 3] = zref
+            ss_in_par = ss
         if not cont and n % per_ctrl == 0 and n < n_steps:
             tc = time.perf_counter()
-            u_hold = np.ascontiguousarray(ctrl.control(n // per_ctrl, t, s[3:].copy(),
-                                                       s[:3] - zref), dtype=float).reshape(-1)
+            u = ctrl.control(n // per_ctrl, t, s[3:].copy(), s[:3] - zref)
             compute_times.append(time.perf_counter() - tc)
-        nxt = n_steps if n == n_steps else min(
-            n_steps, (n // per_sample + 1) * per_sample,
-            (n // per_ctrl + 1) * per_ctrl if not cont else n_steps)
+            u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
+        if n == n_steps:
+            nxt = n
+        else:
+            nxt = min(n_steps, (n // per_sample + 1) * per_sample)
+            if not cont:
+                nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
         steps = nxt - n
-        w = rng.normal(0.0, noise, size=steps) if noise > 0 and steps else np.zeros(steps)
-        run_interval(n, nxt, n == n_steps, dt, s, u_hold, cont, K, u_max, zref, ss.T_m,
-                     ss.w_nominal, ss.k_a, pc, ka_mid, wl_mid, ka_rec, wl_rec, w, k_nom, lo,
-                     hi, A0, Ath, B, C, L, rec)
+        w = rng.normal(0.0, noise, size=steps) if noise > 0 and steps else no_noise
+        run_interval(n, nxt, n == n_steps, s, u_hold, par, K, road, w, A0, Ath, B, C, L, rec)
         if n == n_steps:
             break
         n = nxt
