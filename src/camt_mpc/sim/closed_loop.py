@@ -12,6 +12,12 @@ A reference change at a sample instant switches ``(omega_w*, T_m*, z*)`` and shi
 observer's error coordinates ``xhat <- xhat - (z*_new - z*_old)``, so that the estimated
 absolute state is continuous. Road conditions are constant over each RK4 step (their switch
 times are on the grid). Optional white measurement noise on y uses a seeded generator.
+
+Two integrators give the same trajectories (to rounding): the compiled loop of
+:mod:`camt_mpc.sim.engine` (default; numba between samples, the controller called from Python
+once per sample) and the pure-Python loop below (``engine="python"``; one Python call per RK4
+stage). Both evaluate the one definition of the equations,
+:func:`camt_mpc.model.plant.plant_rhs` and :func:`camt_mpc.control.observer.observer_rhs`.
 """
 
 from __future__ import annotations
@@ -52,7 +58,10 @@ class Controller(Protocol):
     ``period_s > 0``: :meth:`control` is called at the sample instants and its output held
     (zero-order hold); ``period_s == 0``: it is called at every RK4 stage (continuous feedback,
     ``k = -1``). Optional attributes ``records`` (per-sample log) and ``problem_log`` are
-    collected into the result when present.
+    collected into the result when present. A continuous controller whose law is saturated
+    linear feedback on the true error state exposes ``continuous_gain = (K, u_max)`` (``K`` of
+    shape (1, 3), ``u = clip(K x~, -u_max, u_max)``) so that the compiled loop evaluates it
+    itself; other continuous controllers run in the Python loop.
     """
 
     name: str
