@@ -261,9 +261,11 @@ class CampaignStore:
         self.out = Path(out_dir)
         self.parts = self.out / "parts"
         self.identity = jsonable(identity)
+        self._rows: dict[tuple[int, str], dict] = {}
 
     def open(self) -> None:
-        """Create the folder, or check that an existing campaign there is the same one."""
+        """Create the folder, or check that an existing campaign there is the same one, and
+        load the rows it holds."""
         meta_path = self.out / "campaign.json"
         if meta_path.exists():
             try:
@@ -276,6 +278,7 @@ class CampaignStore:
                                   f"this same one (it holds one with {diff}; choose another "
                                   "--out or delete it)")
         self.parts.mkdir(parents=True, exist_ok=True)
+        self._rows = self._read_rows()
 
     def write_meta(self, status: str, **extra: Any) -> None:
         """Atomically (re)write ``campaign.json``."""
@@ -298,12 +301,13 @@ class CampaignStore:
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        self._rows[(int(row["run"]), str(row["controller"]))] = row
 
     def _part_files(self) -> list[Path]:
         return sorted(self.parts.glob("run*.parquet")) if self.parts.exists() else []
 
-    def rows(self) -> list[dict]:
-        """Every stored row (merged file and parts; a pair present in both counted once)."""
+    def _read_rows(self) -> dict[tuple[int, str], dict]:
+        """Every row on disk (merged file and parts; a pair present in both counted once)."""
         import pyarrow.parquet as pq
 
         by_key: dict[tuple[int, str], dict] = {}
@@ -314,11 +318,15 @@ class CampaignStore:
         for f in self._part_files():
             for r in pq.read_table(f).to_pylist():
                 by_key[(int(r["run"]), str(r["controller"]))] = r
-        return list(by_key.values())
+        return by_key
+
+    def rows(self) -> list[dict]:
+        """The stored rows (those found by :meth:`open` and those added since)."""
+        return list(self._rows.values())
 
     def done(self) -> set[tuple[int, str]]:
         """The (run, controller) pairs already stored."""
-        return {(int(r["run"]), str(r["controller"])) for r in self.rows()}
+        return set(self._rows)
 
     def consolidate(self, order: tuple[str, ...]) -> list[dict]:
         """Merge the parts into ``campaign.parquet`` and ``campaign.csv`` (atomic writes), then
@@ -338,8 +346,10 @@ class CampaignStore:
             tmp.unlink(missing_ok=True)
             raise
         atomic_write_text(self.out / "campaign.csv", df.to_csv(index=False, float_format="%.9g"))
+        merged = {_pair_name(*key) for key in self._rows}
         for f in files:
-            f.unlink(missing_ok=True)
+            if f.name in merged:
+                f.unlink(missing_ok=True)
         return rows
 
 
