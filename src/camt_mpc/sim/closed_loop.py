@@ -41,7 +41,13 @@ from camt_mpc.online.problem import OnlineProblemSettings
 from camt_mpc.paper import PAPER_L
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.config import ScenarioConfig
-from camt_mpc.sim.engine import RECORD_FIELDS, ReferenceTracker, compiled_gain, compiled_loop
+from camt_mpc.sim.engine import (
+    RECORD_FIELDS,
+    ReferenceTracker,
+    compiled_gain,
+    compiled_loop,
+)
+from camt_mpc.sim.engine import warmup as warmup_engine
 from camt_mpc.sim.results import SimulationResult
 
 ProgressFn = Callable[[float], None]
@@ -212,6 +218,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
                           f"a multiple of simulation.dt_s = {dt} s")
     if engine == "compiled" and continuous and compiled_gain(ctrl) is None:
         engine = "python"
+    if engine == "compiled":
+        warmup_engine()  # numba cache load / compile, once per process, not counted as wall time
     t0_wall = time.perf_counter()
     if engine == "compiled":
         rec, compute_times = compiled_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)

@@ -208,6 +208,24 @@ def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, 
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
+_WARM = False
+
+
+def warmup() -> float:
+    """Load (or compile) the kernels once per process with the argument types of a run, so that
+    this cost is not counted in a run's wall time; returns the time it took (s)."""
+    global _WARM
+    if _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    z33 = np.zeros((3, 3))
+    run_interval(0, 0, False, np.zeros(6), np.zeros(1), np.zeros(_NPAR), np.zeros((1, 3)),
+                 np.zeros((4, 1)), np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
+                 np.zeros((2, 3, 1)), np.zeros((len(RECORD_FIELDS), 1)))
+    _WARM = True
+    return time.perf_counter() - t0
+
+
 def compiled_gain(ctrl: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """``(K (m, 3), u_max (m,))`` of a continuous controller the kernel can evaluate, else None."""
     desc = getattr(ctrl, "continuous_gain", None)
@@ -303,4 +321,4 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
 
 
 __all__ = ["RECORD_FIELDS", "ReferenceTracker", "compiled_gain", "compiled_loop", "road_tables",
-           "run_interval"]
+           "run_interval", "warmup"]
