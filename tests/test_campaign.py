@@ -122,3 +122,20 @@ def test_bad_spec():
         CampaignSpec(runs=0)
     with pytest.raises(ConfigError, match="--executor"):
         run_campaign(SPEC, executor="slurm")
+
+
+@pytest.mark.slow
+def test_cli_campaign_resumes_and_refuses_another_spec(tmp_path, capsys):
+    from camt_mpc.cli import main
+
+    args = ["campaign", "--base", "scenario1", "--runs", "1", "--t-end", "0.1", "--jobs", "1",
+            "--controllers", "baseline", "--out", str(tmp_path / "mc")]
+    assert main([*args, "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "settled (2 % band)" in out and "1 rows" in out
+    assert main(args) == 0                                  # resumed: nothing left to compute
+    assert (tmp_path / "mc" / "campaign.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main([*args[:3], "--runs", "2", *args[5:], "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "spec.runs 1 (now 2)" in err[0]
