@@ -83,3 +83,95 @@ def test_output_path_through_a_file_is_a_clear_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out" in err[0]
     assert blocker.read_text() == "keep me\n"
+
+
+def test_version_and_help_state_defaults(capsys):
+    from camt_mpc import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and __version__ in capsys.readouterr().out
+    for cmd, needles in (("reproduce", ("default: all", "default: results/reproduce",
+                                        "--no-figures", "--force", "--quiet")),
+                         ("simulate", ("results/simulate/<scenario name>", "udds",
+                                       "default: proposed,baseline", "--full-rate")),
+                         ("campaign", ("default: 40", "--progress", "--force"))):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        for needle in needles:
+            assert needle in text, (cmd, needle)
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["simulate", "scenario3"], ("neither a file nor a shipped scenario", "scenario1, scenario2",
+                                 "did you mean 'scenario2'")),
+    (["simulate", "scenario1", "--solver", "ipn"], ("ipm, reference, clarabel",
+                                                    "did you mean 'ipm'")),
+    (["simulate", "scenario1", "--controllers", "proposd"], ("did you mean 'proposed'",)),
+    (["bench", "--paths", "clarabl"], ("did you mean 'clarabel'",)),
+])
+def test_unknown_names_list_the_valid_ones(argv, needles, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    for needle in needles:
+        assert needle in err[0]
+
+
+def test_unknown_cycle_suggests_a_name(tmp_path, capsys):
+    scen = tmp_path / "c.toml"
+    scen.write_text('[scenario]\nbase = "scenario1"\n[reference]\ncycle = "uds"\n')
+    assert main(["simulate", str(scen), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean 'udds'" in err and "hwfet" in err
+
+
+def test_foreign_output_folder_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    assert main(["simulate", "scenario1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--force" in err[0] and "manifest.json" in err[0]
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+@pytest.mark.slow
+def test_design_report_is_readable():
+    proc = _run("design")
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    for needle in ("paper (51)", "135.3", "gamma", "epsilon", "F*", "(2,2)", "+-",
+                   "refine_gain", "theta box"):
+        assert needle in out, needle
+    import re
+
+    assert not re.search(r"\d\.\d{7,}", out)  # no 16-digit floats
+    assert "[[" not in out and "array(" not in out
+    assert "camt-mpc: design finished" in proc.stderr
+
+
+@pytest.mark.slow
+def test_simulate_rerun_replaces_the_result_and_writes_a_manifest(tmp_path):
+    scen = tmp_path / "short.toml"
+    scen.write_text('[scenario]\nbase = "scenario1"\nname = "short"\n'
+                    '[simulation]\nt_end_s = 0.3\n')
+    out = tmp_path / "res"
+    proc = _run("simulate", str(scen), "--out", str(out), "--no-figures",
+                "--controllers", "proposed,baseline")
+    assert proc.returncode == 0, proc.stderr
+    assert f"camt-mpc: wrote {out}" in proc.stderr and "2 runs" in proc.stderr
+    man = json.loads((out / "manifest.json").read_text())
+    assert "simulate" in man["command"]
+    listed = {f["path"] for f in man["files"]}
+    assert "proposed/trajectory.csv" in listed and "baseline/metrics.json" in listed
+    proc = _run("simulate", str(scen), "--out", str(out), "--no-figures", "--quiet",
+                "--controllers", "baseline")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # --quiet: no bars, no summary
+    assert sorted(p.name for p in out.iterdir()) == ["baseline", "manifest.json"]

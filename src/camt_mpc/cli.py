@@ -1,18 +1,35 @@
 """Command line: ``camt-mpc design | reproduce | simulate | bench | campaign``.
 
-Bad input (a malformed scenario file, an unknown option, a value out of range) prints one line
-naming the problem and exits with code 2, without a traceback; nothing already written is
+Bad input (a malformed scenario file, an unknown option or name, a value out of range, an
+output folder holding files camt-mpc did not write) prints one line naming the field, the value
+and what is allowed, and exits with code 2, without a traceback; nothing already written is
 touched. An uncertified design or a failing solver exits with code 1.
+
+Every command ends with a one-line summary on stderr (what it wrote, where, the wall time);
+progress bars (tqdm) go to stderr when it is a terminal. ``--progress`` forces both on,
+``--quiet`` silences both. Output folders follow :mod:`camt_mpc.outputs` (a manifest, replaced
+as a whole, foreign folders refused unless ``--force``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
+from camt_mpc import __version__
 from camt_mpc.errors import CamtMpcError, ConfigError
+from camt_mpc.outputs import DEFAULT_CAMPAIGN_DIR, DEFAULT_REPRODUCE_DIR, DEFAULT_SIMULATE_ROOT
+
+SOLVERS = ("ipm", "reference", "clarabel")
+"""Online solver names (the same list as :data:`camt_mpc.online.solvers.SOLVER_NAMES`)."""
+
+BENCH_PATHS = ("reference", "clarabel", "ipm")
+REPRODUCE_SCENARIOS = ("1", "2", "all")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -21,42 +38,132 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default, and keeps the epilogs' line breaks."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        return "".join(indent + line for line in text.splitlines(keepends=True)) + "\n"
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or isinstance(action, argparse._VersionAction):
+            return text
+        return super()._get_help_string(action) or text
+
+
+def _name(field: str, choices: Sequence[str] | Callable[[], Sequence[str]]) -> Callable:
+    """An argparse ``type`` accepting one of ``choices`` (error: the valid ones, did you mean)."""
+    def check(text: str) -> str:
+        valid = tuple(choices() if callable(choices) else choices)
+        if text not in valid:
+            msg = str(ConfigError(field, text, f"one of {', '.join(valid)}", choices=valid))
+            raise argparse.ArgumentTypeError(msg.removeprefix(f"{field} = "))
+        return text
+    check.__name__ = field.lstrip("-")
+    return check
+
+
+def _solver_names() -> tuple[str, ...]:
+    from camt_mpc.online.solvers import SOLVER_NAMES
+
+    return tuple(SOLVER_NAMES)
+
+
+def _common(p: argparse.ArgumentParser, writes: bool) -> None:
+    g = p.add_argument_group("output and progress")
+    g.add_argument("--progress", action="store_true",
+                   help="draw progress bars on stderr even when it is not a terminal")
+    g.add_argument("--quiet", action="store_true",
+                   help="no progress bars and no summary line (errors are still printed)")
+    if writes:
+        g.add_argument("--force", action="store_true",
+                       help="write into a non-empty folder that camt-mpc did not write "
+                       "(its content is replaced)")
+        g.add_argument("--full-rate", action="store_true",
+                       help="save trajectories at the full integration rate (default: runs "
+                       "longer than 10 s are saved once per sampling period T)")
+
+
+def _solver_opt(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--solver", type=_name("--solver", _solver_names), default=None,
+                   metavar="{" + ",".join(SOLVERS) + "}",
+                   help="online solver of the proposed MPC (default None: the scenario's, ipm)")
+
+
+def _controllers_opt(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controllers", default="proposed,baseline", metavar="LIST",
+                   help="comma-separated controllers among proposed,baseline,lqr,pi")
+
+
+_EPILOG_OUT = ("Output folders: a folder holding a previous camt-mpc result (manifest.json)\n"
+               "is replaced as a whole; a non-empty folder without a manifest is refused\n"
+               "(exit 2) unless --force.")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="camt-mpc", description="Observer-based LPV-MPC of a CAMT drivetrain "
-                "(Akbari et al., IEEE Access 2021), reproduced.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    d = sub.add_parser("design", help="offline observer design (Theorem 2) and epsilon")
-    d.add_argument("--config", help="scenario TOML file ([vehicle], [[road]], [observer])")
+    p = _Parser(prog="camt-mpc", formatter_class=_Formatter,
+                description="Observer-based LPV-MPC of a CAMT drivetrain (Akbari et al., IEEE "
+                "Access 2021), reproduced.")
+    p.add_argument("--version", action="version", version=f"camt-mpc {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                           metavar="{design,reproduce,simulate,bench,campaign}")
+    kw = {"formatter_class": _Formatter}
+    d = sub.add_parser("design", help="offline observer design (Theorem 2), epsilon, "
+                       "certificate", description="Offline Theorem 2 observer design, epsilon "
+                       "and the numpy certificate; writes nothing.", **kw)
+    d.add_argument("--config", metavar="FILE.toml", default=None,
+                   help="scenario TOML file ([vehicle], [[road]], [observer]); default None: "
+                   "the paper's vehicle and box")
     d.add_argument("--json", action="store_true", help="print exactly one JSON object")
-    r = sub.add_parser("reproduce", help="reproduce Section IV: scenarios, baseline, claims")
-    r.add_argument("--scenario", choices=("1", "2", "all"), default="all")
-    r.add_argument("--out", default="results", help="output folder (default ./results)")
-    r.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None,
-                   help="online solver (default: the scenario's, ipm)")
-    r.add_argument("--no-figures", action="store_true")
-    s = sub.add_parser("simulate", help="run a scenario file: proposed and baseline")
-    s.add_argument("scenario", help="scenario TOML file, or scenario1 / scenario2")
-    s.add_argument("--out", default=None, help="output folder (default ./results/NAME)")
-    s.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
-    s.add_argument("--controllers", default="proposed,baseline",
-                   help="comma-separated subset of proposed,baseline,lqr,pi")
-    s.add_argument("--no-figures", action="store_true")
-    b = sub.add_parser("bench", help="replay recorded online problems through every solver")
+    _common(d, writes=False)
+
+    r = sub.add_parser("reproduce", help="reproduce Section IV: scenarios, baseline, claims",
+                       description="Scenarios 1 and 2, proposed vs baseline [4], every claim of "
+                       "Section IV, Figs. 5-7.", epilog=_EPILOG_OUT, **kw)
+    r.add_argument("--scenario", type=_name("--scenario", REPRODUCE_SCENARIOS), default="all",
+                   metavar="{1,2,all}", help="which paper scenario(s) to run")
+    r.add_argument("--out", default=str(DEFAULT_REPRODUCE_DIR), metavar="DIR",
+                   help="output folder")
+    _solver_opt(r)
+    r.add_argument("--no-figures", action="store_true", help="do not draw Figs. 5-7")
+    _common(r, writes=True)
+
+    s = sub.add_parser("simulate", help="run a scenario (file or shipped name) with several "
+                       "controllers", description="Run a scenario with the given controllers "
+                       "and write trajectories, metrics and a comparison figure.",
+                       epilog=_EPILOG_OUT, **kw)
+    s.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds")
+    s.add_argument("--out", default=None, metavar="DIR",
+                   help=f"output folder (default None: {DEFAULT_SIMULATE_ROOT}/<scenario name>)")
+    _solver_opt(s)
+    _controllers_opt(s)
+    s.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    _common(s, writes=True)
+
+    b = sub.add_parser("bench", help="replay recorded online problems through every solver",
+                       description="Record the scenario 1 and 2 online problems and replay them "
+                       "through every solver path; writes nothing.", **kw)
     b.add_argument("--json", action="store_true", help="print exactly one JSON object")
-    b.add_argument("--steps", type=int, default=None,
-                   help="number of recorded problems to replay (default: all)")
-    b.add_argument("--paths", default=None,
-                   help="comma-separated subset of reference,clarabel,ipm")
-    c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)")
+    b.add_argument("--steps", type=int, default=None, metavar="N",
+                   help="number of recorded problems to replay (default None: all)")
+    b.add_argument("--paths", default=None, metavar="LIST",
+                   help="comma-separated subset of reference,clarabel,ipm (default None: all)")
+    _common(b, writes=False)
+
+    c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)",
+                       description="Seeded draws of plant and road mismatch, every controller "
+                       "on the same draws.", epilog=_EPILOG_OUT, **kw)
     c.add_argument("--base", default="scenario2", help="base scenario (name or TOML file)")
-    c.add_argument("--runs", type=int, default=40)
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--runs", type=int, default=40, help="number of draws")
+    c.add_argument("--seed", type=int, default=0, help="seed of the draws")
     c.add_argument("--t-end", type=float, default=None, help="horizon override (s)")
     c.add_argument("--jobs", type=int, default=2, help="worker processes")
-    c.add_argument("--out", default="results/campaign")
-    c.add_argument("--solver", choices=("ipm", "reference", "clarabel"), default=None)
-    c.add_argument("--controllers", default="proposed,baseline",
-                   help="comma-separated subset of proposed,baseline,lqr,pi")
+    c.add_argument("--out", default=str(DEFAULT_CAMPAIGN_DIR), metavar="DIR",
+                   help="output folder")
+    _solver_opt(c)
+    _controllers_opt(c)
+    _common(c, writes=True)
     return p
 
 
@@ -68,24 +175,34 @@ def _controllers(text: str) -> tuple[str, ...]:
         raise ConfigError("--controllers", text, "at least one controller")
     for k in kinds:
         if k not in CONTROLLER_KINDS:
-            raise ConfigError("--controllers", k, f"one of {', '.join(CONTROLLER_KINDS)}")
+            raise ConfigError("--controllers", k, f"one of {', '.join(CONTROLLER_KINDS)}",
+                              choices=CONTROLLER_KINDS)
     return kinds
+
+
+def _bars(args: argparse.Namespace):
+    from camt_mpc.progress import ProgressBars
+
+    return ProgressBars(False if args.quiet else (True if args.progress else None))
+
+
+def _say(args: argparse.Namespace, text: str) -> None:
+    """A line on stderr unless ``--quiet``."""
+    if not args.quiet:
+        sys.stderr.write(f"camt-mpc: {text}\n")
+        sys.stderr.flush()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``camt-mpc`` console script; returns the exit code."""
     args = _parser().parse_args(argv)
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; no window is ever opened
+    handlers = {"design": _design, "reproduce": _reproduce, "simulate": _simulate,
+                "bench": _bench, "campaign": _campaign}
+    t0 = time.perf_counter()
+    args.wrote = None
     try:
-        if args.command == "design":
-            return _design(args)
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "simulate":
-            return _simulate(args)
-        if args.command == "bench":
-            return _bench(args)
-        if args.command == "campaign":
-            return _campaign(args)
+        code = handlers[args.command](args)
     except ConfigError as err:
         sys.stderr.write(f"camt-mpc: error: {err}\n")
         return 2
@@ -95,11 +212,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CamtMpcError as err:
         sys.stderr.write(f"camt-mpc: failed: {err}\n")
         return 1
-    return 2  # pragma: no cover
+    wall = time.perf_counter() - t0
+    if args.wrote is not None:
+        _say(args, f"wrote {args.wrote} in {wall:.1f} s")
+    else:
+        _say(args, f"{args.command} finished in {wall:.1f} s (nothing written)")
+    return code
 
 
 def _design(args: argparse.Namespace) -> int:
     from camt_mpc.design import design_report
+    from camt_mpc.report import format_design
     from camt_mpc.sim.config import ScenarioConfig, load_scenario
 
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
@@ -107,69 +230,70 @@ def _design(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
-        print(format_design(report))
+        print(format_design(report, cfg, args.config or "defaults (the paper's vehicle, "
+                            "box and the note's refine_gain)"))
     return 0 if report["certified"] else 1
 
 
-def format_design(rep: dict) -> str:
-    """Human-readable design summary."""
-    lines = [f"theta box          : {rep['theta_bounds']}",
-             f"gamma (L2 gain)    : {rep['gamma']:.6g}",
-             f"epsilon (1/s)      : {rep['epsilon']}",
-             f"F* (u = +F x)      : {rep['F_star']}",
-             f"certified          : {rep['certified']}",
-             f"max eig (41)       : {rep['certificate_max_eig']}",
-             f"observer max Re    : {rep['observer_poles_max_real']:.6g}"]
-    for j, L in enumerate(rep["L"], start=1):
-        lines.append(f"L_{j}                : [{', '.join(f'{v:.6g}' for v in L)}]")
-    if "observer_poles" in rep:
-        lines.append(f"observer poles     : {rep['observer_poles']}")
-    return "\n".join(lines)
+def _wrote(out: str | Path, runs: int) -> str:
+    from camt_mpc.outputs import describe
 
-
-def _check_out_dir(path: str) -> None:
-    """Fail fast (before any simulation) when the output folder cannot be created."""
-    from pathlib import Path
-
-    p = Path(path)
-    for parent in (p, *p.parents):
-        if parent.exists():
-            if not parent.is_dir():
-                raise ConfigError("--out", path, f"a folder path ({parent} is a file)")
-            break
+    return f"{describe(out)[:-1]}, {runs} run{'s' if runs != 1 else ''})"
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from camt_mpc.outputs import check_output_dir
     from camt_mpc.study.reproduce import reproduce
 
-    _check_out_dir(args.out)
+    check_output_dir(args.out, args.force)
     scen = ("1", "2") if args.scenario == "all" else (args.scenario,)
-    rep = reproduce(scen, args.out, solver=args.solver, figures=not args.no_figures)
+    bars = _bars(args)
+    try:
+        rep = reproduce(scen, args.out, solver=args.solver, figures=not args.no_figures,
+                        report=bars.reporter, force=args.force, full_rate=args.full_rate)
+    finally:
+        bars.close()
     print(rep.claims_table())
-    print(f"results written to {rep.out_dir}")
+    args.wrote = _wrote(args.out, len(rep.runs))
     return 0
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from camt_mpc.outputs import check_output_dir
     from camt_mpc.sim.config import load_scenario
     from camt_mpc.study.reproduce import simulate_file
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
-    out = args.out or str(Path("results") / cfg.name)
-    _check_out_dir(out)
-    pair = simulate_file(args.scenario, out, solver=args.solver, figures=not args.no_figures,
-                         kinds=_controllers(args.controllers))
-    for kind, res in pair.items():
-        m = res.metrics()
-        print(f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
-              f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
-              f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
-              f"max|u|={m['max_abs_u_Nm']:.4g} N m"
-              + (f"  fallbacks={m['mpc_fallback_steps']}" if 'mpc_fallback_steps' in m else ""))
-    print(f"results written to {out}")
+    kinds = _controllers(args.controllers)
+    out = args.out or str(DEFAULT_SIMULATE_ROOT / cfg.name)
+    check_output_dir(out, args.force)
+    bars = _bars(args)
+    try:
+        runs = simulate_file(args.scenario, out, solver=args.solver, report=bars.reporter,
+                             figures=not args.no_figures, kinds=kinds, force=args.force,
+                             full_rate=args.full_rate)
+    finally:
+        bars.close()
+    for kind, res in runs.items():
+        print(summary_line(kind, res.metrics()))
+    args.wrote = _wrote(out, len(runs))
     return 0
+
+
+def summary_line(kind: str, m: dict) -> str:
+    """One line of metrics per controller: tracking (steps) or the ``cycle`` group (cycles)."""
+    fb = f"  fallbacks={m['mpc_fallback_steps']}" if "mpc_fallback_steps" in m else ""
+    if "cycle_rms_speed_err_kmh" in m:
+        return (f"{kind:9} rms err={m['cycle_rms_speed_err_kmh']:.3g} km/h  "
+                f"max err={m['cycle_max_speed_err_kmh']:.3g} km/h  "
+                f"outside +-2 km/h={m['cycle_time_outside_band_s']:.3g} s  "
+                f"motor net={m['cycle_motor_energy_net_Wh_per_km']:.4g} Wh/km  "
+                f"peak jerk={m['cycle_peak_jerk_mps3']:.3g} m/s^3  "
+                f"peak twist={m['cycle_peak_twist_dev_rad']:.3g} rad" + fb)
+    return (f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
+            f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
+            f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
+            f"max|u|={m['max_abs_u_Nm']:.4g} N m" + fb)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -182,9 +306,13 @@ def _bench(args: argparse.Namespace) -> int:
     if args.paths:
         paths = [p.strip() for p in args.paths.split(",")]
         for p in paths:
-            if p not in ("reference", "clarabel", "ipm"):
-                raise ConfigError("--paths", p, "reference, clarabel or ipm")
-    res = recorded_bench(steps=args.steps, paths=paths, progress=not args.json)
+            if p not in BENCH_PATHS:
+                raise ConfigError("--paths", p, "reference, clarabel or ipm", choices=BENCH_PATHS)
+    bars = _bars(args)
+    try:
+        res = recorded_bench(steps=args.steps, paths=paths, progress=False, report=bars.reporter)
+    finally:
+        bars.close()
     if args.json:
         print(json.dumps(res, allow_nan=False))
     else:
@@ -214,6 +342,13 @@ def _campaign(args: argparse.Namespace) -> int:
     print(json.dumps(summarise(rows), indent=2, allow_nan=False))
     print(f"results written to {out}")
     return 0
+
+
+def _check_out_dir(path: str) -> None:
+    """Fail fast (before any simulation) when the output folder cannot be created."""
+    from camt_mpc.outputs import check_output_dir
+
+    check_output_dir(path, force=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -58,7 +58,7 @@ class DriveCycle:
 def load_cycle(name: str) -> DriveCycle:
     """Load a shipped cycle by name (see :data:`CYCLES`)."""
     if name not in CYCLES:
-        raise ConfigError("reference.cycle", name, f"one of {', '.join(CYCLES)}")
+        raise ConfigError("reference.cycle", name, f"one of {', '.join(CYCLES)}", choices=CYCLES)
     path = resources.files("camt_mpc") / "data" / "drive_cycles" / f"{name}.csv"
     data = np.loadtxt(str(path), delimiter=",", skiprows=1)
     t, v = data[:, 0], data[:, 1]

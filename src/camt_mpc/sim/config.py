@@ -312,6 +312,10 @@ def load_scenario(source: str | Path) -> ScenarioConfig:
         path = shipped_path(source)
     else:
         path = Path(source)
+        if not path.exists() and path.suffix != ".toml":
+            raise ConfigError("scenario", str(source), "neither a file nor a shipped scenario; "
+                              f"shipped: {', '.join(SHIPPED_SCENARIOS)}",
+                              choices=SHIPPED_SCENARIOS)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
@@ -389,7 +393,8 @@ def _reference(d: Mapping[str, Any], r_w: float) -> ReferenceConfig:
             raise ConfigError("reference.omega_w", d["omega_w"],
                               "absent when reference.cycle is given (one or the other)")
         if d["cycle"] not in CYCLES:
-            raise ConfigError("reference.cycle", d["cycle"], f"one of {', '.join(CYCLES)}")
+            raise ConfigError("reference.cycle", d["cycle"], f"one of {', '.join(CYCLES)}",
+                              choices=CYCLES)
         off = check_real("reference.cycle_offset_s", d.get("cycle_offset_s", 0.0),
                          nonnegative=True)
         scale = check_real("reference.speed_scale", d.get("speed_scale", 1.0), positive=True)
@@ -471,7 +476,8 @@ def _controller(d: Mapping[str, Any]) -> ControllerConfig:
     kw["gain_hold"] = gh
     solver = d.get("solver", c.solver)
     if solver not in ("ipm", "reference", "clarabel"):
-        raise ConfigError("controller.solver", solver, "\"ipm\", \"reference\" or \"clarabel\"")
+        raise ConfigError("controller.solver", solver, "\"ipm\", \"reference\" or \"clarabel\"",
+                          choices=("ipm", "reference", "clarabel"))
     kw["solver"] = solver
     tb = d.get("time_budget_ms", None)
     kw["time_budget_ms"] = None if tb is None else check_real("controller.time_budget_ms", tb,

@@ -13,6 +13,7 @@ import numpy as np
 from camt_mpc.serialize import atomic_write_json, atomic_write_text, jsonable, versions
 from camt_mpc.sim.config import ScenarioConfig
 
+
 @dataclass
 class SimulationResult:
     """One closed-loop run.
@@ -80,28 +81,81 @@ class SimulationResult:
         return compute_metrics(self)
 
     def plot(self, ax=None):
-        """Plot states, references, estimates and input (needs matplotlib)."""
+        """Plot states, references, estimates and input of this run (needs matplotlib).
+
+        Parameters
+        ----------
+        ax : sequence of 4 matplotlib Axes, optional
+            Axes to draw into (states omega_m, omega_w, phi and the input); new ones by default.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, titled with the scenario and the controller; the controller's colour is
+            the one it has in every figure (:data:`camt_mpc.plotting.CONTROLLER_COLOURS`).
+        """
         from camt_mpc.plotting import plot_result
 
         return plot_result(self, ax=ax)
 
     # ---------------------------------------------------------------- persistence
-    def save(self, directory: str | Path) -> Path:
+    def save(self, directory: str | Path, decimate: int | str | None = "auto",
+             figure: bool = False) -> Path:
         """Write ``trajectory.csv``, ``mpc_steps.csv``, ``metrics.json`` and ``config.json``.
 
         Each file is written to a temporary name and renamed, so an interrupted save never
-        leaves a half-written file behind.
+        leaves a half-written file behind. Metrics are always computed from the full-rate data.
+
+        Parameters
+        ----------
+        directory : path
+            Output folder (created).
+        decimate : int, "auto" or None
+            Keep every ``decimate``-th row of the trajectory. ``"auto"`` (default): the full
+            RK4 rate for runs up to :data:`FULL_RATE_MAX_S` (10 s), else one row per sampling
+            period T of the controller (100 Hz with T = 10 ms); ``None`` or 1: full rate.
+        figure : bool
+            Also save :meth:`plot` as ``figure.png`` and ``figure.pdf``.
         """
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "trajectory.csv", self.to_pandas().to_csv(float_format="%.9g"))
+        step = self.decimation(decimate)
+        df = self.to_pandas()
+        if step > 1:
+            df = df.iloc[::step]
+        atomic_write_text(out / "trajectory.csv", df.to_csv(float_format="%.9g"))
         steps = self.steps_to_pandas()
         if len(steps):
             atomic_write_text(out / "mpc_steps.csv", steps.to_csv(index=False,
                                                                   float_format="%.9g"))
         atomic_write_json(out / "metrics.json", self.metrics())
-        atomic_write_json(out / "config.json", run_config(self))
+        cfg = run_config(self)
+        cfg["trajectory_decimation"] = step
+        atomic_write_json(out / "config.json", cfg)
+        if figure:
+            from camt_mpc.plotting import save_figure
+
+            save_figure(self.plot(), out, "figure")
         return out
+
+    def decimation(self, decimate: int | str | None = "auto") -> int:
+        """Row step :meth:`save` uses for ``decimate`` (see there); 1 means full rate."""
+        if decimate is None:
+            return 1
+        if decimate == "auto":
+            sim = self.config.simulation
+            if sim.t_end_s <= FULL_RATE_MAX_S:
+                return 1
+            return max(1, int(round(self.config.controller.T / sim.dt_s)))
+        if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
+            from camt_mpc.errors import ConfigError
+
+            raise ConfigError("decimate", decimate, "a positive integer, \"auto\" or None")
+        return decimate
+
+
+FULL_RATE_MAX_S = 10.0
+"""Runs up to this horizon (s) are saved at the full RK4 rate by ``save(decimate="auto")``."""
 
 
 def run_config(result: SimulationResult) -> dict[str, Any]:

@@ -8,6 +8,7 @@ solvers gives the identical sequence of problems to every path.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -18,7 +19,8 @@ from camt_mpc.sim.config import load_scenario
 
 
 def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scenario2"),
-                                solver: str = "reference"
+                                solver: str = "reference",
+                                report: Callable[[str, float], None] | None = None
                                 ) -> tuple[OnlineProblem, list[tuple[np.ndarray, np.ndarray]]]:
     """Run the closed loops without gain hold and return the problem and its per-step data.
 
@@ -35,7 +37,8 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
         cfg = load_scenario(name)
         cfg = replace(cfg, controller=replace(cfg.controller, gain_hold=False))
         setup = build(cfg)
-        res = simulate(setup, "proposed", solver=solver)
+        prog = None if report is None else (lambda f, n=name: report(f"recording {n}", f))
+        res = simulate(setup, "proposed", solver=solver, progress=prog)
         problems.extend(res.problem_log)
         if prob is None:
             prob = OnlineProblem.from_model(setup.model, setup.online_settings())
@@ -44,7 +47,8 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
 
 
 def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
-                   progress: bool = True) -> dict:
+                   progress: bool = True,
+                   report: Callable[[str, float], None] | None = None) -> dict:
     """Record the closed-loop problems and replay them through every solver path.
 
     Parameters
@@ -55,6 +59,8 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
         Subset of ``["reference", "clarabel", "ipm"]``.
     progress : bool
         Print a line to stderr while recording.
+    report : callable, optional
+        Progress reporter ``(label, fraction)`` of the recording runs.
     """
     import sys
 
@@ -62,7 +68,7 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
 
     if progress:
         sys.stderr.write("recording the scenario 1 and 2 closed loops (reference solver)...\n")
-    prob, problems = record_closed_loop_problems()
+    prob, problems = record_closed_loop_problems(report=report)
     if steps is not None:
         problems = problems[:steps]
     res = run_bench(prob, problems, paths=paths)

@@ -7,17 +7,15 @@ polytope box [0, 0.9]), evaluates every claim of the note's section 7 and writes
     OUT/scenario1/{proposed,baseline}/{trajectory.csv, mpc_steps.csv, metrics.json, config.json}
     OUT/scenario2/{proposed,baseline,proposed_design_L,proposed_box09}/...
     OUT/figures/fig5.{png,pdf}, fig6.{png,pdf}, fig7.{png,pdf}
-    OUT/claims.json, OUT/claims.txt
+    OUT/claims.json, OUT/claims.txt, OUT/manifest.json
 
-Everything is first written into a staging folder next to OUT and moved into place only when
-the whole run succeeded, so a failure never corrupts an existing OUT.
+Everything is first written into a staging folder next to OUT and swapped in as a whole only
+when the run succeeded (:mod:`camt_mpc.outputs`): a failure never corrupts an existing OUT, and
+a previous result in OUT is replaced, never mixed with the new one.
 """
 
 from __future__ import annotations
 
-import shutil
-import sys
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -25,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from camt_mpc.outputs import DEFAULT_REPRODUCE_DIR, check_output_dir, output_folder
 from camt_mpc.paper import PAPER_L
+from camt_mpc.progress import ProgressBars
+from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
-from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.results import SimulationResult
 from camt_mpc.study.claims import Claim, evaluate_claims, format_claims_table
 
@@ -48,14 +48,12 @@ class Reproduction:
         return format_claims_table(self.claims)
 
 
+_BARS = ProgressBars()
+
+
 def terminal_progress(label: str, frac: float) -> None:
-    """Progress bar on stderr, only when stderr is a terminal."""
-    if not sys.stderr.isatty():
-        return
-    n = int(30 * frac)
-    end = "\n" if frac >= 1.0 else ""
-    sys.stderr.write(f"\r{label:32} [{'#' * n}{'.' * (30 - n)}] {100 * frac:5.1f}%{end}")
-    sys.stderr.flush()
+    """Progress bar (tqdm) on stderr, only when stderr is a terminal."""
+    _BARS.update(label, frac)
 
 
 def _run(config: ScenarioConfig, kind: str, label: str, solver: str | None,
@@ -73,9 +71,10 @@ def run_scenario_pair(config: ScenarioConfig, solver: str | None = None,
     return {kind: _run(config, kind, f"{config.name} {kind}", solver, report) for kind in kinds}
 
 
-def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None = "results",
-              solver: str | None = None, report: Reporter | None = terminal_progress,
-              figures: bool = True) -> Reproduction:
+def reproduce(scenarios: Sequence[str] = ("1", "2"),
+              out_dir: str | Path | None = DEFAULT_REPRODUCE_DIR, solver: str | None = None,
+              report: Reporter | None = terminal_progress, figures: bool = True,
+              force: bool = False, full_rate: bool = False) -> Reproduction:
     """Run the reproduction of Section IV and (optionally) write every artefact.
 
     Parameters
@@ -90,9 +89,21 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None 
         Progress callback ``(label, fraction)``.
     figures : bool
         Also draw Figs. 5-7.
+    force : bool
+        Write into a non-empty ``out_dir`` that camt-mpc did not write (it is replaced).
+    full_rate : bool
+        Save trajectories at the full RK4 rate (the default decimates long runs, see
+        :meth:`~camt_mpc.sim.results.SimulationResult.save`).
+
+    Notes
+    -----
+    ``out_dir`` is checked before any simulation (:func:`camt_mpc.outputs.check_output_dir`)
+    and replaced as a whole at the end (:func:`camt_mpc.outputs.output_folder`).
     """
     from camt_mpc.design import certify_observer_gains
 
+    if out_dir is not None:
+        check_output_dir(out_dir, force)
     runs: dict[str, SimulationResult] = {}
     configs = {s: load_scenario(f"scenario{s}") for s in scenarios}
     for s, cfg in configs.items():
@@ -114,28 +125,28 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"), out_dir: str | Path | None 
     claims = evaluate_claims(runs, setup.model, certificate)
     result = Reproduction(runs, claims, None)
     if out_dir is not None:
-        result.out_dir = write_reproduction(result, Path(out_dir), figures)
+        result.out_dir = write_reproduction(result, Path(out_dir), figures, force=force,
+                                            full_rate=full_rate)
     return result
 
 
 @contextmanager
-def staged(out: Path) -> Iterator[Path]:
-    """A staging folder next to ``out``; its files move into ``out`` only if the block succeeds.
+def staged(out: Path, force: bool = False, extra: dict | None = None) -> Iterator[Path]:
+    """A staging folder next to ``out`` that replaces ``out`` as a whole if the block succeeds.
 
-    The staging folder is removed in every case, so a failure leaves ``out`` as it was.
+    See :func:`camt_mpc.outputs.output_folder`: a ``manifest.json`` is added, a previous
+    camt-mpc result in ``out`` is replaced (never merged with), a folder holding other files is
+    refused unless ``force``, and a failure leaves ``out`` as it was.
     """
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
-    try:
+    with output_folder(out, force=force, extra=extra) as stage:
         yield stage
-        merge_into(stage, out)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
 
 
-def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Path:
-    """Write all artefacts to a staging folder, then move them into ``out``."""
-    with staged(out) as stage:
+def write_reproduction(rep: Reproduction, out: Path, figures: bool = True, force: bool = False,
+                       full_rate: bool = False) -> Path:
+    """Write all artefacts to a staging folder, then swap it in at ``out`` (see :func:`staged`)."""
+    decimate = None if full_rate else "auto"
+    with staged(out, force, extra={"runs": len(rep.runs)}) as stage:
         layout = {
             "s1_proposed": "scenario1/proposed", "s1_baseline": "scenario1/baseline",
             "s2_proposed": "scenario2/proposed", "s2_baseline": "scenario2/baseline",
@@ -143,7 +154,7 @@ def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Pa
             "s2_proposed_box09": "scenario2/proposed_box09",
         }
         for key, res in rep.runs.items():
-            res.save(stage / layout[key])
+            res.save(stage / layout[key], decimate=decimate)
         claims = {"claims": [c.to_dict() for c in rep.claims],
                   "passed": sum(c.passed for c in rep.claims), "total": len(rep.claims),
                   "versions": versions()}
@@ -164,28 +175,30 @@ def write_reproduction(rep: Reproduction, out: Path, figures: bool = True) -> Pa
     return out
 
 
-def merge_into(stage: Path, out: Path) -> None:
-    """Move every file of ``stage`` to the same relative place under ``out`` (os.replace)."""
-    for src in sorted(stage.rglob("*")):
-        if src.is_file():
-            dst = out / src.relative_to(stage)
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            src.replace(dst)
-
-
 def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | None = None,
                   report: Reporter | None = terminal_progress, figures: bool = True,
-                  kinds: Sequence[str] = ("proposed", "baseline")
-                  ) -> dict[str, SimulationResult]:
-    """Run the given controllers on a scenario file and write the results."""
+                  kinds: Sequence[str] = ("proposed", "baseline"), force: bool = False,
+                  full_rate: bool = False) -> dict[str, SimulationResult]:
+    """Run the given controllers on a scenario (file or shipped name) and write the results.
+
+    ``out_dir`` (``None``: do not write) is checked before any simulation and replaced as a
+    whole at the end (:func:`staged`): ``OUT/<controller>/...``, ``OUT/comparison.{png,pdf}``
+    (and ``OUT/cycle.{png,pdf}`` for a drive cycle), ``OUT/manifest.json``.
+    """
     cfg = load_scenario(path)
+    if out_dir is not None:
+        check_output_dir(out_dir, force)
     pair = run_scenario_pair(cfg, solver, report, kinds)
     if out_dir is not None:
-        with staged(Path(out_dir)) as stage:
+        decimate = None if full_rate else "auto"
+        with staged(Path(out_dir), force, extra={"runs": len(pair)}) as stage:
             for kind, res in pair.items():
-                res.save(stage / kind)
+                res.save(stage / kind, decimate=decimate)
             if figures:
-                from camt_mpc.plotting import comparison_figure, save_figure
+                from camt_mpc.plotting import comparison_figure, cycle_figure, save_figure
 
-                save_figure(comparison_figure(list(pair.values()), cfg.name), stage, "comparison")
+                results = list(pair.values())
+                save_figure(comparison_figure(results, cfg.name), stage, "comparison")
+                if cfg.reference.cycle is not None:
+                    save_figure(cycle_figure(results, cfg.name), stage, "cycle")
     return pair
