@@ -1,19 +1,48 @@
-"""Figures equivalent to the paper's Figs. 5, 6 and 7 (matplotlib, Agg backend).
+"""Figures equivalent to the paper's Figs. 5, 6 and 7, comparisons and drive-cycle figures.
 
-Line styles follow the captions: desired reference solid black, the proposed controller's actual
-state solid red, its estimate dotted blue, the baseline [4] solid green.
+One colour per controller in every figure (:data:`CONTROLLER_COLOURS`: proposed red, baseline
+[4] green, peers distinct); the desired reference is solid black and the proposed controller's
+estimate dotted blue, as in the paper's captions. Input panels show the bound
+``T_m* +- u_max`` the controller saturates at (dashed grey); Figs. 5 and 6 add the estimation
+error ``||x - xhat||`` on a log scale, which makes the first 0.3 s (the observer transient)
+readable. :func:`save_figure` writes a PDF and a PNG at :data:`PNG_DPI` dpi.
+
+This module does not choose a matplotlib backend: matplotlib picks a non-interactive one by
+itself on a headless machine, and the command line selects Agg before it draws.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from camt_mpc.sim.results import SimulationResult
 
-from camt_mpc.sim.results import SimulationResult  # noqa: E402
+CONTROLLER_COLOURS: dict[str, str] = {
+    "proposed": "#d62728",     # red
+    "baseline": "#2ca02c",     # green
+    "lqr": "#9467bd",          # purple
+    "pi": "#ff7f0e",           # orange
+    "linear-mpc": "#8c564b",   # brown
+    "nmpc": "#17becf",         # cyan
+}
+"""The colour of each controller kind, used by every figure of the package."""
+
+REFERENCE_COLOUR = "k"
+ESTIMATE_COLOUR = "#1f77b4"
+BOUND_COLOUR = "0.45"
+_SPARE_COLOURS = ("#e377c2", "#bcbd22", "#7f7f7f", "#1f3b73")
+
+CONTROLLER_LABELS: dict[str, str] = {"proposed": "proposed", "baseline": "ref. [4]"}
+"""Legend names in the paper figures (other kinds are shown by name)."""
+
+PNG_DPI = 200
+"""Resolution of the PNG written beside every PDF."""
+
+KMH_PER_MPS = 3.6
 
 _STATES = (
     ("omega_m", "omega_m_ref", "xhat1", r"$\omega_m$ (rad/s)"),
@@ -22,8 +51,70 @@ _STATES = (
 )
 
 
+def colour(kind: str) -> str:
+    """Colour of a controller kind (a stable spare colour for unknown names)."""
+    if kind in CONTROLLER_COLOURS:
+        return CONTROLLER_COLOURS[kind]
+    return _SPARE_COLOURS[sum(map(ord, kind)) % len(_SPARE_COLOURS)]
+
+
+def label(kind: str) -> str:
+    """Legend name of a controller kind."""
+    return CONTROLLER_LABELS.get(kind, kind)
+
+
+def _finish(ax, ylabel: str, tag: str | None = None) -> None:
+    ax.set_ylabel(ylabel)
+    if tag:
+        ax.set_title(tag, loc="left", fontsize=9)
+    ax.grid(alpha=0.3)
+
+
+def _input_panel(ax, results: Sequence[SimulationResult], tag: str | None = None) -> None:
+    """Motor torque of each run with the saturation band ``T_m* +- u_max``."""
+    bounds_drawn: set[float] = set()
+    for r in results:
+        d = r.data
+        ax.plot(d["t"], d["T_m"], "-", color=colour(r.controller), lw=0.9,
+                label=label(r.controller))
+        u_max = float(r.info.get("u_max", np.nan))
+        if np.isfinite(u_max) and u_max not in bounds_drawn:
+            first = not bounds_drawn
+            bounds_drawn.add(u_max)
+            for sign in (1, -1):
+                ax.plot(d["t"], d["T_m_ref"] + sign * u_max, "--", color=BOUND_COLOUR, lw=0.8,
+                        label=r"$T_m^* \pm u_{max}$" if first and sign == 1 else None)
+    _finish(ax, r"$T_m$ (N m)", tag)
+
+
+def _estimation_panel(ax, results: Sequence[SimulationResult], tag: str | None = None) -> bool:
+    """``||x - xhat||`` (log scale) of the runs whose law uses the observer; False if none."""
+    drawn = False
+    for r in results:
+        if not r.info.get("estimator"):
+            continue
+        e = np.maximum(r.data["est_err_norm"], 1e-12)
+        ax.semilogy(r.data["t"], e, "-", color=colour(r.controller), lw=0.9,
+                    label=label(r.controller))
+        drawn = True
+    _finish(ax, r"$\|x - \hat x\|$", tag)
+    return drawn
+
+
 def plot_result(result: SimulationResult, ax=None):
-    """States (with reference and estimate) and input of one run; returns the figure."""
+    """States (with reference and estimate) and input of one run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    ax : sequence of 4 Axes, optional
+        Where to draw; a new figure by default.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Titled "scenario - controller".
+    """
     if ax is None:
         fig, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
     else:
@@ -31,42 +122,43 @@ def plot_result(result: SimulationResult, ax=None):
         fig = axes[0].figure
     d = result.data
     t = d["t"]
-    for a, (key, ref, est, label) in zip(axes[:3], _STATES, strict=True):
-        a.plot(t, d[ref], "k-", lw=1.2, label="reference")
-        a.plot(t, d[key], "r-", lw=1.0, label=result.controller)
-        a.plot(t, d[ref] + d[est], "b:", lw=1.2, label="estimate")
-        a.set_ylabel(label)
-        a.grid(alpha=0.3)
-    axes[3].plot(t, d["T_m"], "r-", lw=1.0, label=r"$T_m$")
-    axes[3].set_ylabel(r"$T_m$ (N m)")
+    c = colour(result.controller)
+    for a, (key, ref, est, ylab) in zip(axes[:3], _STATES, strict=True):
+        a.plot(t, d[ref], "-", color=REFERENCE_COLOUR, lw=1.2, label="reference")
+        a.plot(t, d[key], "-", color=c, lw=1.0, label=label(result.controller))
+        if result.info.get("estimator"):
+            a.plot(t, d[ref] + d[est], ":", color=ESTIMATE_COLOUR, lw=1.2, label="estimate")
+        _finish(a, ylab)
+    _input_panel(axes[3], [result])
     axes[3].set_xlabel("time (s)")
-    axes[3].grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
+    axes[3].legend(loc="best", fontsize=8)
+    fig.suptitle(f"{result.config.name} - {result.controller}", fontsize=10)
     fig.tight_layout()
     return fig
 
 
 def _states_figure(prop: SimulationResult, base: SimulationResult, with_input: bool, title: str):
-    n = 4 if with_input else 3
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.3 * n + 0.6), sharex=True)
+    n = 5 if with_input else 4
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.2 * n + 0.6), sharex=True)
     t = prop.data["t"]
-    letters = "abcd"
-    for k, (a, (key, ref, est, label)) in enumerate(zip(axes[:3], _STATES, strict=True)):
-        a.plot(t, prop.data[ref], "k-", lw=1.3, label="desired reference")
-        a.plot(t, prop.data[key], "r-", lw=1.0, label="proposed (actual)")
-        a.plot(t, prop.data[ref] + prop.data[est], "b:", lw=1.4, label="proposed (estimate)")
-        a.plot(base.data["t"], base.data[key], "g-", lw=0.9, label="ref. [4]")
-        a.set_ylabel(label)
-        a.set_title(f"({letters[k]})", loc="left", fontsize=9)
-        a.grid(alpha=0.3)
+    letters = "abcde"
+    cp, cb = colour(prop.controller), colour(base.controller)
+    for k, (a, (key, ref, est, ylab)) in enumerate(zip(axes[:3], _STATES, strict=True)):
+        a.plot(t, prop.data[ref], "-", color=REFERENCE_COLOUR, lw=1.3, label="desired reference")
+        a.plot(t, prop.data[key], "-", color=cp, lw=1.0, label=f"{label(prop.controller)} "
+               "(actual)")
+        a.plot(t, prop.data[ref] + prop.data[est], ":", color=ESTIMATE_COLOUR, lw=1.4,
+               label=f"{label(prop.controller)} (estimate)")
+        a.plot(base.data["t"], base.data[key], "-", color=cb, lw=0.9, label=label(base.controller))
+        _finish(a, ylab, f"({letters[k]})")
+    k = 3
     if with_input:
-        a = axes[3]
-        a.plot(t, prop.data["T_m"], "r-", lw=1.0, label="proposed")
-        a.plot(base.data["t"], base.data["T_m"], "g-", lw=0.9, label="ref. [4]")
-        a.set_ylabel(r"$T_m$ (N m)")
-        a.set_title("(d)", loc="left", fontsize=9)
-        a.grid(alpha=0.3)
-        a.legend(loc="best", fontsize=8)
+        _input_panel(axes[3], [prop, base], "(d)")
+        axes[3].legend(loc="best", fontsize=8)
+        k = 4
+    _estimation_panel(axes[k], [prop, base], f"({letters[k]}) estimation error (log scale)")
+    axes[k].legend(loc="best", fontsize=8)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(title, fontsize=10)
@@ -74,75 +166,129 @@ def _states_figure(prop: SimulationResult, base: SimulationResult, with_input: b
     return fig
 
 
-_COLOURS = {"proposed": "r", "baseline": "g", "lqr": "m", "pi": "c"}
-
-
 def comparison_figure(results: list[SimulationResult], title: str):
     """States and input of several controllers on one scenario (reference in black)."""
     fig, axes = plt.subplots(4, 1, figsize=(7.5, 9.8), sharex=True)
     first = results[0]
     t0 = first.data["t"]
-    for a, (_key, ref, _est, label) in zip(axes[:3], _STATES, strict=True):
-        a.plot(t0, first.data[ref], "k-", lw=1.3, label="desired reference")
-        a.set_ylabel(label)
-        a.grid(alpha=0.3)
+    for a, (_key, ref, _est, ylab) in zip(axes[:3], _STATES, strict=True):
+        a.plot(t0, first.data[ref], "-", color=REFERENCE_COLOUR, lw=1.3,
+               label="desired reference")
+        _finish(a, ylab)
     for r in results:
-        col = _COLOURS.get(r.controller, "b")
         for a, (key, _ref, _est, _label) in zip(axes[:3], _STATES, strict=True):
-            a.plot(r.data["t"], r.data[key], f"{col}-", lw=0.9, label=r.controller)
-        axes[3].plot(r.data["t"], r.data["T_m"], f"{col}-", lw=0.9, label=r.controller)
-    axes[3].set_ylabel(r"$T_m$ (N m)")
-    axes[3].grid(alpha=0.3)
+            a.plot(r.data["t"], r.data[key], "-", color=colour(r.controller), lw=0.9,
+                   label=r.controller)
+    _input_panel(axes[3], results)
     axes[3].set_xlabel("time (s)")
     axes[0].legend(loc="best", fontsize=8)
+    axes[3].legend(loc="best", fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
 
 
 def figure5(prop: SimulationResult, base: SimulationResult):
-    """Fig. 5: scenario 1, states (a)-(c) and control input (d)."""
+    """Fig. 5: scenario 1, states (a)-(c), control input (d), estimation error (e)."""
     return _states_figure(prop, base, True, "Scenario 1: closed-loop CAMT (cf. Fig. 5)")
 
 
 def figure6(prop: SimulationResult, base: SimulationResult):
-    """Fig. 6: scenario 2, states (a)-(c)."""
+    """Fig. 6: scenario 2, states (a)-(c), estimation error (d)."""
     return _states_figure(prop, base, False, "Scenario 2: closed-loop CAMT (cf. Fig. 6)")
 
 
 def figure7(prop: SimulationResult, base: SimulationResult):
-    """Fig. 7: scenario 2, (a) external disturbance w_eff and road torque, (b) control input."""
-    fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
-    t = prop.data["t"]
+    """Fig. 7: scenario 2, (a) road torque of each run, (b) disturbance, (c) control input.
+
+    The road torque ``T_road = k_a omega_w |omega_w| + w_load`` depends on each run's own wheel
+    speed, so each controller has its curve; the effective disturbance ``w_eff`` of the error
+    model depends on the road and the reference only, and is the same for both runs.
+    """
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.6), sharex=True)
     a = axes[0]
-    a.plot(t, prop.data["w_eff"], "r-", lw=1.0, label=r"proposed: $\tilde w_{eff}$")
-    a.plot(base.data["t"], base.data["w_eff"], "g-", lw=0.9, label=r"ref. [4]: $\tilde w_{eff}$")
-    a.set_ylabel(r"$\tilde w_{eff}$ (N m)")
-    a.set_title(r"(a) disturbance $\tilde w_{eff} = (w - w^*) + (k_a - k_{a,nom})\,"
-                r"\omega_w^{*2}$", loc="left", fontsize=9)
-    a.grid(alpha=0.3)
+    for r in (prop, base):
+        a.plot(r.data["t"], r.data["T_road"], "-", color=colour(r.controller), lw=1.0,
+               label=label(r.controller))
+    _finish(a, r"$T_{road}$ (N m)", r"(a) road torque $k_a\,\omega_w|\omega_w| + w$ of each run")
     a.legend(loc="best", fontsize=8)
     b = axes[1]
-    b.plot(t, prop.data["T_m"], "r-", lw=1.0, label="proposed")
-    b.plot(base.data["t"], base.data["T_m"], "g-", lw=0.9, label="ref. [4]")
-    b.set_ylabel(r"$T_m$ (N m)")
-    b.set_xlabel("time (s)")
-    b.set_title("(b) control input", loc="left", fontsize=9)
-    b.grid(alpha=0.3)
+    b.plot(prop.data["t"], prop.data["w_eff"], "-", color=REFERENCE_COLOUR, lw=1.0,
+           label="both runs")
+    _finish(b, r"$\tilde w_{eff}$ (N m)", r"(b) disturbance $\tilde w_{eff} = (w - w^*) + "
+            r"(k_a - k_{a,nom})\,\omega_w^{*2}$")
     b.legend(loc="best", fontsize=8)
+    _input_panel(axes[2], [prop, base], "(c) control input")
+    axes[2].legend(loc="best", fontsize=8)
+    axes[2].set_xlabel("time (s)")
     fig.suptitle("Scenario 2 (cf. Fig. 7)", fontsize=10)
     fig.tight_layout()
     return fig
 
 
+def _envelope(ax, t: np.ndarray, y: np.ndarray, col: str, name: str, width_s: float) -> None:
+    """Thin line for short runs; min/max band per ``width_s`` window for long ones."""
+    if t[-1] - t[0] <= 40 * width_s:
+        ax.plot(t, y, "-", color=col, lw=0.7, label=name)
+        return
+    idx = np.floor((t - t[0]) / width_s).astype(int)
+    n = idx[-1] + 1
+    lo = np.full(n, np.inf)
+    hi = np.full(n, -np.inf)
+    np.minimum.at(lo, idx, y)
+    np.maximum.at(hi, idx, y)
+    tc = t[0] + (np.arange(n) + 0.5) * width_s
+    ax.fill_between(tc, lo, hi, color=col, alpha=0.35, lw=0, label=f"{name} (min/max per "
+                    f"{width_s:g} s)")
+
+
+def cycle_figure(results: list[SimulationResult], title: str, band_kmh: float = 2.0):
+    """Drive-cycle run(s): (a) vehicle speed and reference (km/h), (b) speed error (km/h) with
+    the +-2 km/h tolerance band, (c) motor torque, (d) shaft twist deviation; torque and twist
+    as min/max envelopes per second on long runs."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    first = results[0]
+    r_w = first.config.vehicle.r_w
+    kmh = KMH_PER_MPS * r_w
+    t0 = first.data["t"]
+    axes[0].plot(t0, kmh * first.data["omega_w_ref"], "-", color=REFERENCE_COLOUR, lw=1.2,
+                 label="reference")
+    for r in results:
+        d, c, name = r.data, colour(r.controller), label(r.controller)
+        axes[0].plot(d["t"], kmh * d["omega_w"], "-", color=c, lw=0.8, label=name)
+        axes[1].plot(d["t"], kmh * d["x2"], "-", color=c, lw=0.6, label=name)
+        _envelope(axes[2], d["t"], d["T_m"], c, name, 1.0)
+        _envelope(axes[3], d["t"], d["x3"], c, name, 1.0)
+    for sign in (1, -1):
+        axes[1].axhline(sign * band_kmh, ls="--", color=BOUND_COLOUR, lw=0.8,
+                        label=f"$\\pm${band_kmh:g} km/h" if sign == 1 else None)
+    _finish(axes[0], "speed (km/h)", "(a) vehicle speed")
+    _finish(axes[1], "error (km/h)", "(b) speed tracking error")
+    _finish(axes[2], r"$T_m$ (N m)", "(c) motor torque")
+    _finish(axes[3], r"$\phi - \phi^*$ (rad)", "(d) shaft twist deviation")
+    for a in axes:
+        a.legend(loc="best", fontsize=7)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def save_figure(fig, directory: str | Path, stem: str) -> list[Path]:
-    """Save ``fig`` as PNG and PDF under ``directory``; returns the paths."""
+    """Save ``fig`` as PDF and PNG (:data:`PNG_DPI` dpi) under ``directory``; returns the paths.
+
+    Each file is written to a temporary name and renamed; the figure is closed.
+    """
     out = []
-    for ext in ("png", "pdf"):
+    for ext in ("pdf", "png"):
         path = Path(directory) / f"{stem}.{ext}"
         tmp = path.with_name(f".{path.stem}.tmp.{ext}")
-        fig.savefig(tmp, dpi=130)
+        fig.savefig(tmp, dpi=PNG_DPI)
         tmp.replace(path)
         out.append(path)
     plt.close(fig)
     return out
+
+
+__all__ = ["CONTROLLER_COLOURS", "PNG_DPI", "colour", "comparison_figure", "cycle_figure",
+           "figure5", "figure6", "figure7", "label", "plot_result", "save_figure"]

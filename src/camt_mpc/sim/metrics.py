@@ -10,7 +10,11 @@ scheduling     range of theta, time outside the design box              every ru
 estimation     final estimation error of the LPV observer               controllers that use it
 mpc            per-sample branches, statuses, solve times of the MPC    controllers with an MPC log
 compute        per-sample compute time of the control law               sampled controllers
+cycle          speed error (km/h), time outside +-2 km/h, energy, jerk  drive-cycle references
 ============== ======================================================== ========================
+
+For a drive cycle the settling and oscillation keys of ``tracking`` are still computed but mean
+little (the reference never settles); read the ``cycle`` group instead.
 """
 
 from __future__ import annotations
@@ -137,6 +141,59 @@ def compute_metrics_group(r: SimulationResult) -> dict[str, Any]:
     return {"compute_time_ms": summary(1e3 * np.asarray(r.compute_times_s))}
 
 
+CYCLE_BAND_KMH = 2.0
+"""Speed tolerance band (km/h) of the drive-cycle regulations (+-2 km/h around the trace)."""
+
+JERK_STEP_S = 0.1
+"""Grid (s) on which the vehicle speed is differentiated twice for the peak jerk (the sampled
+input's steps every T would otherwise dominate a finer difference)."""
+
+
+def cycle_metrics(r: SimulationResult) -> dict[str, Any]:
+    """Drive-cycle metrics: speed tracking in km/h, time outside the +-2 km/h band (s), distance
+    (km), energy at the motor (``T_m omega_m``: positive part and net) and at the wheel
+    (``T_f omega_w``, shaft torque times wheel speed) in kWh and Wh/km, peak jerk (m/s^3) of
+    the vehicle speed on a :data:`JERK_STEP_S` grid, peak twist deviation (rad)."""
+    d = r.data
+    t = d["t"]
+    veh = r.config.true_vehicle
+    v = d["omega_w"] * veh.r_w                                  # m/s
+    v_ref = d["omega_w_ref"] * r.config.reference.wheel_radius_m
+    err_kmh = 3.6 * (v - v_ref)
+    dt = np.diff(t)
+    outside = np.abs(err_kmh) > CYCLE_BAND_KMH
+    p_motor = d["T_m"] * d["omega_m"]                           # W
+    T_f = veh.c_f * (d["omega_m"] / veh.i - d["omega_w"]) + veh.k_f * d["phi"]
+    p_wheel = T_f * d["omega_w"]
+    dist_km = trapezoid(np.abs(v), t) / 1e3
+    to_kwh = 1.0 / 3.6e6
+
+    def per_km(e_kwh: float) -> float:
+        return 1e3 * e_kwh / dist_km if dist_km > 0 else math.nan
+
+    e = {"motor_energy_pos": trapezoid(np.maximum(p_motor, 0.0), t) * to_kwh,
+         "motor_energy_net": trapezoid(p_motor, t) * to_kwh,
+         "wheel_energy_pos": trapezoid(np.maximum(p_wheel, 0.0), t) * to_kwh,
+         "wheel_energy_net": trapezoid(p_wheel, t) * to_kwh}
+    tg = np.arange(t[0], t[-1] + 1e-12, JERK_STEP_S)
+    jerk = (np.gradient(np.gradient(np.interp(tg, t, v), tg), tg) if len(tg) >= 3
+            else np.zeros(1))
+    out: dict[str, Any] = {
+        "cycle": r.config.reference.cycle,
+        "cycle_rms_speed_err_kmh": float(np.sqrt(np.mean(err_kmh**2))),
+        "cycle_max_speed_err_kmh": float(np.max(np.abs(err_kmh))),
+        "cycle_time_outside_band_s": float(np.sum(dt[outside[:-1]])),
+        "cycle_band_kmh": CYCLE_BAND_KMH,
+        "cycle_distance_km": dist_km,
+    }
+    for key, val in e.items():
+        out[f"cycle_{key}_kWh"] = val
+        out[f"cycle_{key}_Wh_per_km"] = per_km(val)
+    out["cycle_peak_jerk_mps3"] = float(np.max(np.abs(jerk)))
+    out["cycle_peak_twist_dev_rad"] = float(np.max(np.abs(d["x3"])))
+    return out
+
+
 #: (group, applies, metrics function): the table :func:`compute_metrics` runs through.
 METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
                            Callable[[SimulationResult], dict[str, Any]]], ...] = (
@@ -147,6 +204,7 @@ METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
     ("estimation", lambda r: bool(r.info.get("estimator")), estimation_metrics),
     ("mpc", lambda r: bool(r.mpc_records), mpc_metrics),
     ("compute", lambda r: len(r.compute_times_s) > 0, compute_metrics_group),
+    ("cycle", lambda r: r.config.reference.cycle is not None, cycle_metrics),
 )
 
 
