@@ -92,9 +92,12 @@ def input_metrics(r: SimulationResult) -> dict[str, Any]:
 
 
 def twist_metrics(r: SimulationResult) -> dict[str, Any]:
-    """Peak |x3| (rad) after the last reference change."""
+    """Peak |x3| (rad) after the last reference change (over the whole run if it ends
+    before)."""
     d = r.data
     after = d["t"] >= r.config.reference.last_change_s - 1e-12
+    if not np.any(after):  # the run ends before the last reference change
+        after = np.ones_like(d["t"], dtype=bool)
     return {"peak_abs_twist_dev_rad": float(np.max(np.abs(d["x3"][after])))}
 
 
