@@ -128,6 +128,7 @@ def test_figures_use_one_colour_per_controller(tmp_path):
     assert (tmp_path / "run" / "figure.png").exists()
 
 
+@pytest.mark.slow
 def test_plotting_does_not_switch_backend_at_import():
     import subprocess
     import sys

@@ -213,6 +213,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"camt-mpc: failed: {err}\n")
         return 1
     wall = time.perf_counter() - t0
+    out = getattr(args, "out", None)
+    if args.wrote is None and code == 0 and out and Path(out).is_dir():  # e.g. campaign
+        from camt_mpc.outputs import describe
+
+        args.wrote = describe(out)
     if args.wrote is not None:
         _say(args, f"wrote {args.wrote} in {wall:.1f} s")
     else:
