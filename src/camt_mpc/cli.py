@@ -103,7 +103,12 @@ _EPILOG_OUT = ("Output folders: a folder holding a previous camt-mpc result (man
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="camt-mpc", formatter_class=_Formatter,
                 description="Observer-based LPV-MPC of a CAMT drivetrain (Akbari et al., IEEE "
-                "Access 2021), reproduced.")
+                "Access 2021), reproduced.",
+                epilog=f"Default output folders: reproduce -> {DEFAULT_REPRODUCE_DIR}, simulate "
+                f"-> {DEFAULT_SIMULATE_ROOT}/<scenario name>,\ncampaign -> "
+                f"{DEFAULT_CAMPAIGN_DIR}. Each holds a manifest.json and is replaced as a whole "
+                "on a rerun.\n'camt-mpc COMMAND --help' lists the options of a command with "
+                "their defaults.")
     p.add_argument("--version", action="version", version=f"camt-mpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser,
                            metavar="{design,reproduce,simulate,bench,campaign}")
