@@ -238,7 +238,7 @@ def _envelope(ax, t: np.ndarray, y: np.ndarray, col: str, name: str, width_s: fl
     np.minimum.at(lo, idx, y)
     np.maximum.at(hi, idx, y)
     tc = t[0] + (np.arange(n) + 0.5) * width_s
-    ax.fill_between(tc, lo, hi, color=col, alpha=0.35, lw=0, label=f"{name} (min/max per "
+    ax.fill_between(tc, lo, hi, color=col, alpha=0.45, lw=0, label=f"{name} (min/max per "
                     f"{width_s:g} s)")
 
 
@@ -253,10 +253,11 @@ def cycle_figure(results: list[SimulationResult], title: str, band_kmh: float = 
     t0 = first.data["t"]
     axes[0].plot(t0, kmh * first.data["omega_w_ref"], "-", color=REFERENCE_COLOUR, lw=1.2,
                  label="reference")
-    for r in results:
+    # the proposed controller last, so that it is drawn on top of the others
+    for r in sorted(results, key=lambda r: r.controller == "proposed"):
         d, c, name = r.data, colour(r.controller), label(r.controller)
         axes[0].plot(d["t"], kmh * d["omega_w"], "-", color=c, lw=0.8, label=name)
-        axes[1].plot(d["t"], kmh * d["x2"], "-", color=c, lw=0.6, label=name)
+        _envelope(axes[1], d["t"], kmh * d["x2"], c, name, 1.0)
         _envelope(axes[2], d["t"], d["T_m"], c, name, 1.0)
         _envelope(axes[3], d["t"], d["x3"], c, name, 1.0)
     for sign in (1, -1):
