@@ -1,12 +1,12 @@
 """Define your own vehicle and scenario in code, then simulate it.
 
-Two ways of building a scenario, both validated exactly like a TOML file:
+Two ways of building a scenario:
 
 * dataclasses: :class:`~camt_mpc.model.params.VehicleParams` and the sections of
-  :class:`~camt_mpc.sim.config.ScenarioConfig`;
+  :class:`~camt_mpc.sim.config.ScenarioConfig` (the values are taken as given);
 * a plain mapping with the TOML layout, through
-  :func:`~camt_mpc.sim.config.scenario_from_dict` (unknown keys and bad values raise
-  :class:`~camt_mpc.errors.ConfigError` naming the field).
+  :func:`~camt_mpc.sim.config.scenario_from_dict`, validated exactly like a TOML file (unknown
+  keys and bad values raise :class:`~camt_mpc.errors.ConfigError` naming the field).
 
     python examples/custom_vehicle.py
 """
