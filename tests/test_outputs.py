@@ -91,3 +91,16 @@ def test_progress_bars_draw_only_when_enabled():
     ProgressBars(stream=quiet).reporter("x", 0.5)  # StringIO is not a terminal
     ProgressBars(enabled=False, stream=quiet).fraction("y")(0.5)
     assert quiet.getvalue() == ""
+
+
+def test_bench_replay_reports_progress(paper_problem):
+    import numpy as np
+    from conftest import X0_ERR
+
+    from camt_mpc.study.bench import run_bench
+
+    xs = X0_ERR / np.array([50.0, 5.0, 0.01])
+    seen: list[tuple[int, int]] = []
+    res = run_bench(paper_problem, [(xs, np.zeros((1, 3)))] * 2, paths=["reference"],
+                    progress=lambda done, total: seen.append((done, total)))
+    assert res["n_problems"] == 2 and seen == [(0, 2), (1, 2), (2, 2)]

@@ -320,7 +320,8 @@ def _bench(args: argparse.Namespace) -> int:
                 raise ConfigError("--paths", p, "reference, clarabel or ipm", choices=BENCH_PATHS)
     bars = _bars(args)
     try:
-        res = recorded_bench(steps=args.steps, paths=paths, progress=False, report=bars.reporter)
+        res = recorded_bench(steps=args.steps, paths=paths, progress=False, report=bars.reporter,
+                             replay_progress=bars.counter("replay", unit="problem"))
     finally:
         bars.close()
     if args.json:

@@ -67,7 +67,8 @@ def _machine_info() -> dict:
 
 def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
               paths: list[str] | None = None, repeats: int = 1,
-              tol: Tolerances = DEFAULT_TOLERANCES) -> dict:
+              tol: Tolerances = DEFAULT_TOLERANCES,
+              progress: Callable[[int, int], None] | None = None) -> dict:
     """Replay ``problems`` through the solver paths, interleaved per problem.
 
     Parameters
@@ -81,6 +82,8 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     repeats : int
         Number of timed solves of each problem per path (the median of the repeats is the time
         of that problem; the first repeat's solution is checked).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each replayed problem.
 
     Returns
     -------
@@ -135,7 +138,9 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     outcome = {p: [] for p in names}   # "optimal" (verified), "infeasible" or "failure"
     viol = {p: [] for p in names}
     gammas = {p: [] for p in names}
-    for xs, Fs in problems:
+    for k_prob, (xs, Fs) in enumerate(problems):
+        if progress is not None:
+            progress(k_prob, len(problems))
         for p in names:
             solver = solvers[p]
             ts = []
@@ -164,6 +169,8 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
             outcome[p].append(res)
             viol[p].append(v)
             gammas[p].append(g)
+    if progress is not None:
+        progress(len(problems), len(problems))
     ref_out = outcome["reference"]
     ref_plain = np.array([st == "optimal" for st in statuses["reference"]], dtype=bool)
     ref_g = np.asarray(gammas["reference"], dtype=float)
@@ -277,7 +284,8 @@ def synthetic_problems(prob: OnlineProblem, steps: int, seed: int = 0,
         out.append((x.copy(), F.copy()))
         raw = solver.solve(x, F)
         F_new = F
-        if raw.status is SolverStatus.OPTIMAL and raw.z is not None and verify(prob, x, F, raw.z).ok:
+        if (raw.status is SolverStatus.OPTIMAL and raw.z is not None
+                and verify(prob, x, F, raw.z).ok):
             F_new = gain_from_solution(prob, raw.z)
         # apply u(k) = sat(F(k-1) x(k)) (scaled input bound 1), then F(k) from step k
         u = np.clip(F @ x, -1.0, 1.0)

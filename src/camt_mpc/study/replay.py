@@ -48,7 +48,8 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
 
 def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
                    progress: bool = True,
-                   report: Callable[[str, float], None] | None = None) -> dict:
+                   report: Callable[[str, float], None] | None = None,
+                   replay_progress: Callable[[int, int], None] | None = None) -> dict:
     """Record the closed-loop problems and replay them through every solver path.
 
     Parameters
@@ -61,6 +62,8 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
         Print a line to stderr while recording.
     report : callable, optional
         Progress reporter ``(label, fraction)`` of the recording runs.
+    replay_progress : callable, optional
+        ``(done, total)`` callback of the replay (:func:`camt_mpc.study.bench.run_bench`).
     """
     import sys
 
@@ -71,6 +74,6 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
     prob, problems = record_closed_loop_problems(report=report)
     if steps is not None:
         problems = problems[:steps]
-    res = run_bench(prob, problems, paths=paths)
+    res = run_bench(prob, problems, paths=paths, progress=replay_progress)
     res["source"] = "scenario1+scenario2 closed loops, gain hold off, reference solver"
     return res
