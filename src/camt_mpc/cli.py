@@ -69,7 +69,7 @@ def _solver_names() -> tuple[str, ...]:
     return tuple(SOLVER_NAMES)
 
 
-def _common(p: argparse.ArgumentParser, writes: bool) -> None:
+def _common(p: argparse.ArgumentParser, writes: bool, trajectories: bool = True) -> None:
     g = p.add_argument_group("output and progress")
     g.add_argument("--progress", action="store_true",
                    help="draw progress bars on stderr even when it is not a terminal")
@@ -79,6 +79,7 @@ def _common(p: argparse.ArgumentParser, writes: bool) -> None:
         g.add_argument("--force", action="store_true",
                        help="write into a non-empty folder that camt-mpc did not write "
                        "(its content is replaced)")
+    if writes and trajectories:
         g.add_argument("--full-rate", action="store_true",
                        help="save trajectories at the full integration rate (default: runs "
                        "longer than 10 s are saved once per sampling period T)")
@@ -168,7 +169,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="output folder")
     _solver_opt(c)
     _controllers_opt(c)
-    _common(c, writes=True)
+    _common(c, writes=True, trajectories=False)
     return p
 
 

@@ -84,7 +84,8 @@ def format_design(rep: dict[str, Any], config: Any = None, source: str = "defaul
         items = [f"{k}={num(x)}" for k, x in v.items()]
         for k in range(0, len(items), 6):
             head = "vehicle            : " if k == 0 else " " * 21
-            lines.append(head + ", ".join(items[k:k + 6]))
+            tail = "," if k + 6 < len(items) else ""
+            lines.append(head + ", ".join(items[k:k + 6]) + tail)
         lo, hi = config.observer.theta_bounds
         lines.append(f"theta box          : [{num(lo)}, {num(hi)}] N m s/rad")
         rg = config.observer.refine_gain
