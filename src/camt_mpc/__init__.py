@@ -1,16 +1,22 @@
 """camt-mpc: observer-based LPV model predictive control of a CAMT electric drivetrain.
 
-The package mirrors the method of Akbari et al. (IEEE Access 2021):
+The package is laid out as the method of Akbari et al. (IEEE Access 2021), one role per
+subpackage, imports going one way (down this list):
 
-* :mod:`camt_mpc.model.params`      -- vehicle and road parameters (Table 1), validated;
-* :mod:`camt_mpc.model.plant`       -- nonlinear CAMT plant, eqs. (2)-(3);
-* :mod:`camt_mpc.model.lpv`         -- references (5), tracking-error LPV model (6)-(10), polytopes,
-  scheduling, discretisation;
-* :mod:`camt_mpc.design`      -- offline observer design, Theorem 2 (39)-(42), epsilon (45)-(46);
-* :mod:`camt_mpc.online`      -- online one-step-ahead robust MPC, Theorem 1 (15)-(18) + (50);
-* :mod:`camt_mpc.sim.closed_loop`    -- hybrid closed loop (continuous plant and observer, sampled MPC);
-* :mod:`camt_mpc.sim.results`     -- response objects, metrics, claims; plotting lives in
-  :mod:`camt_mpc.plotting` and the command line in :mod:`camt_mpc.cli`.
+* :mod:`camt_mpc.paper`, :mod:`camt_mpc.settings` -- the paper's and the note's numbers; the
+  numerical settings (tolerances, Clarabel, the interior-point method);
+* :mod:`camt_mpc.model` -- vehicle and road parameters (Table 1), the nonlinear plant (2)-(3),
+  the polytopic LPV tracking-error model (5)-(11), drive cycles;
+* :mod:`camt_mpc.design` -- offline observer design, Theorem 2 (39)-(42) with the SVD change of
+  variables, the numpy certificate of (41), epsilon (45)-(46);
+* :mod:`camt_mpc.online` -- the online problem (15)-(18) + (50), its verification, the tie-break
+  and its solvers (:mod:`camt_mpc.online.solvers`: reference, Clarabel API, tailored IPM);
+* :mod:`camt_mpc.control` -- the controllers: the proposed MPC, the LPV observer (28), the
+  baseline [4] and the peers (LQR, PI, linear MPC, NMPC + EKF);
+* :mod:`camt_mpc.sim` -- scenario configuration, the hybrid closed loop (Fig. 3), results and
+  metrics;
+* :mod:`camt_mpc.study` -- claims, the reproduction, campaigns, benchmarks;
+* :mod:`camt_mpc.plotting`, :mod:`camt_mpc.cli` -- figures and the command line, on top.
 
 Sign convention everywhere: ``u = +F x``.
 """

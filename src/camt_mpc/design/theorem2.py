@@ -30,8 +30,8 @@ and ``L_j = Z_j Xbar2^-1`` (40), ``F* = M X1^-1``.
 Numerics
 --------
 * **Scaling.** Every LMI is posed in scaled state coordinates ``x = S xs``, ``S = diag(s)``
-  (default :data:`camt_mpc.paper.STATE_SCALE` = (50, 5, 0.01) rad/s, rad/s, rad -- the error scales of
-  x~(0), the same scaling as the online MPC -- for a 3-state model, else a power-of-2 balancing of
+  (default :data:`camt_mpc.paper.STATE_SCALE` = (50, 5, 0.01) rad/s, rad/s, rad -- the error
+  scales of x~(0), the same scaling as the online MPC -- for a 3-state model, else a power-of-2 balancing of
   the mean vertex matrix). Input, output and disturbance are not scaled, so gamma is the same
   number in scaled and physical units. The scaled data are
   ``A_s = S^-1 A S, B_s = S^-1 B, E_s = S^-1 E, C_s = C S``; the SVD is taken of ``C_s``.
@@ -205,8 +205,8 @@ class _Scaled:
 def default_state_scale(model: PolytopicErrorModel) -> np.ndarray:
     """Default diagonal state scaling of the design.
 
-    :data:`camt_mpc.paper.STATE_SCALE` for a 3-state model (the CAMT error model); otherwise the power-of-2
-    diagonal balancing (``scipy.linalg.matrix_balance``) of the mean vertex matrix.
+    :data:`camt_mpc.paper.STATE_SCALE` for a 3-state model (the CAMT error model); otherwise
+    the power-of-2 diagonal balancing (``scipy.linalg.matrix_balance``) of the mean vertex matrix.
     """
     if model.n == 3:
         return np.array(STATE_SCALE)
