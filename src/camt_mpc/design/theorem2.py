@@ -31,9 +31,9 @@ Numerics
 --------
 * **Scaling.** Every LMI is posed in scaled state coordinates ``x = S xs``, ``S = diag(s)``
   (default :data:`camt_mpc.paper.STATE_SCALE` = (50, 5, 0.01) rad/s, rad/s, rad -- the error
-  scales of x~(0), the same scaling as the online MPC -- for a 3-state model, else a power-of-2 balancing of
-  the mean vertex matrix). Input, output and disturbance are not scaled, so gamma is the same
-  number in scaled and physical units. The scaled data are
+  scales of x~(0), the same scaling as the online MPC -- for a 3-state model, else a power-of-2
+  balancing of the mean vertex matrix). Input, output and disturbance are not scaled, so gamma is
+  the same number in scaled and physical units. The scaled data are
   ``A_s = S^-1 A S, B_s = S^-1 B, E_s = S^-1 E, C_s = C S``; the SVD is taken of ``C_s``.
   Results are mapped back: ``L = S L_s``, ``F = F_s S^-1``, ``X = S X_s S``.
 * **Strictness.** ``< 0`` becomes ``<= -tol.lmi_margin I`` and ``> 0`` becomes
