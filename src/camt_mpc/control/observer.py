@@ -14,7 +14,12 @@ import numpy as np
 
 from camt_mpc.errors import ConfigError
 from camt_mpc.jit import jit
-from camt_mpc.model.lpv import PolytopicErrorModel
+from camt_mpc.model.lpv import (
+    PolytopicErrorModel,
+    observer_error_poles,
+    scheduled_gain,
+    theta_hat_clipped,
+)
 
 
 class LPVObserver:
@@ -64,7 +69,7 @@ class LPVObserver:
 
     def gain(self, theta_hat: float) -> np.ndarray:
         """``L(thetahat) = sum_j rho_j L_j``, shape (n, ny)."""
-        return np.tensordot(self.model.box.weights(theta_hat), self.L, axes=1)
+        return scheduled_gain(self.model.box, self.L, theta_hat)
 
     def rhs(self, xhat: np.ndarray, u: np.ndarray, y: np.ndarray, omega_w_ref: float
             ) -> np.ndarray:
@@ -77,19 +82,7 @@ class LPVObserver:
 
     def error_poles(self) -> np.ndarray:
         """Eigenvalues of ``A_i - L_j C`` for all vertex pairs, shape (p, p, n)."""
-        p = self.model.p
-        out = np.empty((p, p, self.model.n), dtype=complex)
-        for i, Ai in enumerate(self.model.A_vertices):
-            for j in range(p):
-                out[i, j] = np.linalg.eigvals(Ai - self.L[j] @ self.model.C)
-        return out
-
-
-@jit
-def theta_hat_clipped(y, omega_w_ref, k_a_nominal, theta_lo, theta_hi):
-    """``clip(k_a,nom (2 omega_w* + y), theta_lo, theta_hi)`` (N m s/rad), Fig. 2."""
-    th = k_a_nominal * (2.0 * omega_w_ref + y)
-    return min(max(th, theta_lo), theta_hi)
+        return observer_error_poles(self.model, self.L)
 
 
 @jit

@@ -1,8 +1,24 @@
 """Offline observer design: Theorem 2 (39)-(42) with the SVD change of variables, the numpy
-certificate of (41), and the epsilon of (45)-(46)."""
+certificate of (41), and the epsilon of (45)-(46).
 
-from camt_mpc.design.theorem2 import *  # noqa: F401,F403
-from camt_mpc.design.theorem2 import (  # noqa: F401
-    _certificate,
-    _Scaled,
-)
+* :mod:`.svd` -- the change of variables (Ho and Lu, E9);
+* :mod:`.certificate` -- scaled data and the true condition (41) in numpy;
+* :mod:`.lmi39` -- the corrected LMI (39) in CVXPY, solved by Clarabel;
+* :mod:`.theorem2` -- the design, the printed variant, the certification of given gains;
+* :mod:`.epsilon` -- the decay-rate bound of the coupling constraint (50);
+* :mod:`.results` -- :class:`ObserverDesign`, :class:`EpsilonResult`;
+* :mod:`.report` -- the JSON report of ``camt-mpc design``.
+"""
+
+from camt_mpc.design.certificate import ScaledModel, condition41, default_state_scale
+from camt_mpc.design.epsilon import NORMALISATIONS, design_epsilon, epsilon_gevp, lower_lognorm
+from camt_mpc.design.report import design_report
+from camt_mpc.design.results import EpsilonResult, ObserverDesign
+from camt_mpc.design.svd import output_svd, structured_x2, x2_bar
+from camt_mpc.design.theorem2 import certify_observer_gains, theorem2, theorem2_printed
+from camt_mpc.paper import NOTE_GAMMA
+
+__all__ = ["NORMALISATIONS", "NOTE_GAMMA", "EpsilonResult", "ObserverDesign", "ScaledModel",
+           "certify_observer_gains", "condition41", "default_state_scale", "design_epsilon",
+           "design_report", "epsilon_gevp", "lower_lognorm", "output_svd", "structured_x2",
+           "theorem2", "theorem2_printed", "x2_bar"]

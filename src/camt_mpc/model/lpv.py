@@ -21,6 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from camt_mpc.errors import ConfigError
+from camt_mpc.jit import jit
 from camt_mpc.model.params import RoadConditions, VehicleParams, check_real
 
 
@@ -285,9 +286,14 @@ class PolytopicErrorModel:
         w = self.box.weights(theta)
         return np.tensordot(w, np.asarray(self.A_vertices), axes=1)
 
-    def with_box(self, box: ParameterBox) -> PolytopicErrorModel:
-        """The same affine model on another box."""
-        return PolytopicErrorModel.from_affine(self.A0, self.A_theta, self.B, self.E, self.C, box)
+
+
+@jit
+def theta_hat_clipped(y, omega_w_ref, k_a_nominal, theta_lo, theta_hi):
+    """``clip(k_a,nom (2 omega_w* + y), theta_lo, theta_hi)`` (N m s/rad), Fig. 2 (compiled; the
+    one definition, used by the observer kernel and by :func:`theta_hat`)."""
+    th = k_a_nominal * (2.0 * omega_w_ref + y)
+    return min(max(th, theta_lo), theta_hi)
 
 
 def theta_hat(y: float, omega_w_ref: float, k_a_nominal: float, box: ParameterBox) -> float:
@@ -295,7 +301,34 @@ def theta_hat(y: float, omega_w_ref: float, k_a_nominal: float, box: ParameterBo
 
     ``y = omega_w - omega_w*`` is measured exactly; the inexactness is the nominal k_a.
     """
-    return float(box.clip(k_a_nominal * (2.0 * omega_w_ref + y))[0])
+    if box.q != 1:
+        raise ConfigError("theta_bounds", box.to_list(), "one scheduling parameter")
+    return float(theta_hat_clipped(float(y), float(omega_w_ref), float(k_a_nominal),
+                                   box.lo[0], box.hi[0]))
+
+
+def scheduled_gain(box: ParameterBox, L: np.ndarray, theta_hat: float | Sequence[float]
+                   ) -> np.ndarray:
+    """``L(thetahat) = sum_j rho_j(thetahat) L_j`` (Fig. 2, (28)), thetahat clipped to the box.
+
+    Parameters
+    ----------
+    box : ParameterBox
+    L : ndarray (p, n, ny)
+        Vertex gains (L_1 at ``box.lo``).
+    theta_hat : float or sequence
+    """
+    return np.tensordot(box.weights(theta_hat), np.asarray(L, dtype=float), axes=1)
+
+
+def observer_error_poles(model: PolytopicErrorModel, L: np.ndarray) -> np.ndarray:
+    """Eigenvalues of ``A_i - L_j C`` for every vertex pair (i true, j estimated), shape
+    (p, p, n), indexed [i, j] (1/s). ``L`` is (p, n, ny), or (p, n) for one output."""
+    L = np.asarray(L, dtype=float)
+    if L.ndim == 2:
+        L = L[:, :, None]
+    return np.array([[np.linalg.eigvals(Ai - Lj @ model.C) for Lj in L]
+                     for Ai in model.A_vertices])
 
 
 def discretize_euler(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:

@@ -95,36 +95,12 @@ def _slacks_pd(S, dS, t, o2, bsz, A, L):
 
 
 @_jit
-def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, tol, z_out):
-    """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
+def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
+    """S_b = G_b(z), shifted by a multiple of I into the interior where G_b(z) is not PD.
 
-    code 0 converged, 1 iteration limit, 2 singular Newton system, 3 no admissible step.
-    """
-    nb = bsz.shape[0]
-    smax = 1
-    for b in range(nb):
-        smax = max(smax, bsz[b])
-    T2n = o2[nb]
-    S = np.empty(T2n)
-    dS = np.empty(T2n)
-    Wall = np.empty(T2n)
-    Mall = np.empty(T2n)
-    A = np.empty((smax, smax))
-    L = np.empty((smax, smax))
-    W = np.empty((smax, smax))
-    R = np.empty((smax, smax))
-    T1 = np.empty((smax, smax))
-    col = np.empty(smax)
-    H = np.empty((N, N))
-    LH = np.empty((N, N))
-    a = np.empty(N)
-    dz = np.empty(N)
-    z = z_out
-    for i in range(N):
-        z[i] = z0[i]
-    # slacks: S_b = G_b(z0), shifted into the interior where needed (r_b = shift I)
+    Returns whether no shift was needed (z strictly feasible)."""
     feasible = True
-    for b in range(nb):
+    for b in range(bsz.shape[0]):
         s = bsz[b]
         a2 = o2[b]
         _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
@@ -144,71 +120,138 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
         for i in range(s):
             for j in range(s):
                 S[a2 + i * s + j] = A[i, j] + (shift if i == j else 0.0)
+    return feasible
+
+
+@_jit
+def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, Wall, Mall,
+                    A, L, W, R, T1, col):
+    """W_b = S_b^-1 and M_b = W_b + W_b r_b W_b (r_b = S_b - G_b(z)); False if S is not PD."""
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        for i in range(s):
+            for j in range(s):
+                A[i, j] = S[a2 + i * s + j]
+        if not _chol(A, L, s):
+            return False
+        _inverse_from_chol(L, s, W, col)
+        for i in range(s):
+            for j in range(s):
+                Wall[a2 + i * s + j] = W[i, j]
+                Mall[a2 + i * s + j] = W[i, j]
+        if feasible:
+            continue
+        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        for i in range(s):
+            for j in range(s):
+                R[i, j] = S[a2 + i * s + j] - A[i, j]
+        for i in range(s):      # T1 = W R
+            for j in range(s):
+                acc = 0.0
+                for q in range(s):
+                    acc += W[i, q] * R[q, j]
+                T1[i, j] = acc
+        for i in range(s):      # M += T1 W
+            for j in range(s):
+                acc = 0.0
+                for q in range(s):
+                    acc += T1[i, q] * W[q, j]
+                Mall[a2 + i * s + j] += acc
+    return True
+
+
+@_jit
+def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a):
+    """H_ij = sum_b tr(W_b F_bi W_b F_bj), a_i = sum_b tr(M_b F_bi), from the sparse F."""
+    for i in range(N):
+        a[i] = 0.0
+        for j in range(N):
+            H[i, j] = 0.0
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        for k in range(kptr[b], kptr[b + 1]):
+            vi = kvar[k]
+            acc = 0.0
+            for q in range(eptr[k], eptr[k + 1]):
+                acc += ev[q] * Mall[a2 + ec[q] * s + er[q]]
+            a[vi] += acc
+            for k2 in range(kptr[b], kptr[b + 1]):
+                vj = kvar[k2]
+                if vj < vi:
+                    continue
+                acc = 0.0
+                for q in range(eptr[k], eptr[k + 1]):
+                    p_ = er[q]
+                    q_ = ec[q]
+                    fv = ev[q]
+                    for q2 in range(eptr[k2], eptr[k2 + 1]):
+                        acc += (fv * ev[q2] * Wall[a2 + q_ * s + er[q2]]
+                                * Wall[a2 + ec[q2] * s + p_])
+                H[vi, vj] += acc
+    for i in range(N):
+        for j in range(i):
+            H[i, j] = H[j, i]
+
+
+@_jit
+def _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A):
+    """dS_b = G_b(z + dz) - S_b (= -r_b + sum_i dz_i F_bi)."""
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        for k in range(kptr[b], kptr[b + 1]):
+            di = dz[kvar[k]]
+            for q in range(eptr[k], eptr[k + 1]):
+                A[er[q], ec[q]] += di * ev[q]
+        for i in range(s):
+            for j in range(s):
+                dS[a2 + i * s + j] = A[i, j] - S[a2 + i * s + j]
+
+
+@_jit
+def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
+    """S_b = G_b(z) exactly (r = 0)."""
+    for b in range(bsz.shape[0]):
+        s = bsz[b]
+        a2 = o2[b]
+        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        for i in range(s):
+            for j in range(s):
+                S[a2 + i * s + j] = A[i, j]
+
+
+@_jit
+def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, tol, z_out):
+    """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
+
+    code 0 converged, 1 iteration limit, 2 singular Newton system, 3 no admissible step.
+    """
+    nb = bsz.shape[0]
+    smax = 1
+    for b in range(nb):
+        smax = max(smax, bsz[b])
+    T2n = o2[nb]
+    S, dS, Wall, Mall = np.empty(T2n), np.empty(T2n), np.empty(T2n), np.empty(T2n)
+    A, L = np.empty((smax, smax)), np.empty((smax, smax))
+    W, R, T1 = np.empty((smax, smax)), np.empty((smax, smax)), np.empty((smax, smax))
+    col = np.empty(smax)
+    H, LH = np.empty((N, N)), np.empty((N, N))
+    a, dz = np.empty(N), np.empty(N)
+    z = z_out
+    for i in range(N):
+        z[i] = z0[i]
+    feasible = _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L)
     lam = np.inf
     it = 0
     code = 1
     for it in range(max_iter):
-        # W_b = S_b^-1, M_b = W_b + W_b r_b W_b with r_b = S_b - G_b(z)
-        for b in range(nb):
-            s = bsz[b]
-            a2 = o2[b]
-            for i in range(s):
-                for j in range(s):
-                    A[i, j] = S[a2 + i * s + j]
-            if not _chol(A, L, s):
-                return 3, it, lam
-            _inverse_from_chol(L, s, W, col)
-            for i in range(s):
-                for j in range(s):
-                    Wall[a2 + i * s + j] = W[i, j]
-                    Mall[a2 + i * s + j] = W[i, j]
-            if not feasible:
-                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
-                for i in range(s):
-                    for j in range(s):
-                        R[i, j] = S[a2 + i * s + j] - A[i, j]
-                for i in range(s):      # T1 = W R
-                    for j in range(s):
-                        acc = 0.0
-                        for q in range(s):
-                            acc += W[i, q] * R[q, j]
-                        T1[i, j] = acc
-                for i in range(s):      # M += T1 W
-                    for j in range(s):
-                        acc = 0.0
-                        for q in range(s):
-                            acc += T1[i, q] * W[q, j]
-                        Mall[a2 + i * s + j] += acc
-        # Newton system: H_ij = sum_b tr(W F_i W F_j), a_i = sum_b tr(M F_i) (sparse F)
-        for i in range(N):
-            a[i] = 0.0
-            for j in range(N):
-                H[i, j] = 0.0
-        for b in range(nb):
-            s = bsz[b]
-            a2 = o2[b]
-            for k in range(kptr[b], kptr[b + 1]):
-                vi = kvar[k]
-                acc = 0.0
-                for q in range(eptr[k], eptr[k + 1]):
-                    acc += ev[q] * Mall[a2 + ec[q] * s + er[q]]
-                a[vi] += acc
-                for k2 in range(kptr[b], kptr[b + 1]):
-                    vj = kvar[k2]
-                    if vj < vi:
-                        continue
-                    acc = 0.0
-                    for q in range(eptr[k], eptr[k + 1]):
-                        p_ = er[q]
-                        q_ = ec[q]
-                        fv = ev[q]
-                        for q2 in range(eptr[k2], eptr[k2 + 1]):
-                            acc += (fv * ev[q2] * Wall[a2 + q_ * s + er[q2]]
-                                    * Wall[a2 + ec[q2] * s + p_])
-                    H[vi, vj] += acc
-        for i in range(N):
-            for j in range(i):
-                H[i, j] = H[j, i]
+        if not _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible,
+                               Wall, Mall, A, L, W, R, T1, col):
+            return 3, it, lam
+        _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a)
         if not _chol(H, LH, N):
             return 2, it, lam
         for i in range(N):
@@ -221,21 +264,9 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
         if feasible and lam <= tol:
             code = 0
             break
-        # dS_b = -r_b + sum_i dz_i F_bi  ( = G_b(z + dz) - S_b )
-        for b in range(nb):
-            s = bsz[b]
-            a2 = o2[b]
-            _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
-            for k in range(kptr[b], kptr[b + 1]):
-                di = dz[kvar[k]]
-                for q in range(eptr[k], eptr[k + 1]):
-                    A[er[q], ec[q]] += di * ev[q]
-            for i in range(s):
-                for j in range(s):
-                    dS[a2 + i * s + j] = A[i, j] - S[a2 + i * s + j]
-        t = 1.0
-        if feasible and lam > 0.25:
-            t = 1.0 / (1.0 + lam)
+        _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A)
+        # damped Newton (self-concordance) once feasible; backtracking keeps S positive definite
+        t = 1.0 / (1.0 + lam) if feasible and lam > 0.25 else 1.0
         ok = False
         for _ in range(60):
             if _slacks_pd(S, dS, t, o2, bsz, A, L):
@@ -246,23 +277,9 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
             return 3, it, lam
         for i in range(N):
             z[i] += t * dz[i]
-        if t == 1.0 and not feasible:
-            feasible = True
-            for b in range(nb):
-                s = bsz[b]
-                a2 = o2[b]
-                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
-                for i in range(s):
-                    for j in range(s):
-                        S[a2 + i * s + j] = A[i, j]
-        elif feasible:
-            for b in range(nb):
-                s = bsz[b]
-                a2 = o2[b]
-                _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
-                for i in range(s):
-                    for j in range(s):
-                        S[a2 + i * s + j] = A[i, j]
+        if feasible or t == 1.0:
+            feasible = True     # a full step makes S = G(z) exactly
+            _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A)
         else:
             for i in range(T2n):
                 S[i] += t * dS[i]

@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from camt_mpc.control.observer import observer_rhs, theta_hat_clipped
+from camt_mpc.control.observer import observer_rhs
 from camt_mpc.jit import jit
-from camt_mpc.model.lpv import SteadyState, steady_state
+from camt_mpc.model.lpv import SteadyState, steady_state, theta_hat_clipped
 from camt_mpc.model.plant import plant_constants, plant_rhs
 
 RECORD_FIELDS = (

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.control.baseline import sampled_loop_spectral_radius
+from camt_mpc.model.lpv import observer_error_poles
 from camt_mpc.online.solvers import DEFAULT_SOLVER
 from camt_mpc.sim.metrics import SETTLING_BAND
 from camt_mpc.sim.results import SimulationResult
@@ -85,8 +86,7 @@ EVENT_TO_NOISE = 10.0
 def _g1(ctx: ClaimContext) -> Outcome:
     m = ctx.model
     L = np.asarray(ctx.run("s1_proposed|s2_proposed").info["observer_L"], dtype=float)
-    max_re = float(max(np.max(np.linalg.eigvals(A - L[j][:, None] @ m.C).real)
-                       for A in ctx.A_vertices for j in range(m.p)))
+    max_re = float(np.max(observer_error_poles(m, L).real))
     cert = dict(ctx.certificate or {})
     prop = {"max_re_eig_Ai_minus_LjC": max_re, **{f"lmi39_{k}": v for k, v in cert.items()}}
     return Outcome(prop, {}, max_re < 0 and bool(cert.get("certified", False)))
