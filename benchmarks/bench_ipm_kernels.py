@@ -85,6 +85,9 @@ def main() -> None:
     ap.add_argument("--synthetic", type=int, default=0, metavar="N",
                     help="N synthetic problems of the paper problem instead of the recording")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="time each solve REPEATS times from the same warm start, keep the "
+                         "fastest (robust on a loaded machine)")
     ap.add_argument("--problems", default=None, metavar="FILE.npz",
                     help="load the recorded problems from FILE (record and save when absent)")
     args = ap.parse_args()
@@ -98,16 +101,23 @@ def main() -> None:
         order = ("legacy", "staged") if i % 2 == 0 else ("staged", "legacy")
         out = {}
         for k in order:
-            t0 = time.perf_counter()
-            r = solvers[k].solve(xs, Fs)
-            times[k].append(time.perf_counter() - t0)
+            solver = solvers[k]
+            prev = solver._prev
+            best = np.inf
+            for _ in range(max(1, args.repeats)):
+                solver._prev = prev
+                t0 = time.perf_counter()
+                r = solver.solve(xs, Fs)
+                best = min(best, time.perf_counter() - t0)
+            times[k].append(best)
             iters[k].append(r.iterations)
-            out[k] = _outputs(solvers[k], r)
+            out[k] = _outputs(solver, r)
         if out["legacy"] != out["staged"]:
             n_diff += 1
             print(f"problem {i}: outputs differ", out["legacy"][:3], out["staged"][:3])
-    print(f"source: {source}; {len(problems)} problems, interleaved, warm start")
-    print("| kernel | median ms | p90 ms | p99 ms | max ms | iterations | us/iter | first call ms |")
+    print(f"source: {source}; {len(problems)} problems, interleaved, warm start, "
+          f"fastest of {max(1, args.repeats)} timed solves per problem")
+    print("| kernel | median ms | p90 ms | p99 ms | max ms | iterations | us/iter | 1st call ms |")
     print("|---|---|---|---|---|---|---|---|")
     for k in solvers:
         s = _summary(times[k], iters[k])
