@@ -53,3 +53,30 @@ def test_iterates_are_bit_identical(golden, problems, probs, key, mode):
         assert g["z"] == w["z"], (key, mode, k)
         assert g["S"] == w["S"] and g["Z"] == w["Z"], (key, mode, k)
         assert g["info"] == w["info"], (key, mode, k)
+
+
+def test_status_map_covers_every_code():
+    from camt_mpc.online.solvers.ipm import STATUS_OF_CODE, codes
+    names = [k for k in dir(codes) if k.isupper() and k != "RUNNING"]
+    assert sorted(STATUS_OF_CODE) == sorted(getattr(codes, k) for k in names)
+    assert codes.RUNNING not in STATUS_OF_CODE
+
+
+def test_settings_come_from_tol_ipm(probs):
+    """max_iter, warm_weight (None = tol.ipm's) and the tolerances are read from tol.ipm."""
+    import dataclasses
+
+    import numpy as np
+
+    from camt_mpc.settings import DEFAULT_TOLERANCES, IPMSettings
+    if "paper" not in probs:
+        probs["paper"] = build_problem("paper")
+    prob = probs["paper"]
+    tol = dataclasses.replace(DEFAULT_TOLERANCES, ipm=IPMSettings(max_iter=2, warm_weight=0.5))
+    solver = InteriorPointSolver(prob, tol, warm_start=False)
+    assert solver.warm_weight == 0.5
+    assert InteriorPointSolver(prob, tol, warm_weight=0.25).warm_weight == 0.25
+    r = solver.solve(np.zeros(prob.n), np.zeros((prob.m, prob.n)))
+    assert r.status == "max_iter" and r.iterations == 2 and r.z is None
+    with pytest.raises(ValueError):
+        InteriorPointSolver(prob, warm_weight=1.0)

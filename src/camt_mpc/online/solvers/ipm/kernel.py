@@ -32,7 +32,13 @@ from camt_mpc.online.solvers.ipm.stages import (
     start_point,
     tau_column,
 )
-from camt_mpc.online.solvers.ipm.structure import structure_views, workspace, workspace_fits
+from camt_mpc.online.solvers.ipm.structure import (
+    KernelSettings,
+    Structure,
+    structure_views,
+    workspace,
+    workspace_fits,
+)
 from camt_mpc.online.solvers.ipm.termination import (
     progress,
     residual_scales,
@@ -52,14 +58,16 @@ def _clock():
 
 
 @jit
-def ipm_kernel(st_in, cfg, H0, omega, x_prev, S_prev, Z_prev, deadline, work, xs, S_out, Z_out,
-               info):
+def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadline, work, xs,
+               S_out, Z_out, info):
     """Homogeneous self-dual NT interior-point method for min c'x, H0 + sum x_i F_i >= 0.
 
     Parameters
     ----------
-    st_in, cfg : Structure, KernelSettings
-        The problem structure and the settings records (:mod:`.structure`).
+    st_fields, cfg_fields : tuple
+        The fields of the problem structure and of the settings records (:mod:`.structure`),
+        as plain tuples (``tuple(record)``): numba types a plain tuple argument several
+        microseconds faster than a namedtuple; the records are rebuilt here.
     H0 : ndarray
         F0 of every block (flat, block-major).
     omega : float
@@ -79,9 +87,10 @@ def ipm_kernel(st_in, cfg, H0, omega, x_prev, S_prev, Z_prev, deadline, work, xs
         normalised slack and dual iterates (for warm starts) and info = [pres, dres, gap,
         relgap, pinfres, tau, kappa, reduced, subopt].
     """
-    if not workspace_fits(st_in, work, xs, S_out, Z_out, info):
+    st = structure_views(Structure(*st_fields))
+    cfg = KernelSettings(*cfg_fields)
+    if not workspace_fits(st, work, xs, S_out, Z_out, info):
         return WORK_TOO_SMALL, xs, 0, info, S_out, Z_out
-    st = structure_views(st_in)
     ws = workspace(st, work, xs, S_out, Z_out, info)
     for i in range(st.N):
         xs[i] = 0.0

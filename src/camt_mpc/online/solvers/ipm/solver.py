@@ -165,6 +165,8 @@ class InteriorPointSolver:
         self._st = build_structure(ints, ev, prob.n, self._c, self._L0, self._Z0, self._x0c,
                                    self._S0c)
         self._cfg = kernel_settings(tol, self.verbose)
+        self._st_fields = tuple(self._st)
+        self._cfg_fields = tuple(self._cfg)
         self._work = np.empty(int(work_len(self._st)))
         self._xs_out = np.zeros(N)
         self._S_out = np.zeros(self._st.T2n)
@@ -248,7 +250,8 @@ class InteriorPointSolver:
             omega, xp, Sp, Zp = 0.0, self._zero_x, self._zero_S, self._zero_S
         if self._cfg.verbose != self.verbose:
             self._cfg = self._cfg._replace(verbose=int(self.verbose))
-        return ipm_kernel(self._st, self._cfg, H0, omega, xp, Sp, Zp, float(deadline),
+            self._cfg_fields = tuple(self._cfg)
+        return ipm_kernel(self._st_fields, self._cfg_fields, H0, omega, xp, Sp, Zp, float(deadline),
                           self._work, self._xs_out, self._S_out, self._Z_out, self._info)
 
     def warmup(self) -> float:
