@@ -22,8 +22,9 @@ GAMMA_RTOL = 1e-5
 #: Recorded scenario-2 closed-loop problems (scaled xs, Fs_prev) around the reference step:
 #: steady state (300, 699), the genuinely infeasible steps right after the step (700-703), the
 #: near-infeasible step 704 (the reference returns optimal_inaccurate, gamma ~ 1850 with a huge
-#: dual) and the recovery (705, 706). Hand-picked from camt_mpc.study.replay.record_closed_loop_problems
-#: (too slow to re-record in a test); the problem is scenario 1/2's (``_scenario_prob``).
+#: dual) and the recovery (705, 706). Hand-picked from
+#: camt_mpc.study.replay.record_closed_loop_problems (too slow to re-record in a test); the
+#: problem is scenario 1/2's (``_scenario_prob``).
 RECORDED = [
     (300, [-0.0011385259622788825, -0.0008212992169590984,
            0.028931558171420263],
