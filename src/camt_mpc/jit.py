@@ -1,9 +1,5 @@
-"""The numba decorator used by the compiled kernels outside the online solver.
-
-It is the same cached-with-fallback helper as ``camt_mpc.online.solvers.ipm.solver._jit``,
-placed at the bottom of the import graph so that :mod:`camt_mpc.model` and
-:mod:`camt_mpc.control` can use it.
-"""
+"""The numba decorator of every compiled kernel (plant, observer, closed loop, verification,
+tie-break, interior-point method), at the bottom of the import graph."""
 
 from __future__ import annotations
 

@@ -41,9 +41,11 @@ import time
 
 import numpy as np
 
+from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.base import Solution, SolverStatus
-from camt_mpc.online.solvers.ipm.solver import _chol, _cholsolve, _jit, _sparse_structure
+from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
+from camt_mpc.online.solvers.ipm.structure import sparse_structure
 from camt_mpc.paper import TIE_BREAK_REL_GAP
 
 DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
@@ -56,7 +58,7 @@ and ~lambda in the local norm)."""
 MAX_NEWTON = 80
 
 
-@_jit
+@jit
 def _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
     """out[:s, :s] = G_b(z) = F0_b + sum_k z_kvar[k] F_k (sparse entries, both triangles)."""
     a2 = o2[b]
@@ -69,18 +71,18 @@ def _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
             out[er[q], ec[q]] += zi * ev[q]
 
 
-@_jit
-def _inverse_from_chol(L, s, W, col):
+@jit
+def _inverse_fromchol(L, s, W, col):
     """W = (L L^T)^-1, column by column."""
     for j in range(s):
         for i in range(s):
             col[i] = 1.0 if i == j else 0.0
-        _cholsolve(L, col, s)
+        cholsolve(L, col, s)
         for i in range(s):
             W[i, j] = col[i]
 
 
-@_jit
+@jit
 def _slacks_pd(S, dS, t, o2, bsz, A, L):
     """Whether S_b + t dS_b is positive definite for every block."""
     for b in range(bsz.shape[0]):
@@ -89,12 +91,12 @@ def _slacks_pd(S, dS, t, o2, bsz, A, L):
         for i in range(s):
             for j in range(s):
                 A[i, j] = S[a2 + i * s + j] + t * dS[a2 + i * s + j]
-        if not _chol(A, L, s):
+        if not chol(A, L, s):
             return False
     return True
 
 
-@_jit
+@jit
 def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
     """S_b = G_b(z), shifted by a multiple of I into the interior where G_b(z) is not PD.
 
@@ -112,7 +114,7 @@ def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
             for i in range(s):
                 for j in range(s):
                     T1[i, j] = A[i, j] + (shift if i == j else 0.0)
-            if _chol(T1, L, s):
+            if chol(T1, L, s):
                 break
             shift = 1e-6 * max(nrm, 1e-12) if shift == 0.0 else 4.0 * shift
         if shift > 0.0:
@@ -123,7 +125,7 @@ def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
     return feasible
 
 
-@_jit
+@jit
 def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, Wall, Mall,
                     A, L, W, R, T1, col):
     """W_b = S_b^-1 and M_b = W_b + W_b r_b W_b (r_b = S_b - G_b(z)); False if S is not PD."""
@@ -133,9 +135,9 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
         for i in range(s):
             for j in range(s):
                 A[i, j] = S[a2 + i * s + j]
-        if not _chol(A, L, s):
+        if not chol(A, L, s):
             return False
-        _inverse_from_chol(L, s, W, col)
+        _inverse_fromchol(L, s, W, col)
         for i in range(s):
             for j in range(s):
                 Wall[a2 + i * s + j] = W[i, j]
@@ -161,7 +163,7 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
     return True
 
 
-@_jit
+@jit
 def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a):
     """H_ij = sum_b tr(W_b F_bi W_b F_bj), a_i = sum_b tr(M_b F_bi), from the sparse F."""
     for i in range(N):
@@ -195,7 +197,7 @@ def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a):
             H[i, j] = H[j, i]
 
 
-@_jit
+@jit
 def _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A):
     """dS_b = G_b(z + dz) - S_b (= -r_b + sum_i dz_i F_bi)."""
     for b in range(bsz.shape[0]):
@@ -211,7 +213,7 @@ def _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A):
                 dS[a2 + i * s + j] = A[i, j] - S[a2 + i * s + j]
 
 
-@_jit
+@jit
 def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
     """S_b = G_b(z) exactly (r = 0)."""
     for b in range(bsz.shape[0]):
@@ -223,7 +225,7 @@ def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
                 S[a2 + i * s + j] = A[i, j]
 
 
-@_jit
+@jit
 def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, tol, z_out):
     """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
 
@@ -252,11 +254,11 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
                                Wall, Mall, A, L, W, R, T1, col):
             return 3, it, lam
         _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a)
-        if not _chol(H, LH, N):
+        if not chol(H, LH, N):
             return 2, it, lam
         for i in range(N):
             dz[i] = a[i]
-        _cholsolve(LH, dz, N)
+        cholsolve(LH, dz, N)
         lam2 = 0.0
         for i in range(N):
             lam2 += a[i] * dz[i]
@@ -314,9 +316,9 @@ class AnalyticCentre:
         lvl[N - 2, 0, 0] = -1.0
         F0 = [*F0, np.zeros((1, 1))]
         Fi = [*Fi, lvl]
-        struct, H0 = _sparse_structure(F0, Fi)
+        ints, self._ev, H0 = sparse_structure(F0, Fi)
         self._bsz, _o1, self._o2, self._kptr, self._kvar, _fo, self._eptr, self._er, \
-            self._ec, self._ev = struct
+            self._ec = ints
         self._H0_base = H0
         self._level_index = int(self._o2[len(F0) - 1])
         names = prob.block_names()

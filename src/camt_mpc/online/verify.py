@@ -127,15 +127,15 @@ class Verifier:
     """
 
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES) -> None:
-        from camt_mpc.online.solvers.ipm.solver import _sparse_structure
+        from camt_mpc.online.solvers.ipm.structure import sparse_structure
 
         self.prob = prob
         self.tol = tol
         n, nw = prob.n, prob.nw
         F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
         self._names = prob.block_names()
-        struct, self._H0_base = _sparse_structure(F0, Fi)
-        bsz, _o1, o2, kptr, kvar, _fo, eptr, er, ec, ev = struct
+        ints, ev, self._H0_base = sparse_structure(F0, Fi)
+        bsz, _o1, o2, kptr, kvar, _fo, eptr, er, ec = ints
         self._struct = (bsz, o2, kptr, kvar, eptr, er, ec, ev)
         j0, s17 = 1 + nw, 1 + nw + n
         b17 = [self._names.index(f"(17)_{l + 1}") for l in range(prob.p)]
