@@ -1,4 +1,4 @@
-"""Command line: ``camt-mpc design | reproduce | simulate | bench | campaign``.
+"""Command line: ``camt-mpc design | reproduce | simulate | bench | campaign | compare``.
 
 Bad input (a malformed scenario file, an unknown option or name, a value out of range, an
 output folder holding files camt-mpc did not write) prints one line naming the field, the value
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -109,12 +110,12 @@ def _parser() -> argparse.ArgumentParser:
                 "Access 2021), reproduced.",
                 epilog=f"Default output folders: reproduce -> {DEFAULT_REPRODUCE_DIR}, simulate "
                 f"-> {DEFAULT_SIMULATE_ROOT}/<scenario name>,\ncampaign -> "
-                f"{DEFAULT_CAMPAIGN_DIR}. Each holds a manifest.json and is replaced as a whole "
-                "on a rerun.\n'camt-mpc COMMAND --help' lists the options of a command with "
-                "their defaults.")
+                f"{DEFAULT_CAMPAIGN_DIR}, compare -> results/compare. Each holds a manifest.json "
+                "and is replaced as a whole on a rerun.\n'camt-mpc COMMAND --help' lists the "
+                "options of a command with their defaults.")
     p.add_argument("--version", action="version", version=f"camt-mpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser,
-                           metavar="{design,reproduce,simulate,bench,campaign}")
+                           metavar="{design,reproduce,simulate,bench,campaign,compare}")
     kw = {"formatter_class": _Formatter}
     d = sub.add_parser("design", help="offline observer design (Theorem 2), epsilon, "
                        "certificate", description="Offline Theorem 2 observer design, epsilon "
@@ -178,7 +179,33 @@ def _parser() -> argparse.ArgumentParser:
                    help="dask scheduler address, e.g. tcp://host:8786 (None: a LocalCluster of "
                    "--jobs workers)")
     _common(c, writes=True, trajectories=False)
+    _compare_parser(sub, kw)
     return p
+
+
+def _compare_parser(sub, kw: dict) -> None:
+    from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
+    from camt_mpc.study.compare import DEFAULT_COMPARE_DIR, DEFAULT_SCENARIOS
+
+    m = sub.add_parser("compare", help="every controller on the same scenarios: one table",
+                       description="Run every controller on the same scenarios (and, with "
+                       "--campaign-runs, on the same seeded draws of scenario2) and write "
+                       "comparison.csv, .md, .json and one figure per scenario.",
+                       epilog=_EPILOG_OUT, **kw)
+    m.add_argument("--scenarios", default=",".join(DEFAULT_SCENARIOS), metavar="LIST",
+                   help="comma-separated shipped scenarios (scenario1, scenario2, udds) or "
+                   "TOML files")
+    _controllers_opt(m, default=",".join(CONTROLLER_KINDS))
+    m.add_argument("--campaign-runs", type=int, default=0, metavar="N",
+                   help="seeded Monte Carlo draws of scenario2 run by every controller "
+                   "(written to OUT/campaign)")
+    m.add_argument("--seed", type=int, default=0, help="seed of the campaign draws")
+    m.add_argument("--jobs", type=int, default=2,
+                   help="worker processes of the campaign (the scenario runs are sequential)")
+    m.add_argument("--out", default=str(DEFAULT_COMPARE_DIR), metavar="DIR", help="output folder")
+    _solver_opt(m)
+    m.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    _common(m, writes=True, trajectories=False)
 
 
 def _controllers(text: str) -> tuple[str, ...]:
@@ -210,9 +237,10 @@ def _say(args: argparse.Namespace, text: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``camt-mpc`` console script; returns the exit code."""
     args = _parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; no window is ever opened
     handlers = {"design": _design, "reproduce": _reproduce, "simulate": _simulate,
-                "bench": _bench, "campaign": _campaign}
+                "bench": _bench, "campaign": _campaign, "compare": _compare}
     t0 = time.perf_counter()
     args.wrote = None
     try:
@@ -384,6 +412,26 @@ def _campaign(args: argparse.Namespace) -> int:
     write_manifest(out, wall_time_s=elapsed, extra={"status": "complete", "runs": spec.runs})
     print(format_summary(summarise(rows)))
     args.wrote = _wrote(out, spec.runs)
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from camt_mpc.study.compare import compare, markdown_table
+
+    kinds = _controllers(args.controllers)
+    scenarios = tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+    bars = _bars(args)
+    try:
+        rows = compare(scenarios, kinds, args.out, solver=args.solver,
+                       campaign_runs=args.campaign_runs, seed=args.seed, jobs=args.jobs,
+                       report=bars.reporter, campaign_progress=bars.counter("campaign",
+                                                                            unit="pair"),
+                       force=args.force, figures=not args.no_figures,
+                       command=shlex.join(["camt-mpc", *args.argv]))
+    finally:
+        bars.close()
+    print(markdown_table(rows))
+    args.wrote = _wrote(args.out, len(rows) + args.campaign_runs * len(kinds))
     return 0
 
 
