@@ -89,6 +89,27 @@ def test_compare_with_campaign_runs_fills_the_settled_fraction(tmp_path, capsys)
     assert not list(out.glob("short/*.png"))
 
 
+@pytest.mark.slow
+def test_drive_cycle_rows_have_no_settling_time_and_the_cycle_error_in_kmh(tmp_path):
+    scen = tmp_path / "cycle.toml"
+    scen.write_text('[scenario]\nbase = "udds"\nname = "udds-short"\n'
+                    '[simulation]\nt_end_s = 5.0\n')
+    out = tmp_path / "cmp"
+    assert main(["compare", "--scenarios", str(scen), "--controllers", "pi,baseline",
+                 "--no-figures", "--quiet", "--out", str(out)]) == 0
+    rows = _read_csv(out / "comparison.csv")
+    metrics = json.loads((out / "udds-short" / "pi" / "metrics.json").read_text())
+    for r in rows:
+        assert r["settling_time_s"] == ""
+        assert float(r["cycle_rms_speed_err_kmh"]) >= 0
+    assert float(rows[0]["cycle_rms_speed_err_kmh"]) == pytest.approx(
+        metrics["cycle_rms_speed_err_kmh"], rel=1e-8)
+    assert float(rows[0]["peak_twist_rad"]) == pytest.approx(
+        metrics["cycle_peak_twist_dev_rad"], rel=1e-8)
+    md = (out / "comparison.md").read_text()
+    assert "cycle RMS err (km/h)" in md and "settling (s)" not in md
+
+
 def test_bad_controller_exits_2_with_did_you_mean_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "--controllers", "proposed,lqx", "--out", str(out)]) == 2

@@ -16,8 +16,8 @@ controllers, and writes into one output folder (:func:`camt_mpc.outputs.output_f
 
 A cell is empty when its metric does not apply to the controller (a PI or the baseline has no
 MPC log; the continuous-time baseline has no per-sample compute time) and, for a drive cycle,
-the settling time is empty (the reference never settles) and ``cycle_rms_speed_err_kmh`` is
-filled instead.
+the settling time is empty (the reference never settles), ``cycle_rms_speed_err_kmh`` is
+filled instead and the peak twist is the cycle group's (over the whole cycle).
 """
 
 from __future__ import annotations
@@ -125,6 +125,7 @@ def comparison_row(res: SimulationResult, scenario: str,
         row[col.key] = _metric(m, col.metric) if col.metric else None
     if res.config.reference.cycle is not None:
         row["settling_time_s"] = None  # the reference of a cycle never settles
+        row["peak_twist_rad"] = m["cycle_peak_twist_dev_rad"]  # over the whole cycle
     row["campaign_settled_fraction"] = settled_fraction
     return row
 
