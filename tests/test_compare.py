@@ -127,7 +127,7 @@ def test_bad_scenario_exits_2_with_did_you_mean(tmp_path, capsys):
 def test_markdown_table_rounds_and_marks_not_settled_and_empty_cells():
     row = {c.key: None for c in COLUMNS}
     row.update(scenario="s", controller="pi", settling_time_s=float("inf"),
-               iae_x2_rad=0.123456, peak_u_Nm=100.0)
+               iae_x2_rad=0.123456, peak_u_Nm=100.0, u_total_variation_Nm=1634.4)
     table = markdown_table([row])
-    assert "| s | pi | not settled | 0.123 | 100 |" in table
+    assert "| s | pi | not settled | 0.123 | 100 | 1634 |" in table
     assert "MPC solves" not in table  # empty in every row: column left out

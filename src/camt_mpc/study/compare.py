@@ -157,6 +157,8 @@ def _cell_md(v: Any, digits: int) -> str:
         return str(int(v))
     if v == 0:
         return "0"
+    if abs(v) >= 10 ** digits:  # 1630, not 1.63e+03
+        return f"{float(v):.0f}"
     return f"{float(v):.{digits}g}"
 
 
