@@ -31,10 +31,9 @@ def runs():
         cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end))
         setup = build(cfg)
         for kind in ("proposed", "baseline"):
-            out[f"s{s}_{kind}"] = simulate(setup, kind, solver="reference")
+            out[f"s{s}_{kind}"] = simulate(setup, kind)
         if s == "1":
-            out["s1_proposed_no_aero"] = simulate(build(without_aero_change(cfg)), "proposed",
-                                                  solver="reference")
+            out["s1_proposed_no_aero"] = simulate(build(without_aero_change(cfg)), "proposed")
     return out
 
 

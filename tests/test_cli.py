@@ -48,7 +48,7 @@ def test_malformed_scenario_exits_2_and_leaves_output_intact(tmp_path):
 def test_simulate_writes_results(tmp_path):
     scen = tmp_path / "short.toml"
     scen.write_text('[scenario]\nbase = "scenario1"\nname = "short"\n'
-                    '[simulation]\nt_end_s = 0.5\n[controller]\nsolver = "reference"\n')
+                    '[simulation]\nt_end_s = 0.5\n[controller]\nsolver = "ipm"\n')
     out = tmp_path / "res"
     proc = _run("simulate", str(scen), "--out", str(out), "--no-figures")
     assert proc.returncode == 0, proc.stderr

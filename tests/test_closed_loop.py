@@ -16,7 +16,7 @@ def s1_runs():
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=3.0))
     setup = build(cfg)
-    return {kind: simulate(setup, kind, solver="reference") for kind in ("proposed", "baseline")}
+    return {kind: simulate(setup, kind) for kind in ("proposed", "baseline")}
 
 
 def test_scenario1_converges_and_observer_decays(s1_runs):
@@ -55,7 +55,7 @@ def test_baseline_oscillates_more(s1_runs):
 def test_reference_step_shifts_estimate_consistently():
     cfg = load_scenario("scenario2")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=2.5))
-    r = simulate(build(cfg), "proposed", solver="reference")
+    r = simulate(build(cfg), "proposed", solver="ipm")
     d = r.data
     i = int(np.searchsorted(d["t"], 2.0 - 1e-9))
     # the estimated absolute state z* + xhat is continuous across the step

@@ -260,7 +260,7 @@ def test_pi_removes_the_offset_a_grade_causes():
     cfg = replace(cfg, road=type(cfg.road)(((0.0, road[0][1]), (1.0, hill))))
     setup = build(cfg)
     pi = simulate(setup, "pi").metrics()
-    prop = simulate(setup, "proposed", solver="reference").metrics()
+    prop = simulate(setup, "proposed", solver="ipm").metrics()
     assert pi["final_abs_wheel_speed_err"] < 0.05
     assert prop["final_abs_wheel_speed_err"] > 2 * pi["final_abs_wheel_speed_err"]
 

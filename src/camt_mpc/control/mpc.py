@@ -303,16 +303,13 @@ class LPVMPCController:
                 break  # the step's time budget is spent: keep F(k-1), no retry
             if not raw.solved:
                 continue
-            check = att.verifier.check(xs, Fs_prev, raw.z)
+            z, check, tb, tb_iters, dt = self._applied_point(att, xs, Fs_prev, raw.z)
+            total += dt
             viol = check.max_violation
-            if not check.ok:
+            if z is None:
                 status = f"unverified: {check.reason}"
                 continue
-            gamma_min = prob.scaling.gamma_to_physical(raw.z[-2])
-            z, check, tb, tb_iters, dt = self._tie_break(att, xs, Fs_prev, raw.z, check)
-            total += dt
-            Fs = gain_from_solution(prob, z)
-            F_new = self.scaling.F_to_physical(Fs)
+            F_new = self.scaling.F_to_physical(gain_from_solution(prob, z))
             if not np.all(np.isfinite(F_new)):
                 status = "unverified: non-finite gain"
                 continue
@@ -321,7 +318,8 @@ class LPVMPCController:
             self._Qs_prev_inv = np.linalg.inv(Qs)
             self._record(k, t, Branch.SOLVED, u_unsat, u, status=status, attempts=attempt,
                          alpha=alpha, iterations=iters, solve_time_ms=1e3 * total,
-                         gamma=prob.scaling.gamma_to_physical(gamma_s), gamma_min=gamma_min,
+                         gamma=prob.scaling.gamma_to_physical(gamma_s),
+                         gamma_min=prob.scaling.gamma_to_physical(raw.z[-2]),
                          beta=beta, max_violation=check.max_violation,
                          coupling_active=check.active("(50)"), tie_break=tb,
                          tie_break_iterations=tb_iters)
@@ -329,18 +327,26 @@ class LPVMPCController:
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
                      iterations=iters, solve_time_ms=1e3 * total, max_violation=viol)
 
-    def _tie_break(self, att: Attempt, xs, Fs_prev, z_star, check_star):
-        """The analytic centre of the near-optimal set, verified; else the minimum-gamma point."""
-        centre = att.centre
-        if centre is None:
-            return z_star, check_star, "off", 0, 0.0
-        sol = centre.solve(xs, Fs_prev, z_star)
-        if not sol.solved:
-            return z_star, check_star, f"failed: {sol.detail or sol.status}", \
-                max(sol.iterations, 0), sol.solve_time_s
-        check = att.verifier.check(xs, Fs_prev, sol.z)
-        level = (1.0 + centre.rel_gap) * z_star[-2]
-        if not check.ok or not sol.z[-2] <= level * (1.0 + 1e-9):
-            why = check.reason or "gamma above the tie-break level"
-            return z_star, check_star, f"failed: {why}", max(sol.iterations, 0), sol.solve_time_s
-        return sol.z, check, "centre", max(sol.iterations, 0), sol.solve_time_s
+    def _applied_point(self, att: Attempt, xs, Fs_prev, z_star):
+        """The point whose gain is applied, and its verification.
+
+        The analytic centre of the near-optimal set when it converges, verifies and lies below
+        the level ``(1 + delta) gamma*``; otherwise the minimum-gamma point if it verifies
+        (a failed tie-break, counted); otherwise ``None``. Only the applied point's gain is used,
+        so only the applied point must pass the check (the minimum-gamma point is checked when
+        it is the one applied).
+        """
+        centre, why, iters, dt = att.centre, "off", 0, 0.0
+        if centre is not None:
+            sol = centre.solve(xs, Fs_prev, z_star)
+            iters, dt = max(sol.iterations, 0), sol.solve_time_s
+            if sol.solved:
+                check = att.verifier.check(xs, Fs_prev, sol.z)
+                level = (1.0 + centre.rel_gap) * z_star[-2]
+                if check.ok and sol.z[-2] <= level * (1.0 + 1e-9):
+                    return sol.z, check, "centre", iters, dt
+                why = f"failed: {check.reason or 'gamma above the tie-break level'}"
+            else:
+                why = f"failed: {sol.detail or sol.status}"
+        check = att.verifier.check(xs, Fs_prev, z_star)
+        return (z_star if check.ok else None), check, why, iters, dt

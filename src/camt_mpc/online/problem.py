@@ -30,8 +30,9 @@ is verified by the same code (:func:`verify`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -176,7 +177,6 @@ class OnlineProblem:
     eps: float
     q_min: float
     scaling: Scaling
-    _basis: tuple = field(default=(), repr=False, compare=False)
 
     @classmethod
     def from_model(cls, model: PolytopicErrorModel, settings: OnlineProblemSettings
@@ -255,20 +255,16 @@ class OnlineProblem:
         """
         n, m = self.n, self.m
         z = np.asarray(z, dtype=float)
-        k = 0
-        Q = np.zeros((n, n))
-        iu = np.triu_indices(n)
-        nq = len(iu[0])
-        Q[iu] = z[k:k + nq]
-        Q = Q + np.triu(Q, 1).T
-        k += nq
-        Y = z[k:k + m * n].reshape(m, n)
-        k += m * n
-        Z = np.zeros((m, m))
-        ju = np.triu_indices(m)
-        nz = len(ju[0])
-        Z[ju] = z[k:k + nz]
-        Z = Z + np.triu(Z, 1).T
+        (qi, qj), (zi, zj) = _triu(n), _triu(m)
+        nq, nz = len(qi), len(zi)
+        Q = np.empty((n, n))
+        Q[qi, qj] = z[:nq]
+        Q[qj, qi] = z[:nq]
+        Y = z[nq:nq + m * n].reshape(m, n)
+        k = nq + m * n
+        Z = np.empty((m, m))
+        Z[zi, zj] = z[k:k + nz]
+        Z[zj, zi] = z[k:k + nz]
         k += nz
         return Q, Y, Z, float(z[k]), float(z[k + 1])
 
@@ -333,6 +329,12 @@ class OnlineProblem:
             for b, G in enumerate(lmi_blocks(self, xs, Fs_prev, e)):
                 Fi[b][i] = G - F0[b]
         return F0, Fi
+
+
+@functools.cache
+def _triu(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the upper triangle of an n x n matrix, row by row."""
+    return np.triu_indices(n)
 
 
 def lmi_blocks(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray,

@@ -143,7 +143,6 @@ class Verifier:
         self._idx_col = np.concatenate([o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
         self._min = np.empty(len(bsz))
         self._max = np.empty(len(bsz))
-        self._iu = np.triu_indices(n)
 
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""
@@ -163,9 +162,7 @@ class Verifier:
         worst, worst_name = float(rel[w]), self._names[w]
         min_eigs = dict(zip(self._names, self._min.tolist(), strict=True))
         scales = dict(zip(self._names, scale.tolist(), strict=True))
-        Q = np.zeros((prob.n, prob.n))
-        Q[self._iu] = z[:len(self._iu[0])]
-        Q = Q + np.triu(Q, 1).T
+        Q = prob.unpack(z)[0]
         if np.linalg.eigvalsh(Q)[0] <= 0:
             return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
         if worst > self.tol.verify_rel_tol:

@@ -1,9 +1,9 @@
-"""Benchmark of the online solvers on an identical sequence of online problems (issue 4).
+"""Benchmark of the online solvers on an identical sequence of online problems.
 
 :func:`run_bench` replays a list of ``(xs, Fs_prev)`` problems through every available solver
 path, interleaved per problem (reference, clarabel, ipm on problem k, then k + 1, ...) so that
 machine drift affects all paths alike, and reports timing percentiles, status counts, failures
-(neither a verified optimal point -- :func:`camt_mpc.online.problem.verify` -- nor an
+(neither a verified optimal point -- :func:`camt_mpc.online.verify.verify` -- nor an
 infeasibility verdict that the reference shares), the worst verification violation and the
 worst relative gamma error against the reference path.
 
@@ -14,8 +14,6 @@ the problems come from (a recorder of the real hybrid loop can feed it the same 
 
 from __future__ import annotations
 
-import os
-import platform
 import time
 from collections.abc import Callable, Sequence
 
@@ -24,7 +22,10 @@ import numpy as np
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers import SOLVER_NAMES, SolverStatus, make_solver
 from camt_mpc.online.verify import gain_from_solution, verify
+from camt_mpc.serialize import finite_or_none as _num
+from camt_mpc.serialize import versions
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+from camt_mpc.stats import summary
 
 __all__ = ["ALL_PATHS", "format_bench_table", "run_bench", "synthetic_problems"]
 
@@ -33,36 +34,6 @@ ALL_PATHS = ("reference", *(s for s in SOLVER_NAMES if s != "reference"))
 #: Which problems enter ``max_gamma_rel_err``.
 GAMMA_ERR_RESTRICTION = ("problems where the path and the reference both return a verified "
                          "optimal point and the reference status is plain 'optimal'")
-
-
-def _num(v) -> float | None:
-    """A finite float, or None (strict JSON has no NaN/inf)."""
-    v = float(v)
-    return v if np.isfinite(v) else None
-
-
-def _machine_info() -> dict:
-    import numba
-    import numpy
-    import scipy
-    info = {"python": platform.python_version(), "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(),
-            "cpu_count": os.cpu_count(), "numpy": numpy.__version__, "scipy": scipy.__version__,
-            "numba": numba.__version__}
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    info["cpu"] = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    for mod in ("cvxpy", "clarabel"):
-        try:
-            info[mod] = __import__(mod).__version__
-        except Exception:  # noqa: BLE001 - optional information
-            info[mod] = None
-    return info
 
 
 def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
@@ -108,116 +79,122 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     """
     if repeats < 1:
         raise ValueError("repeats must be >= 1")
-    want = list(ALL_PATHS if paths is None else paths)
-    for p in want:
-        if p not in ALL_PATHS:
-            raise ValueError(f"unknown solver path {p!r}; expected one of {ALL_PATHS}")
-    if "reference" not in want:
-        want.insert(0, "reference")
-    want = [p for p in ALL_PATHS if p in want]
-    solvers: dict[str, object] = {}
-    skipped: dict[str, str] = {}
-    first_call_ms = None
-    for p in want:
-        try:
-            t0 = time.perf_counter()
-            solver = make_solver(p, prob, tol)
-            ms = solver.warmup()
-            solver.reset()
-            if p == "ipm":
-                first_call_ms = ms
-            solvers[p] = solver
-            _ = t0
-        except Exception as err:  # noqa: BLE001 - an unavailable path is reported, not fatal
-            if p == "reference":
-                raise
-            skipped[p] = f"{type(err).__name__}: {err}"
-    names = list(solvers)
-    times = {p: [] for p in names}
-    statuses = {p: [] for p in names}
-    outcome = {p: [] for p in names}   # "optimal" (verified), "infeasible" or "failure"
-    viol = {p: [] for p in names}
-    gammas = {p: [] for p in names}
-    for k_prob, (xs, Fs) in enumerate(problems):
-        if progress is not None:
-            progress(k_prob, len(problems))
-        for p in names:
-            solver = solvers[p]
-            ts = []
-            raw = None
-            for r in range(repeats):
-                t0 = time.perf_counter()
-                out = solver.solve(xs, Fs)
-                ts.append(time.perf_counter() - t0)
-                if r == 0:
-                    raw = out
-            times[p].append(float(np.median(ts)))
-            statuses[p].append(raw.status)
-            claims_opt = raw.status is SolverStatus.OPTIMAL or (
-                p == "reference" and raw.status is SolverStatus.OPTIMAL_INACCURATE)
-            g = np.nan
-            v = np.nan
-            res = "failure"
-            if claims_opt and raw.z is not None:
-                ver = verify(prob, xs, Fs, raw.z, tol)
-                v = float(ver.max_violation)
-                if ver.ok:
-                    res = "optimal"
-                    g = float(raw.z[-2])
-            elif raw.status is SolverStatus.INFEASIBLE:
-                res = "infeasible"     # counted as a failure below unless the reference agrees
-            outcome[p].append(res)
-            viol[p].append(v)
-            gammas[p].append(g)
-    if progress is not None:
-        progress(len(problems), len(problems))
-    ref_out = outcome["reference"]
-    ref_plain = np.array([st == "optimal" for st in statuses["reference"]], dtype=bool)
-    ref_g = np.asarray(gammas["reference"], dtype=float)
-    out_paths = {}
-    for p in names:
-        t = np.asarray(times[p]) * 1e3
-        g = np.asarray(gammas[p], dtype=float)
-        agreed = [o == "infeasible" and r == "infeasible"
-                  for o, r in zip(outcome[p], ref_out, strict=True)]
-        fails = sum(1 for o, a in zip(outcome[p], agreed, strict=True)
-                    if not (o == "optimal" or a))
-        both = np.isfinite(g) & np.isfinite(ref_g)
-        rel_all = np.abs(g[both] - ref_g[both]) / np.maximum(np.abs(ref_g[both]), 1e-300)
-        plain = both & ref_plain
-        rel = np.abs(g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
-        excess = (g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
-        v = np.asarray(viol[p], dtype=float)
-        uniq, cnt = np.unique(np.asarray(statuses[p], dtype=object).astype(str),
-                              return_counts=True)
-        out_paths[p] = {
-            "median_ms": _num(np.median(t)) if t.size else None,
-            "p90_ms": _num(np.percentile(t, 90)) if t.size else None,
-            "p99_ms": _num(np.percentile(t, 99)) if t.size else None,
-            "max_ms": _num(np.max(t)) if t.size else None,
-            "failures": int(fails),
-            "n_optimal": int(sum(o == "optimal" for o in outcome[p])),
-            "n_agreed_infeasible": int(sum(agreed)),
-            "max_violation": _num(np.nanmax(v)) if np.any(np.isfinite(v)) else None,
-            "max_gamma_rel_err": _num(np.max(rel)) if rel.size else None,
-            "max_gamma_excess": _num(max(0.0, float(np.max(excess)))) if excess.size else None,
-            "max_gamma_rel_err_all": _num(np.max(rel_all)) if rel_all.size else None,
-            "n_gamma_compared": int(plain.sum()),
-            "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
-        }
+    solvers, skipped, first_call_ms = _build_paths(prob, paths, tol)
+    rec = _replay(prob, problems, solvers, repeats, tol, progress)
+    ref = rec["reference"]
+    out_paths = {p: _path_summary(rec[p], ref) for p in solvers}
     ref_med = out_paths["reference"]["median_ms"]
     ipm_med = out_paths.get("ipm", {}).get("median_ms")
     return {
         "paths": out_paths,
         "speedup_median": (_num(ref_med / ipm_med) if ref_med is not None and ipm_med
                            else None),
-        "n_agreed_infeasible": int(sum(o == "infeasible" for o in ref_out)),
+        "n_agreed_infeasible": int(sum(o == "infeasible" for o in ref["outcome"])),
         "gamma_err_restriction": GAMMA_ERR_RESTRICTION,
         "first_call_ms": first_call_ms,
         "n_problems": len(problems),
         "repeats": repeats,
         "skipped_paths": skipped,
-        "machine": _machine_info(),
+        "machine": versions(machine=True),
+    }
+
+
+def _build_paths(prob: OnlineProblem, paths: list[str] | None, tol: Tolerances
+                 ) -> tuple[dict[str, object], dict[str, str], float | None]:
+    """The solvers of the requested paths (the reference always), warmed up; the paths that
+    could not be built, with why; the first-call time of the ipm path (ms)."""
+    want = list(ALL_PATHS if paths is None else paths)
+    for p in want:
+        if p not in ALL_PATHS:
+            raise ValueError(f"unknown solver path {p!r}; expected one of {ALL_PATHS}")
+    if "reference" not in want:
+        want.insert(0, "reference")
+    solvers: dict[str, object] = {}
+    skipped: dict[str, str] = {}
+    first_call_ms = None
+    for p in (q for q in ALL_PATHS if q in want):
+        try:
+            solver = make_solver(p, prob, tol)
+            ms = solver.warmup()
+            solver.reset()
+            if p == "ipm":
+                first_call_ms = ms
+            solvers[p] = solver
+        except Exception as err:  # noqa: BLE001 - an unavailable path is reported, not fatal
+            if p == "reference":
+                raise
+            skipped[p] = f"{type(err).__name__}: {err}"
+    return solvers, skipped, first_call_ms
+
+
+def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
+            solvers: dict[str, object], repeats: int, tol: Tolerances,
+            progress: Callable[[int, int], None] | None) -> dict[str, dict[str, list]]:
+    """Solve every problem with every path in turn; per path the times (s), statuses,
+    outcomes (``"optimal"`` verified, ``"infeasible"`` or ``"failure"``), violations, gammas."""
+    rec = {p: {"times": [], "statuses": [], "outcome": [], "viol": [], "gamma": []}
+           for p in solvers}
+    for k_prob, (xs, Fs) in enumerate(problems):
+        if progress is not None:
+            progress(k_prob, len(problems))
+        for p, solver in solvers.items():
+            ts, raw = [], None
+            for r in range(repeats):
+                t0 = time.perf_counter()
+                out = solver.solve(xs, Fs)
+                ts.append(time.perf_counter() - t0)
+                if r == 0:
+                    raw = out
+            claims_opt = raw.status is SolverStatus.OPTIMAL or (
+                p == "reference" and raw.status is SolverStatus.OPTIMAL_INACCURATE)
+            g, v, res = np.nan, np.nan, "failure"
+            if claims_opt and raw.z is not None:
+                ver = verify(prob, xs, Fs, raw.z, tol)
+                v = float(ver.max_violation)
+                if ver.ok:
+                    res, g = "optimal", float(raw.z[-2])
+            elif raw.status is SolverStatus.INFEASIBLE:
+                res = "infeasible"     # counted as a failure unless the reference agrees
+            r_p = rec[p]
+            r_p["times"].append(float(np.median(ts)))
+            r_p["statuses"].append(raw.status)
+            r_p["outcome"].append(res)
+            r_p["viol"].append(v)
+            r_p["gamma"].append(g)
+    if progress is not None:
+        progress(len(problems), len(problems))
+    return rec
+
+
+def _path_summary(r: dict[str, list], ref: dict[str, list]) -> dict:
+    """Timing quantiles, failures, violations and gamma errors of one path against the
+    reference (definitions in :func:`run_bench`)."""
+    ref_plain = np.array([st == "optimal" for st in ref["statuses"]], dtype=bool)
+    ref_g = np.asarray(ref["gamma"], dtype=float)
+    g = np.asarray(r["gamma"], dtype=float)
+    agreed = [o == "infeasible" and q == "infeasible"
+              for o, q in zip(r["outcome"], ref["outcome"], strict=True)]
+    fails = sum(1 for o, a in zip(r["outcome"], agreed, strict=True) if not (o == "optimal" or a))
+    both = np.isfinite(g) & np.isfinite(ref_g)
+    rel_all = np.abs(g[both] - ref_g[both]) / np.maximum(np.abs(ref_g[both]), 1e-300)
+    plain = both & ref_plain
+    rel = np.abs(g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
+    excess = (g[plain] - ref_g[plain]) / np.maximum(np.abs(ref_g[plain]), 1e-300)
+    v = np.asarray(r["viol"], dtype=float)
+    uniq, cnt = np.unique(np.asarray(r["statuses"], dtype=object).astype(str),
+                          return_counts=True)
+    q = summary(1e3 * np.asarray(r["times"]))
+    return {
+        "median_ms": q["median"], "p90_ms": q["p90"], "p99_ms": q["p99"], "max_ms": q["max"],
+        "failures": int(fails),
+        "n_optimal": int(sum(o == "optimal" for o in r["outcome"])),
+        "n_agreed_infeasible": int(sum(agreed)),
+        "max_violation": _num(np.nanmax(v)) if np.any(np.isfinite(v)) else None,
+        "max_gamma_rel_err": _num(np.max(rel)) if rel.size else None,
+        "max_gamma_excess": _num(max(0.0, float(np.max(excess)))) if excess.size else None,
+        "max_gamma_rel_err_all": _num(np.max(rel_all)) if rel_all.size else None,
+        "n_gamma_compared": int(plain.sum()),
+        "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
     }
 
 

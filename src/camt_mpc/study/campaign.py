@@ -9,7 +9,7 @@ the identical draws. The output is one row per (run, controller) with the drawn 
 seed and its metrics, and a JSON record with the spec, seed, versions and per-controller
 statistics.
 
-Scale and robustness (issue 10):
+How it scales and stays consistent:
 
 * **Resumable output.** With an output folder, every finished (run, controller) row is written at
   once as a small Parquet file in ``parts/`` (temporary name + rename, so a file is complete or
