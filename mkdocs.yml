@@ -8,6 +8,7 @@ nav:
   - Write your own controller: controllers.md
   - Paper notes: paper-notes.md
   - Online solver: solver.md
+  - Campaigns: campaigns.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md
