@@ -54,7 +54,7 @@ def test_short_cycle_slice_tracks():
         "reference": {"cycle": "udds", "cycle_offset_s": 20.0},
         "initial": {"state": [0.0, 0.0, 0.00754]},
         "observer": {"gains": "paper", "theta_bounds": [-0.58, 0.58]},
-        "controller": {"solver": "reference"},
+        "controller": {"solver": "ipm"},
         "simulation": {"t_end_s": 6.0, "dt_s": 0.002},
     })
     res = simulate(build(cfg), "proposed")

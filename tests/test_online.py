@@ -79,7 +79,7 @@ class _TamperingSolver:
 
 
 def _controller(paper_model, bad: int) -> LPVMPCController:
-    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference",
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm",
                             alpha_retries=2, gain_hold=False)
     counter = [0]  # shared by all attempts: the first `bad` solves are corrupted
     for att in ctrl._attempts:
@@ -108,7 +108,7 @@ def test_controller_falls_back_and_keeps_previous_gain(paper_model):
 
 
 def test_controller_saturates_and_guards_nan(paper_model):
-    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference", gain_hold=False)
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm", gain_hold=False)
     ctrl.F = np.array([[-100.0, 0.0, 0.0]])
     u = ctrl.step(0, 0.0, X0_ERR)  # F xhat = +4937 N m
     assert u[0] == pytest.approx(100.0)
@@ -118,7 +118,7 @@ def test_controller_saturates_and_guards_nan(paper_model):
 
 
 def test_gain_hold_inside_terminal_ellipsoid(paper_model):
-    ctrl = LPVMPCController(paper_model, online_settings(), solver="reference", gain_hold=True)
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm", gain_hold=True)
     ctrl.step(0, 0.0, X0_ERR)
     assert ctrl.records[-1].branch == "solved"
     ctrl.step(1, 0.01, 0.5 * X0_ERR)  # inside Q(0): (17) guaranteed x(1|0) in X_f
