@@ -158,6 +158,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="number of recorded problems to replay (default None: all)")
     b.add_argument("--paths", default=None, metavar="LIST",
                    help="comma-separated subset of reference,clarabel,ipm (default None: all)")
+    b.add_argument("--tie-break", type=float, default=None, metavar="DELTA",
+                   help="also time the tie-break (analytic centre within 1 + DELTA of the minimum) "
+                   "of every path and compare the applied gains (the CVXPY centre is slow: "
+                   "combine with --steps)")
     _common(b, writes=False)
 
     c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)",
@@ -357,7 +361,10 @@ def _bench(args: argparse.Namespace) -> int:
                 raise ConfigError("--paths", p, "reference, clarabel or ipm", choices=BENCH_PATHS)
     bars = _bars(args)
     try:
+        if args.tie_break is not None and not args.tie_break > 0:
+            raise ConfigError("--tie-break", args.tie_break, "a number > 0")
         res = recorded_bench(steps=args.steps, paths=paths, progress=False, report=bars.reporter,
+                             tie_break=args.tie_break,
                              replay_progress=bars.counter("replay", unit="problem"))
     finally:
         bars.close()

@@ -39,7 +39,8 @@ GAMMA_ERR_RESTRICTION = ("problems where the path and the reference both return 
 def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
               paths: list[str] | None = None, repeats: int = 1,
               tol: Tolerances = DEFAULT_TOLERANCES,
-              progress: Callable[[int, int], None] | None = None) -> dict:
+              progress: Callable[[int, int], None] | None = None,
+              tie_break: float | None = None) -> dict:
     """Replay ``problems`` through the solver paths, interleaved per problem.
 
     Parameters
@@ -55,6 +56,14 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
         of that problem; the first repeat's solution is checked).
     progress : callable, optional
         Called as ``progress(done, total)`` after each replayed problem.
+    tie_break : float, optional
+        Also run the tie-break of the controller (the analytic centre of the points within
+        ``1 + tie_break`` of the minimum, :mod:`camt_mpc.online.tiebreak`) after every verified
+        minimum: the CVXPY ``log_det`` centre for the reference path, the numba Newton centre for
+        the others. Each path then also reports ``centre_*_ms`` and ``sample_*_ms`` (both
+        stages) and ``max_F_rel_diff`` (the largest ``||F - F_ref||_inf / ||F_ref||_inf`` of the
+        applied gains against the reference path's, over the problems where both centres
+        verify).
 
     Returns
     -------
@@ -80,9 +89,10 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     if repeats < 1:
         raise ValueError("repeats must be >= 1")
     solvers, skipped, first_call_ms = _build_paths(prob, paths, tol)
-    rec = _replay(prob, problems, solvers, repeats, tol, progress)
+    centres = None if tie_break is None else _build_centres(prob, solvers, tie_break, tol)
+    rec = _replay(prob, problems, solvers, repeats, tol, progress, centres)
     ref = rec["reference"]
-    out_paths = {p: _path_summary(rec[p], ref) for p in solvers}
+    out_paths = {p: _path_summary(rec[p], ref, prob) for p in solvers}
     ref_med = out_paths["reference"]["median_ms"]
     ipm_med = out_paths.get("ipm", {}).get("median_ms")
     return {
@@ -95,8 +105,26 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
         "n_problems": len(problems),
         "repeats": repeats,
         "skipped_paths": skipped,
+        "tie_break": tie_break,
         "machine": versions(machine=True),
     }
+
+
+def _build_centres(prob: OnlineProblem, solvers: dict[str, object], rel_gap: float,
+                   tol: Tolerances) -> dict[str, object]:
+    """The tie-break of every path: CVXPY for the reference, the numba Newton centre else."""
+    from camt_mpc.online.solvers.reference import CvxpyAnalyticCentre
+    from camt_mpc.online.tiebreak import AnalyticCentre
+
+    out: dict[str, object] = {}
+    for p in solvers:
+        if p == "reference":
+            out[p] = CvxpyAnalyticCentre(prob, rel_gap, tol)
+        else:
+            centre = AnalyticCentre(prob, rel_gap)
+            centre.warmup()
+            out[p] = centre
+    return out
 
 
 def _build_paths(prob: OnlineProblem, paths: list[str] | None, tol: Tolerances
@@ -129,11 +157,13 @@ def _build_paths(prob: OnlineProblem, paths: list[str] | None, tol: Tolerances
 
 def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
             solvers: dict[str, object], repeats: int, tol: Tolerances,
-            progress: Callable[[int, int], None] | None) -> dict[str, dict[str, list]]:
+            progress: Callable[[int, int], None] | None,
+            centres: dict[str, object] | None = None) -> dict[str, dict[str, list]]:
     """Solve every problem with every path in turn; per path the times (s), statuses,
-    outcomes (``"optimal"`` verified, ``"infeasible"`` or ``"failure"``), violations, gammas."""
-    rec = {p: {"times": [], "statuses": [], "outcome": [], "viol": [], "gamma": []}
-           for p in solvers}
+    outcomes (``"optimal"`` verified, ``"infeasible"`` or ``"failure"``), violations, gammas,
+    and with ``centres`` the tie-break times (s) and the applied (centre) points."""
+    rec = {p: {"times": [], "statuses": [], "outcome": [], "viol": [], "gamma": [],
+               "centre_times": [], "centre_z": []} for p in solvers}
     for k_prob, (xs, Fs) in enumerate(problems):
         if progress is not None:
             progress(k_prob, len(problems))
@@ -156,6 +186,16 @@ def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
             elif raw.status is SolverStatus.INFEASIBLE:
                 res = "infeasible"     # counted as a failure unless the reference agrees
             r_p = rec[p]
+            if centres is not None:
+                tc, zc = np.nan, None
+                if res == "optimal":
+                    t0 = time.perf_counter()
+                    sol = centres[p].solve(xs, Fs, raw.z)
+                    tc = time.perf_counter() - t0
+                    if sol.solved and verify(prob, xs, Fs, sol.z, tol).ok:
+                        zc = sol.z
+                r_p["centre_times"].append(tc)
+                r_p["centre_z"].append(zc)
             r_p["times"].append(float(np.median(ts)))
             r_p["statuses"].append(raw.status)
             r_p["outcome"].append(res)
@@ -166,7 +206,27 @@ def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
     return rec
 
 
-def _path_summary(r: dict[str, list], ref: dict[str, list]) -> dict:
+def _centre_summary(r: dict[str, list], ref: dict[str, list], prob: OnlineProblem) -> dict:
+    """Tie-break times, whole-sample times and the gain difference to the reference path."""
+    tc = np.asarray(r["centre_times"], dtype=float)
+    both = 1e3 * (np.asarray(r["times"]) + tc)
+    qc, qs = summary(1e3 * tc), summary(both)
+    diffs = []
+    for za, zb in zip(r["centre_z"], ref["centre_z"], strict=True):
+        if za is None or zb is None:
+            continue
+        Fa = prob.scaling.F_to_physical(gain_from_solution(prob, za))
+        Fb = prob.scaling.F_to_physical(gain_from_solution(prob, zb))
+        diffs.append(float(np.max(np.abs(Fa - Fb)) / max(np.max(np.abs(Fb)), 1e-300)))
+    return {"centre_median_ms": qc["median"], "centre_p99_ms": qc["p99"],
+            "sample_median_ms": qs["median"], "sample_p99_ms": qs["p99"],
+            "sample_max_ms": qs["max"],
+            "n_centres": int(sum(z is not None for z in r["centre_z"])),
+            "max_F_rel_diff": max(diffs) if diffs else None,
+            "n_F_compared": len(diffs)}
+
+
+def _path_summary(r: dict[str, list], ref: dict[str, list], prob: OnlineProblem) -> dict:
     """Timing quantiles, failures, violations and gamma errors of one path against the
     reference (definitions in :func:`run_bench`)."""
     ref_plain = np.array([st == "optimal" for st in ref["statuses"]], dtype=bool)
@@ -195,6 +255,7 @@ def _path_summary(r: dict[str, list], ref: dict[str, list]) -> dict:
         "max_gamma_rel_err_all": _num(np.max(rel_all)) if rel_all.size else None,
         "n_gamma_compared": int(plain.sum()),
         "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
+        **(_centre_summary(r, ref, prob) if r["centre_times"] else {}),
     }
 
 
@@ -217,6 +278,19 @@ def format_bench_table(result: dict) -> str:
                      f"infeasible {r['n_agreed_infeasible']}, gamma excess "
                      f"{_fmt(r['max_gamma_excess'], 0, '.1e')}, gamma err incl. reference "
                      f"optimal_inaccurate {_fmt(r['max_gamma_rel_err_all'], 0, '.1e')}")
+    if result.get("tie_break") is not None:
+        lines.append(f"with the tie-break (delta = {result['tie_break']}): centre and whole sample "
+                     "(minimum + centre) per path")
+        for name, r in result["paths"].items():
+            if "sample_median_ms" not in r:
+                continue
+            lines.append(
+                f"{name:<10} centre median {_fmt(r['centre_median_ms'], 0, '.3f')} ms, p99 "
+                f"{_fmt(r['centre_p99_ms'], 0, '.3f')}; sample median "
+                f"{_fmt(r['sample_median_ms'], 0, '.3f')} ms, p99 "
+                f"{_fmt(r['sample_p99_ms'], 0, '.3f')}, max {_fmt(r['sample_max_ms'], 0, '.3f')}; "
+                f"{r['n_centres']} centres; max |F - F_ref| / |F_ref| = "
+                f"{_fmt(r['max_F_rel_diff'], 0, '.1e')} over {r['n_F_compared']}")
     fc = result.get("first_call_ms")
     sp = result.get("speedup_median")
     lines.append(f"n_problems = {result['n_problems']}, reference infeasible = "

@@ -1,7 +1,7 @@
 """Record the online problems of the real closed loops, for replay benchmarks (``camt-mpc bench``).
 
-Scenarios 1 and 2 are run with the proposed controller, the reference solver and the gain hold
-switched off, so that every sample poses an online problem; the scaled per-step data
+Scenarios 1 and 2 are run with the proposed controller (tailored solver, per-sample solves: the
+shipped default) so that every sample poses an online problem; the scaled per-step data
 ``(xhat_s(k), F_s(k-1))`` of each solve are collected in order. Replaying them through several
 solvers gives the identical sequence of problems to every path.
 """
@@ -19,7 +19,7 @@ from camt_mpc.sim.config import load_scenario
 
 
 def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scenario2"),
-                                solver: str = "reference",
+                                solver: str = "ipm",
                                 report: Callable[[str, float], None] | None = None
                                 ) -> tuple[OnlineProblem, list[tuple[np.ndarray, np.ndarray]]]:
     """Run the closed loops without gain hold and return the problem and its per-step data.
@@ -47,7 +47,7 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
 
 
 def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
-                   progress: bool = True,
+                   progress: bool = True, tie_break: float | None = None,
                    report: Callable[[str, float], None] | None = None,
                    replay_progress: Callable[[int, int], None] | None = None) -> dict:
     """Record the closed-loop problems and replay them through every solver path.
@@ -64,16 +64,18 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
         Progress reporter ``(label, fraction)`` of the recording runs.
     replay_progress : callable, optional
         ``(done, total)`` callback of the replay (:func:`camt_mpc.study.bench.run_bench`).
+    tie_break : float, optional
+        Also time the tie-break (analytic centre, delta = ``tie_break``) of every path.
     """
     import sys
 
     from camt_mpc.study.bench import run_bench
 
     if progress:
-        sys.stderr.write("recording the scenario 1 and 2 closed loops (reference solver)...\n")
+        sys.stderr.write("recording the scenario 1 and 2 closed loops (tailored solver)...\n")
     prob, problems = record_closed_loop_problems(report=report)
     if steps is not None:
         problems = problems[:steps]
-    res = run_bench(prob, problems, paths=paths, progress=replay_progress)
-    res["source"] = "scenario1+scenario2 closed loops, gain hold off, reference solver"
+    res = run_bench(prob, problems, paths=paths, progress=replay_progress, tie_break=tie_break)
+    res["source"] = "scenario1+scenario2 closed loops, per-sample solves (ipm path)"
     return res
