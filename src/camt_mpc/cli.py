@@ -418,6 +418,8 @@ def _campaign(args: argparse.Namespace) -> int:
         save_campaign_figure(rows, out / "campaign.png", spec.controllers)
     write_manifest(out, wall_time_s=elapsed, extra={"status": "complete", "runs": spec.runs})
     print(format_summary(summarise(rows)))
+    print(f"{len(rows)} rows ({spec.runs} draws x {len(spec.controllers)} controllers; "
+          "campaign.parquet, campaign.csv, campaign.json)")
     args.wrote = _wrote(out, spec.runs)
     return 0
 
