@@ -126,8 +126,15 @@ class CvxpyClarabelSolver:
 class CvxpyAnalyticCentre:
     """Analytic centre of the near-optimal set (the tie-break, :mod:`camt_mpc.online.tiebreak`)
     by CVXPY: maximise ``sum_b log det G_b(z) + log((1 + delta) gamma* - gamma)``, solved by
-    Clarabel (exponential and semidefinite cones). The independent check of
-    :class:`camt_mpc.online.tiebreak.AnalyticCentre`.
+    Clarabel (exponential and semidefinite cones), then polished by a dense numpy Newton method
+    on the same barrier: Clarabel's exponential-cone solution is accurate to about 1e-4 in the
+    gain, Newton's quadratic convergence takes it to the centre itself. The independent check of
+    :class:`camt_mpc.online.tiebreak.AnalyticCentre` (CVXPY + numpy on the dense blocks of
+    :func:`~camt_mpc.online.problem.lmi_blocks`, against numba on the sparse LMI form).
+
+    If Clarabel fails, the polish starts from the previous centre when that point is strictly
+    inside the new set; otherwise the solve fails (the controller then applies the verified
+    minimum-gamma point and counts it).
 
     Parameters
     ----------
@@ -158,28 +165,88 @@ class CvxpyAnalyticCentre:
                 terms.append(cp.log_det(0.5 * (G + G.T)))
         terms.append(cp.log(self._gmax - self._z[prob.n_vars - 2]))
         self._problem = cp.Problem(cp.Maximize(sum(terms)))
+        _, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
+        self._Fi = [0.5 * (F + F.transpose(0, 2, 1)) for F in Fi]
+        self._prev: np.ndarray | None = None
 
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
-        """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``."""
-        for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
-            par.value = v
-        self._gmax.value = (1.0 + self.rel_gap) * float(np.asarray(z_star)[-2])
-        t0 = time.perf_counter()
+    def _clarabel(self) -> np.ndarray | None:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
                 self._problem.solve(solver=cp.CLARABEL, **self.tol.clarabel.cvxpy_options())
-        except cp.SolverError as err:
-            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
-                            str(err))
-        dt = time.perf_counter() - t0
-        raw_status = str(self._problem.status)
-        status = STATUS_MAP.get(raw_status, SolverStatus.NUMERICAL_ERROR)
+        except cp.SolverError:
+            return None
+        status = STATUS_MAP.get(str(self._problem.status), SolverStatus.NUMERICAL_ERROR)
         if status.has_point and self._z.value is not None:
-            return Solution(status, np.asarray(self._z.value, dtype=float).copy(), -1, dt,
-                            raw_status)
-        return Solution(status if not status.has_point else SolverStatus.NUMERICAL_ERROR, None,
-                        -1, dt, raw_status)
+            return np.asarray(self._z.value, dtype=float).copy()
+        return None
+
+    def _barrier_blocks(self, xs, Fs_prev, z, gamma_max):
+        from camt_mpc.online.problem import lmi_blocks
+
+        blocks = [0.5 * (G + G.T) for G in lmi_blocks(self.prob, xs, Fs_prev, z)]
+        blocks.append(np.array([[gamma_max - z[-2]]]))
+        return blocks
+
+    def _polish(self, xs, Fs_prev, z, gamma_max, max_iter: int = 50) -> np.ndarray | None:
+        """Damped Newton on the barrier from a strictly feasible ``z`` (dense numpy)."""
+        N = self.prob.n_vars
+        lvl = np.zeros((N, 1, 1))
+        lvl[N - 2, 0, 0] = -1.0
+        Fi = [*self._Fi, lvl]
+        for _ in range(max_iter):
+            try:
+                W = [np.linalg.inv(np.linalg.cholesky(G)) for G in
+                     self._barrier_blocks(xs, Fs_prev, z, gamma_max)]
+            except np.linalg.LinAlgError:
+                return None
+            g = np.zeros(N)
+            H = np.zeros((N, N))
+            for Li, F in zip(W, Fi, strict=True):
+                Ft = Li @ F @ Li.T                     # L^-1 F_i L^-T, (N, s, s)
+                g -= np.trace(Ft, axis1=1, axis2=2)
+                flat = Ft.reshape(N, -1)
+                H += flat @ flat.T
+            dz = np.linalg.solve(H, -g)
+            lam = float(np.sqrt(max(-g @ dz, 0.0)))
+            if lam <= 1e-10:
+                return z
+            step = 1.0 / (1.0 + lam) if lam > 0.25 else 1.0
+            for _ in range(60):
+                zn = z + step * dz
+                try:
+                    for G in self._barrier_blocks(xs, Fs_prev, zn, gamma_max):
+                        np.linalg.cholesky(G)
+                    break
+                except np.linalg.LinAlgError:
+                    step *= 0.5
+            else:
+                return None
+            z = zn
+        return None
+
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
+        """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``."""
+        xs = np.asarray(xs, dtype=float).reshape(-1)
+        Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
+        for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
+            par.value = v
+        gamma_max = (1.0 + self.rel_gap) * float(np.asarray(z_star)[-2])
+        self._gmax.value = gamma_max
+        t0 = time.perf_counter()
+        starts = [self._clarabel(), self._prev]
+        for z0 in starts:
+            if z0 is None:
+                continue
+            z = self._polish(xs, Fs_prev, z0, gamma_max)
+            if z is not None:
+                self._prev = z.copy()
+                return Solution(SolverStatus.OPTIMAL, z, -1, time.perf_counter() - t0,
+                                str(self._problem.status))
+        self._prev = None
+        return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+                        f"no strictly feasible start ({self._problem.status})")
 
     def reset(self) -> None:
-        """Stateless."""
+        """Forget the previous centre."""
+        self._prev = None
