@@ -1,6 +1,6 @@
 """Legacy single-function IPM kernel against the staged kernel, interleaved per problem.
 
-Replays one sequence of online problems through ``benchmarks/legacy/ipm_legacy.py`` (the kernel
+Replays one sequence of online problems through the legacy kernel (``legacy_kernel.py``: the kernel
 before it was split into stages, verbatim) and through
 :class:`camt_mpc.online.solvers.ipm.InteriorPointSolver`, both warm-started as the controller
 uses them, alternating which of the two solves a problem first. Reports the solve-time
@@ -24,9 +24,11 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE / "legacy"))
+sys.path.insert(0, str(HERE))
 
-from ipm_legacy import InteriorPointSolver as LegacySolver  # noqa: E402
+from legacy_kernel import load_legacy  # noqa: E402
+
+LegacySolver = load_legacy().InteriorPointSolver
 
 from camt_mpc.online.solvers.ipm import InteriorPointSolver  # noqa: E402
 

@@ -14,7 +14,7 @@ strings, so any change of the order of floating-point operations in the kernel s
 Regenerate only deliberately (an intended change of the iterates)::
 
     python benchmarks/make_ipm_golden.py                 # the package's kernel
-    python benchmarks/make_ipm_golden.py --legacy        # benchmarks/legacy/ipm_legacy.py
+    python benchmarks/make_ipm_golden.py --legacy        # the pre-split kernel, from git
     python benchmarks/make_ipm_golden.py --reuse-problems  # keep the stored problem data
 """
 
@@ -89,14 +89,17 @@ def problem_sets(stored: dict | None) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--legacy", action="store_true",
-                    help="run benchmarks/legacy/ipm_legacy.py instead of the package's kernel")
+                    help="run the pre-split kernel (benchmarks/legacy_kernel.py, read from git) "
+                    "instead of the package's kernel")
     ap.add_argument("--reuse-problems", action="store_true",
                     help="keep the problem data of the existing golden file (tests/data)")
     ap.add_argument("--out", default=str(GOLDEN))
     args = ap.parse_args()
     if args.legacy:
-        sys.path.insert(0, str(ROOT / "benchmarks" / "legacy"))
-        from ipm_legacy import InteriorPointSolver
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from legacy_kernel import load_legacy
+
+        InteriorPointSolver = load_legacy().InteriorPointSolver
     else:
         from camt_mpc.online.solvers.ipm import InteriorPointSolver
     stored = json.loads(GOLDEN.read_text()) if args.reuse_problems else None
