@@ -45,7 +45,7 @@ from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
-from camt_mpc.online.solvers.ipm.structure import sparse_structure
+from camt_mpc.online.solvers.ipm.structure import assemble_block, sparse_structure
 from camt_mpc.paper import TIE_BREAK_REL_GAP
 
 DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
@@ -59,20 +59,7 @@ MAX_NEWTON = 80
 
 
 @jit
-def _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
-    """out[:s, :s] = G_b(z) = F0_b + sum_k z_kvar[k] F_k (sparse entries, both triangles)."""
-    a2 = o2[b]
-    for i in range(s):
-        for j in range(s):
-            out[i, j] = H0[a2 + i * s + j]
-    for k in range(kptr[b], kptr[b + 1]):
-        zi = z[kvar[k]]
-        for q in range(eptr[k], eptr[k + 1]):
-            out[er[q], ec[q]] += zi * ev[q]
-
-
-@jit
-def _inverse_fromchol(L, s, W, col):
+def _inverse_from_chol(L, s, W, col):
     """W = (L L^T)^-1, column by column."""
     for j in range(s):
         for i in range(s):
@@ -105,7 +92,7 @@ def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
     for b in range(bsz.shape[0]):
         s = bsz[b]
         a2 = o2[b]
-        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         nrm = 0.0
         for i in range(s):
             nrm = max(nrm, abs(A[i, i]))
@@ -137,14 +124,14 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
                 A[i, j] = S[a2 + i * s + j]
         if not chol(A, L, s):
             return False
-        _inverse_fromchol(L, s, W, col)
+        _inverse_from_chol(L, s, W, col)
         for i in range(s):
             for j in range(s):
                 Wall[a2 + i * s + j] = W[i, j]
                 Mall[a2 + i * s + j] = W[i, j]
         if feasible:
             continue
-        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         for i in range(s):
             for j in range(s):
                 R[i, j] = S[a2 + i * s + j] - A[i, j]
@@ -203,7 +190,7 @@ def _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A):
     for b in range(bsz.shape[0]):
         s = bsz[b]
         a2 = o2[b]
-        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         for k in range(kptr[b], kptr[b + 1]):
             di = dz[kvar[k]]
             for q in range(eptr[k], eptr[k + 1]):
@@ -219,7 +206,7 @@ def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
     for b in range(bsz.shape[0]):
         s = bsz[b]
         a2 = o2[b]
-        _block_matrix(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
+        assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         for i in range(s):
             for j in range(s):
                 S[a2 + i * s + j] = A[i, j]

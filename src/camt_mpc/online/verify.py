@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem, lmi_blocks
+from camt_mpc.online.solvers.ipm.structure import assemble_block
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 
@@ -90,15 +92,8 @@ def _block_eigs_py(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, min_eig, max_ab
     """Minimum eigenvalue and largest |eigenvalue| (LAPACK) of every block G_b(z)."""
     for b in range(bsz.shape[0]):
         s = bsz[b]
-        a2 = o2[b]
         G = np.empty((s, s))
-        for i in range(s):
-            for j in range(s):
-                G[i, j] = H0[a2 + i * s + j]
-        for k in range(kptr[b], kptr[b + 1]):
-            zi = z[kvar[k]]
-            for q in range(eptr[k], eptr[k + 1]):
-                G[er[q], ec[q]] += zi * ev[q]
+        assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, G)
         for i in range(s):
             for j in range(i + 1, s):
                 a = 0.5 * (G[i, j] + G[j, i])
@@ -109,12 +104,7 @@ def _block_eigs_py(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, min_eig, max_ab
         max_abs[b] = max(abs(w[0]), abs(w[s - 1]))
 
 
-try:
-    from numba import njit as _njit
-
-    _block_eigs = _njit(cache=True)(_block_eigs_py)
-except Exception:  # pragma: no cover - numba missing or no cache dir: plain Python
-    _block_eigs = _block_eigs_py
+_block_eigs = jit(_block_eigs_py)
 
 
 class Verifier:

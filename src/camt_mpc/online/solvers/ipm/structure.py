@@ -194,3 +194,19 @@ def structure_views(st):
         kptr=_view(st.kptr), kvar=_view(st.kvar), fo=_view(st.fo), eptr=_view(st.eptr),
         er=_view(st.er), ec=_view(st.ec), ev=_view(st.ev), c=_view(st.c), L0=m(st.L0, 0, N),
         Z0c=_view(st.Z0c), x0c=_view(st.x0c), S0c=_view(st.S0c))
+
+
+@jit
+def assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
+    """``out[:s, :s] = G_b(z) = F0_b + sum_k z_kvar[k] F_k`` from the sparse structure of
+    :func:`sparse_structure` (entries of both triangles); used by the verification and the
+    tie-break."""
+    a2 = o2[b]
+    for i in range(s):
+        for j in range(s):
+            out[i, j] = H0[a2 + i * s + j]
+    for k in range(kptr[b], kptr[b + 1]):
+        zi = z[kvar[k]]
+        for q in range(eptr[k], eptr[k + 1]):
+            out[er[q], ec[q]] += zi * ev[q]
+
