@@ -175,3 +175,15 @@ def test_simulate_rerun_replaces_the_result_and_writes_a_manifest(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""  # --quiet: no bars, no summary
     assert sorted(p.name for p in out.iterdir()) == ["baseline", "manifest.json"]
+
+
+@pytest.mark.slow
+def test_simulate_warns_when_theta_leaves_the_box(tmp_path, capsys):
+    scen = tmp_path / "short.toml"
+    scen.write_text('[scenario]\nbase = "scenario1"\nname = "short"\n'
+                    '[simulation]\nt_end_s = 1.2\n')
+    assert main(["simulate", str(scen), "--controllers", "proposed", "--no-figures",
+                 "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "warning" in ln]
+    assert len(lines) == 1 and "design box [-0.58, 0.58]" in lines[0]

@@ -305,6 +305,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     finally:
         bars.close()
     print(rep.claims_table())
+    _warn_runs(rep.runs)
     args.wrote = _wrote(args.out, len(rep.runs))
     return 0
 
@@ -327,8 +328,16 @@ def _simulate(args: argparse.Namespace) -> int:
         bars.close()
     for kind, res in runs.items():
         print(summary_line(kind, res.metrics()))
+    _warn_runs(runs)
     args.wrote = _wrote(out, len(runs))
     return 0
+
+
+def _warn_runs(runs: dict) -> None:
+    """One line on stderr per run warning (e.g. theta left the certificate's box)."""
+    for name, res in runs.items():
+        for w in res.warnings():
+            sys.stderr.write(f"camt-mpc: warning: {name}: {w}\n")
 
 
 def summary_line(kind: str, m: dict) -> str:
