@@ -45,7 +45,7 @@ from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
-from camt_mpc.online.solvers.ipm.structure import assemble_block, sparse_structure
+from camt_mpc.online.solvers.ipm.structure import DataSlots, assemble_block, sparse_structure
 from camt_mpc.paper import TIE_BREAK_REL_GAP
 
 DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
@@ -296,7 +296,7 @@ class AnalyticCentre:
         self.prob = prob
         self.rel_gap = float(rel_gap)
         self.warm_start = warm_start
-        n, p, nw, N = prob.n, prob.p, prob.nw, prob.n_vars
+        n, N = prob.n, prob.n_vars
         F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
         # the level block gamma_max - gamma >= 0, appended as a 1 x 1 block
         lvl = np.zeros((N, 1, 1))
@@ -308,21 +308,14 @@ class AnalyticCentre:
             self._ec = ints
         self._H0_base = H0
         self._level_index = int(self._o2[len(F0) - 1])
-        names = prob.block_names()
-        j0, s17 = 1 + nw, 1 + nw + n
-        b17 = [names.index(f"(17)_{l + 1}") for l in range(p)]
-        self._idx_row = np.concatenate([self._o2[b] + j0 + np.arange(n) for b in b17])
-        self._idx_col = np.concatenate([self._o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
+        self._slots = DataSlots(prob, self._o2)
         self._N = N
         self._prev: np.ndarray | None = None
         self._z_out = np.zeros(N)
         self.last_lambda = math.nan
 
     def _h0(self, xs: np.ndarray, Fs_prev: np.ndarray, gamma_max: float) -> np.ndarray:
-        V = self.prob.vertex_images(xs, Fs_prev)
-        H0 = self._H0_base.copy()
-        H0[self._idx_row] = V.ravel()
-        H0[self._idx_col] = V.ravel()
+        H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
         H0[self._level_index] = gamma_max
         return H0
 

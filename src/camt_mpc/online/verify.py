@@ -117,20 +117,17 @@ class Verifier:
     """
 
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES) -> None:
-        from camt_mpc.online.solvers.ipm.structure import sparse_structure
+        from camt_mpc.online.solvers.ipm.structure import DataSlots, sparse_structure
 
         self.prob = prob
         self.tol = tol
-        n, nw = prob.n, prob.nw
+        n = prob.n
         F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
         self._names = prob.block_names()
         ints, ev, self._H0_base = sparse_structure(F0, Fi)
         bsz, _o1, o2, kptr, kvar, _fo, eptr, er, ec = ints
         self._struct = (bsz, o2, kptr, kvar, eptr, er, ec, ev)
-        j0, s17 = 1 + nw, 1 + nw + n
-        b17 = [self._names.index(f"(17)_{l + 1}") for l in range(prob.p)]
-        self._idx_row = np.concatenate([o2[b] + j0 + np.arange(n) for b in b17])
-        self._idx_col = np.concatenate([o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
+        self._slots = DataSlots(prob, o2)
         self._min = np.empty(len(bsz))
         self._max = np.empty(len(bsz))
 
@@ -140,10 +137,7 @@ class Verifier:
         z = np.asarray(z, dtype=float)
         if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
             return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
-        V = prob.vertex_images(xs, Fs_prev).ravel()
-        H0 = self._H0_base.copy()
-        H0[self._idx_row] = V
-        H0[self._idx_col] = V
+        H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
         bsz, o2, kptr, kvar, eptr, er, ec, ev = self._struct
         _block_eigs(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, self._min, self._max)
         scale = np.maximum(1.0, self._max)

@@ -39,6 +39,7 @@ from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm import codes
 from camt_mpc.online.solvers.ipm.kernel import ipm_kernel
 from camt_mpc.online.solvers.ipm.structure import (
+    DataSlots,
     build_structure,
     kernel_settings,
     sparse_structure,
@@ -108,7 +109,7 @@ class InteriorPointSolver:
         #: number of warm-started solves that had to be repeated cold
         self.n_cold_retries = 0
         self.last_info: dict[str, float] = {}
-        n, p, nw = prob.n, prob.p, prob.nw
+        n = prob.n
         rng = np.random.default_rng(12345)
         xs0 = np.zeros(n)
         F0, Fi = prob.lmi_form(xs0, np.zeros((prob.m, n)))
@@ -118,14 +119,7 @@ class InteriorPointSolver:
         self._H0_base = H0
         self._c = prob.objective().astype(float)
         N = prob.n_vars
-        # the per-step data: v_l enters F0 of block (17)_l at (0, 1 + nw + k) and (1 + nw + k, 0)
-        names = prob.block_names()
-        self._b17 = np.array([names.index(f"(17)_{l + 1}") for l in range(p)], dtype=np.int64)
-        j0 = 1 + nw
-        s17 = 1 + nw + n
-        self._idx_row = np.concatenate([self._o2[b] + j0 + np.arange(n) for b in self._b17])
-        self._idx_col = np.concatenate([self._o2[b] + (j0 + np.arange(n)) * s17
-                                        for b in self._b17])
+        self._slots = DataSlots(prob, self._o2)    # where the per-step data v_l enter F0
         self._fast_f0 = self._check_fast_f0(rng, Fi)
         # starting point data (constant): M0 = G^T G, z0 = argmin ||z|| s.t. G^T z + c = 0
         M0 = np.zeros((N, N))
@@ -190,11 +184,7 @@ class InteriorPointSolver:
         if not (force_fast or self._fast_f0):
             F0, _ = prob.lmi_form(xs, Fs_prev)
             return np.concatenate([(0.5 * (f + f.T)).ravel() for f in F0])
-        V = prob.vertex_images(xs, Fs_prev)
-        H0 = self._H0_base.copy()
-        H0[self._idx_row] = V.ravel()
-        H0[self._idx_col] = V.ravel()
-        return H0
+        return self._slots.fill(self._H0_base, xs, Fs_prev)
 
     def reset(self) -> None:
         """Forget the previous solution (the next solve starts cold)."""

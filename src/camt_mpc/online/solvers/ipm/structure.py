@@ -210,3 +210,36 @@ def assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
         for q in range(eptr[k], eptr[k + 1]):
             out[er[q], ec[q]] += zi * ev[q]
 
+
+class DataSlots:
+    """Where the per-sample data enter the flat F0 buffer of :func:`sparse_structure`.
+
+    Only the vertex images ``v_l = (Ab_l + Bb F(k-1)) x(k)`` of (17) change between samples;
+    ``v_l`` fills row 0 and column 0 of block ``(17)_l`` at positions ``1 + nw ... nw + n``.
+    :meth:`fill` writes them into a copy of the constant buffer (used by the IPM, the
+    verification and the tie-break, so the placement is defined once).
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    o2 : ndarray of int
+        Block offsets of the flat buffer (``ints[2]`` of :func:`sparse_structure`).
+    """
+
+    def __init__(self, prob, o2: np.ndarray) -> None:
+        n, nw = prob.n, prob.nw
+        names = prob.block_names()
+        j0, s17 = 1 + nw, 1 + nw + n
+        b17 = [names.index(f"(17)_{l + 1}") for l in range(prob.p)]
+        self.prob = prob
+        self.rows = np.concatenate([o2[b] + j0 + np.arange(n) for b in b17])
+        self.cols = np.concatenate([o2[b] + (j0 + np.arange(n)) * s17 for b in b17])
+
+    def fill(self, H0_base: np.ndarray, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
+        """A copy of ``H0_base`` with the vertex images of ``(xs, Fs_prev)`` in place."""
+        V = self.prob.vertex_images(xs, Fs_prev).ravel()
+        H0 = H0_base.copy()
+        H0[self.rows] = V
+        H0[self.cols] = V
+        return H0
+
