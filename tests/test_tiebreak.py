@@ -156,3 +156,34 @@ def test_warning_when_theta_leaves_the_box():
     assert len(w) == 1 and "design box" in w[0] and "2 s" in w[0]
     r.data["theta"] = np.full_like(r.data["t"], 0.4)
     assert r.warnings() == []
+
+
+def test_minimum_before_the_tie_break_is_accurate_enough(paper_problem):
+    """gamma* is computed to tol.gamma_star_rel_tol (looser gap, same feasibility and acceptance
+    test): the tolerances are only raised, the point still verifies, its gamma is within that
+    tolerance of the tight solve, and the centre built on it gives the same gain to 1e-4."""
+    from camt_mpc.online.tiebreak import minimum_tolerances
+    from camt_mpc.settings import DEFAULT_TOLERANCES, IPMSettings, Tolerances
+
+    loose = minimum_tolerances(DEFAULT_TOLERANCES)
+    assert loose.ipm.gap_tol == DEFAULT_TOLERANCES.gamma_star_rel_tol
+    assert loose.ipm.feas_tol == DEFAULT_TOLERANCES.ipm.feas_tol
+    already = Tolerances(ipm=IPMSettings(gap_tol=1e-3))
+    assert minimum_tolerances(already).ipm.gap_tol == 1e-3          # never lowered
+    rng = np.random.default_rng(5)
+    tight_ipm, loose_ipm = (InteriorPointSolver(paper_problem, t, warm_start=False)
+                            for t in (DEFAULT_TOLERANCES, loose))
+    iters = {"tight": 0, "loose": 0}
+    for _ in range(6):
+        xs = rng.normal(size=3) * 0.5
+        Fs = rng.normal(size=(1, 3)) * 0.3
+        a, b = tight_ipm.solve(xs, Fs), loose_ipm.solve(xs, Fs)
+        assert a.solved and b.solved and verify(paper_problem, xs, Fs, b.z).ok
+        iters["tight"] += a.iterations
+        iters["loose"] += b.iterations
+        assert abs(b.z[-2] - a.z[-2]) <= 2 * loose.gamma_star_rel_tol * a.z[-2]
+        ca = AnalyticCentre(paper_problem, 0.01, warm_start=False).solve(xs, Fs, a.z)
+        cb = AnalyticCentre(paper_problem, 0.01, warm_start=False).solve(xs, Fs, b.z)
+        Fa, Fb = _F(paper_problem, ca.z), _F(paper_problem, cb.z)
+        assert np.max(np.abs(Fa - Fb)) <= 1e-4 * np.max(np.abs(Fa))
+    assert iters["loose"] <= iters["tight"]

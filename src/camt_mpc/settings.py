@@ -118,6 +118,16 @@ class Tolerances:
         is ``>= -verify_rel_tol * max(1, ||block||_2)``.
     bisection_tol : float
         Absolute tolerance (1/s) of the epsilon bisection (GEVP of (45)-(46)).
+    gamma_star_rel_tol : float
+        Relative accuracy to which the tailored solver computes the minimum gamma* when the
+        online tie-break follows (:func:`camt_mpc.online.tiebreak.minimum_tolerances`): the
+        gap, reduced-accuracy and suboptimality tolerances of ``ipm`` are raised to this value
+        for that solve (never lowered). gamma* only sets the tie-break level
+        ``(1 + delta) gamma*``, so an error of 1e-5 moves the level by 1e-5 relative, a
+        thousandth of delta = 0.01. The feasibility tolerances are not changed.
+    newton_tol : float
+        Convergence of the tie-break's Newton method: Newton decrement ``lambda <= newton_tol``
+        (the centre is then accurate to about ``lambda`` in the local norm).
     clarabel : ClarabelSettings
     ipm : IPMSettings
     """
@@ -126,6 +136,8 @@ class Tolerances:
     certify_tol: float = 0.0
     verify_rel_tol: float = 1e-7
     bisection_tol: float = 1e-3
+    gamma_star_rel_tol: float = 1e-5
+    newton_tol: float = 1e-7
     clarabel: ClarabelSettings = field(default_factory=ClarabelSettings)
     ipm: IPMSettings = field(default_factory=IPMSettings)
 

@@ -32,7 +32,7 @@ import numpy as np
 from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
 from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
-from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre
+from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre, minimum_tolerances
 from camt_mpc.online.verify import Verifier, gain_from_solution
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -184,9 +184,11 @@ class LPVMPCController:
         self._attempts: list[Attempt] = []
         alpha = settings.alpha
         t0 = time.perf_counter()
+        # gamma* only sets the tie-break level: computed to tol.gamma_star_rel_tol
+        tol_min = tol if tie_break is None else minimum_tolerances(tol)
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
-            slv = make_solver(solver, prob, tol, time_budget_s)
+            slv = make_solver(solver, prob, tol_min, time_budget_s)
             slv.warmup()
             slv.reset()
             self._attempts.append(Attempt(alpha, prob, slv, self._make_centre(prob),
@@ -220,7 +222,7 @@ class LPVMPCController:
             from camt_mpc.online.solvers.reference import CvxpyAnalyticCentre
 
             return CvxpyAnalyticCentre(prob, self.tie_break, self.tol)
-        centre = AnalyticCentre(prob, self.tie_break)
+        centre = AnalyticCentre(prob, self.tie_break, tol=self.tol)
         centre.warmup()
         return centre
 
@@ -313,14 +315,14 @@ class LPVMPCController:
             if not np.all(np.isfinite(F_new)):
                 status = "unverified: non-finite gain"
                 continue
-            Qs, _, _, gamma_s, beta = prob.unpack(z)
             self.F = F_new
-            self._Qs_prev_inv = np.linalg.inv(Qs)
+            if self.gain_hold:
+                self._Qs_prev_inv = np.linalg.inv(prob.unpack(z)[0])
             self._record(k, t, Branch.SOLVED, u_unsat, u, status=status, attempts=attempt,
                          alpha=alpha, iterations=iters, solve_time_ms=1e3 * total,
-                         gamma=prob.scaling.gamma_to_physical(gamma_s),
+                         gamma=prob.scaling.gamma_to_physical(z[-2]),
                          gamma_min=prob.scaling.gamma_to_physical(raw.z[-2]),
-                         beta=beta, max_violation=check.max_violation,
+                         beta=float(z[-1]), max_violation=check.max_violation,
                          coupling_active=check.active("(50)"), tie_break=tb,
                          tie_break_iterations=tb_iters)
             return

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -47,15 +48,29 @@ from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
 from camt_mpc.online.solvers.ipm.structure import DataSlots, assemble_block, sparse_structure
 from camt_mpc.paper import TIE_BREAK_REL_GAP
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
 """Default delta: the applied gamma is within 1 % of the minimum."""
 
-NEWTON_TOL = 1e-9
-"""Convergence: Newton decrement lambda <= this (the point is then accurate to ~lambda^2 in phi
-and ~lambda in the local norm)."""
-
 MAX_NEWTON = 80
+"""Newton iteration limit of one start."""
+
+
+def minimum_tolerances(tol: Tolerances) -> Tolerances:
+    """Tolerances of the minimum-gamma solve that precedes the tie-break.
+
+    The gap, reduced-accuracy and suboptimality tolerances of the tailored solver are raised to
+    ``tol.gamma_star_rel_tol`` (never lowered): gamma* only sets the level ``(1 + delta)
+    gamma*`` of the near-optimal set, so it needs far less accuracy than delta, and a looser
+    gap saves about one interior-point iteration per sample. Feasibility tolerances and the
+    acceptance test are unchanged, so the point is still verified and feasible.
+    """
+    r = float(tol.gamma_star_rel_tol)
+    ipm = replace(tol.ipm, gap_tol=max(tol.ipm.gap_tol, r),
+                  reduced_tol=max(tol.ipm.reduced_tol, r),
+                  subopt_tol=max(tol.ipm.subopt_tol, r))
+    return replace(tol, ipm=ipm)
 
 
 @jit
@@ -285,17 +300,20 @@ class AnalyticCentre:
         delta: the set is ``gamma <= (1 + delta) gamma*`` (> 0).
     warm_start : bool
         Start from the previous centre (else from the minimum-gamma point).
+    tol : Tolerances
+        ``tol.newton_tol`` is the convergence threshold of the Newton decrement.
     """
 
     name = "analytic-centre"
 
     def __init__(self, prob: OnlineProblem, rel_gap: float = DEFAULT_REL_GAP,
-                 warm_start: bool = True) -> None:
+                 warm_start: bool = True, tol: Tolerances = DEFAULT_TOLERANCES) -> None:
         if not rel_gap > 0:
             raise ValueError(f"rel_gap must be > 0, got {rel_gap!r}")
         self.prob = prob
         self.rel_gap = float(rel_gap)
         self.warm_start = warm_start
+        self.newton_tol = float(tol.newton_tol)
         n, N = prob.n, prob.n_vars
         F0, Fi = prob.lmi_form(np.zeros(n), np.zeros((prob.m, n)))
         # the level block gamma_max - gamma >= 0, appended as a 1 x 1 block
@@ -344,7 +362,7 @@ class AnalyticCentre:
             code, iters, lam = _centre_kernel(
                 self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
                 self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), MAX_NEWTON,
-                NEWTON_TOL, self._z_out)
+                self.newton_tol, self._z_out)
             total += int(iters)
             if code == 0:
                 break

@@ -8,6 +8,7 @@ definite (so that ``F = Y Q^-1`` exists). Nothing unverified reaches the actuato
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -107,13 +108,41 @@ def _block_eigs_py(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, min_eig, max_ab
 _block_eigs = jit(_block_eigs_py)
 
 
+@jit
+def _check_kernel(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, n, min_eig, scale, rel):
+    """The numbers of :func:`verify` in one compiled call.
+
+    Fills ``min_eig``, ``scale = max(1, max |eig|)`` and ``rel = max(0, -min_eig) / scale`` of
+    every block and returns ``(finite, worst block index, lambda_min(Q))``; Q is the upper
+    triangle of the first n(n+1)/2 entries of z.
+    """
+    for i in range(z.shape[0]):
+        if not math.isfinite(z[i]):
+            return False, -1, math.nan
+    _block_eigs(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, min_eig, scale)
+    worst = 0
+    for b in range(bsz.shape[0]):
+        scale[b] = max(1.0, scale[b])
+        rel[b] = max(0.0, -min_eig[b]) / scale[b]
+        if rel[b] > rel[worst]:
+            worst = b
+    Q = np.empty((n, n))
+    k = 0
+    for i in range(n):
+        for j in range(i, n):
+            Q[i, j] = z[k]
+            Q[j, i] = z[k]
+            k += 1
+    return True, worst, np.linalg.eigvalsh(Q)[0]
+
+
 class Verifier:
     """:func:`verify` for one problem, with the block data prepared once (the MPC's hot path).
 
     The blocks are evaluated from the LMI form ``G_b(z) = F0_b + sum_i z_i F_b[i]`` (derived
     from :func:`lmi_blocks` by evaluation, stored sparse) and their eigenvalues computed by
-    LAPACK (``eigvalsh``, compiled); the verdict and the numbers are those of :func:`verify`
-    (a test checks that the two agree).
+    LAPACK (``eigvalsh``) in one compiled call; the verdict and the numbers are those of
+    :func:`verify` (a test checks that the two agree).
     """
 
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES) -> None:
@@ -128,26 +157,24 @@ class Verifier:
         bsz, _o1, o2, kptr, kvar, _fo, eptr, er, ec = ints
         self._struct = (bsz, o2, kptr, kvar, eptr, er, ec, ev)
         self._slots = DataSlots(prob, o2)
-        self._min = np.empty(len(bsz))
-        self._max = np.empty(len(bsz))
+        nb = len(bsz)
+        self._min, self._scale, self._rel = np.empty(nb), np.empty(nb), np.empty(nb)
 
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""
         prob = self.prob
         z = np.asarray(z, dtype=float)
-        if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
+        if z.shape != (prob.n_vars,):
             return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
         H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
-        bsz, o2, kptr, kvar, eptr, er, ec, ev = self._struct
-        _block_eigs(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, self._min, self._max)
-        scale = np.maximum(1.0, self._max)
-        rel = np.maximum(0.0, -self._min) / scale
-        w = int(np.argmax(rel))
-        worst, worst_name = float(rel[w]), self._names[w]
+        finite, w, q_min = _check_kernel(H0, *self._struct, z, prob.n, self._min, self._scale,
+                                         self._rel)
+        if not finite:
+            return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
+        worst, worst_name = float(self._rel[w]), self._names[w]
         min_eigs = dict(zip(self._names, self._min.tolist(), strict=True))
-        scales = dict(zip(self._names, scale.tolist(), strict=True))
-        Q = prob.unpack(z)[0]
-        if np.linalg.eigvalsh(Q)[0] <= 0:
+        scales = dict(zip(self._names, self._scale.tolist(), strict=True))
+        if q_min <= 0:
             return Verification(False, min_eigs, "Q", worst, "Q is not positive definite", scales)
         if worst > self.tol.verify_rel_tol:
             return Verification(False, min_eigs, worst_name, worst,

@@ -21,6 +21,7 @@ import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers import SOLVER_NAMES, SolverStatus, make_solver
+from camt_mpc.online.tiebreak import minimum_tolerances
 from camt_mpc.online.verify import gain_from_solution, verify
 from camt_mpc.serialize import finite_or_none as _num
 from camt_mpc.serialize import versions
@@ -88,7 +89,10 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
     """
     if repeats < 1:
         raise ValueError("repeats must be >= 1")
-    solvers, skipped, first_call_ms = _build_paths(prob, paths, tol)
+    # with the tie-break every path computes gamma* as the controller does (to
+    # tol.gamma_star_rel_tol); the verification keeps the full tolerances
+    tol_min = tol if tie_break is None else minimum_tolerances(tol)
+    solvers, skipped, first_call_ms = _build_paths(prob, paths, tol_min)
     centres = None if tie_break is None else _build_centres(prob, solvers, tie_break, tol)
     rec = _replay(prob, problems, solvers, repeats, tol, progress, centres)
     ref = rec["reference"]
@@ -121,7 +125,7 @@ def _build_centres(prob: OnlineProblem, solvers: dict[str, object], rel_gap: flo
         if p == "reference":
             out[p] = CvxpyAnalyticCentre(prob, rel_gap, tol)
         else:
-            centre = AnalyticCentre(prob, rel_gap)
+            centre = AnalyticCentre(prob, rel_gap, tol=tol)
             centre.warmup()
             out[p] = centre
     return out
