@@ -47,6 +47,15 @@ def digest(a: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(a, dtype=np.float64).tobytes()).hexdigest()
 
 
+def fingerprint() -> dict:
+    """What bit identity depends on besides the kernel's code: the CPU (BLAS kernels, FMA),
+    numpy (its BLAS) and numba (code generation)."""
+    from camt_mpc.serialize import versions
+
+    v = versions(machine=True)
+    return {k: v.get(k) for k in ("cpu", "processor", "numpy", "numba", "scipy")}
+
+
 def build_problem(name: str):
     """The online problem of a problem set: ``"scenario"`` (scenario 1/2) or ``"paper"``."""
     if name == "scenario":
@@ -104,7 +113,8 @@ def main() -> None:
         from camt_mpc.online.solvers.ipm import InteriorPointSolver
     stored = json.loads(GOLDEN.read_text()) if args.reuse_problems else None
     sets = problem_sets(stored)
-    out = {"kernel": "legacy" if args.legacy else "package", "sets": {}}
+    out = {"kernel": "legacy" if args.legacy else "package", "machine": fingerprint(),
+           "sets": {}}
     probs = {}
     for key, (pname, problems) in sets.items():
         if pname not in probs:
