@@ -22,7 +22,7 @@ def fake_run(kind: str, cycle: bool = False, t_end: float = 2.0, dt: float = 0.0
                                   "reference": {"cycle": "udds"},
                                   "simulation": {"t_end_s": t_end, "dt_s": dt}})
     else:
-        cfg = scenario_from_dict({"scenario": {"base": "scenario2"},
+        cfg = scenario_from_dict({"scenario": {"base": "scenario1"},
                                   "simulation": {"t_end_s": t_end, "dt_s": dt}})
     t = np.arange(int(round(t_end / dt)) + 1) * dt
     d = {k: np.zeros_like(t) for k in _RECORD_FIELDS}

@@ -1,9 +1,13 @@
 """Command line: ``camt-mpc design | reproduce | simulate | bench | campaign | compare``.
 
 Bad input (a malformed scenario file, an unknown option or name, a value out of range, an
-output folder holding files camt-mpc did not write) prints one line naming the field, the value
-and what is allowed, and exits with code 2, without a traceback; nothing already written is
-touched. An uncertified design or a failing solver exits with code 1.
+output folder holding files camt-mpc did not write or that cannot be written) prints one line
+naming the field, the value (truncated) and what is allowed, and exits with code 2, without a
+traceback, before any work; nothing already written is touched. An uncertified design, a
+failing solver or a non-finite run exits with code 1; a run whose MPC rarely produced a verified
+gain is written and exits with code 3 after a one-line warning; Ctrl-C exits with 130, SIGTERM
+with 143, one line each, leaving the output folder as it was. The codes are
+:data:`camt_mpc.errors.EXIT_CODES` (``docs/failure-policy.md``).
 
 Every command ends with a one-line summary on stderr (what it wrote, where, the wall time);
 progress bars (tqdm) go to stderr when it is a terminal. ``--progress`` forces both on,
@@ -17,13 +21,24 @@ import argparse
 import json
 import os
 import shlex
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from camt_mpc import __version__
-from camt_mpc.errors import CamtMpcError, ConfigError
+from camt_mpc.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_DEGRADED,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    CamtMpcError,
+    ConfigError,
+    Interrupted,
+    shorten,
+)
 from camt_mpc.outputs import DEFAULT_CAMPAIGN_DIR, DEFAULT_REPRODUCE_DIR, DEFAULT_SIMULATE_ROOT
 
 SOLVERS = ("ipm", "reference", "clarabel")
@@ -238,8 +253,34 @@ def _say(args: argparse.Namespace, text: str) -> None:
         sys.stderr.flush()
 
 
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Interrupted(signum)
+
+
+def _one_line(text: object, limit: int = 400) -> str:
+    return shorten(" ".join(str(text).split()), limit)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``camt-mpc`` console script; returns the exit code."""
+    """Entry point of the ``camt-mpc`` console script; returns the exit code
+    (:data:`camt_mpc.errors.EXIT_CODES`)."""
+    prev = None
+    if threading.current_thread() is threading.main_thread():
+        prev = signal.signal(signal.SIGTERM, _raise_terminated)  # clean up like Ctrl-C
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as err:  # SIGINT, or SIGTERM via Interrupted
+        signum = getattr(err, "signum", int(signal.SIGINT))
+        what = "interrupted" if signum == signal.SIGINT else "terminated"
+        sys.stderr.write(f"camt-mpc: {what} ({signal.Signals(signum).name}); no partial "
+                         "result and no staging folder were left\n")
+        return 128 + signum if signum else EXIT_INTERRUPTED
+    finally:
+        if prev is not None:
+            signal.signal(signal.SIGTERM, prev)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; no window is ever opened
@@ -250,14 +291,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code = handlers[args.command](args)
     except ConfigError as err:
-        sys.stderr.write(f"camt-mpc: error: {err}\n")
-        return 2
+        sys.stderr.write(f"camt-mpc: error: {_one_line(err)}\n")
+        return EXIT_BAD_INPUT
     except OSError as err:  # an output folder that cannot be created or written
-        sys.stderr.write(f"camt-mpc: error: {err.filename}: {err.strerror}\n")
-        return 2
+        where = shorten(str(err.filename), 160) if err.filename else "output"
+        sys.stderr.write(f"camt-mpc: error: {where}: {_one_line(err.strerror or err)}\n")
+        return EXIT_BAD_INPUT
     except CamtMpcError as err:
-        sys.stderr.write(f"camt-mpc: failed: {err}\n")
-        return 1
+        sys.stderr.write(f"camt-mpc: failed: {_one_line(err)}\n")
+        return EXIT_FAILED
     wall = time.perf_counter() - t0
     out = getattr(args, "out", None)
     if args.wrote is None and code == 0 and out and Path(out).is_dir():  # e.g. campaign
@@ -274,10 +316,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _design(args: argparse.Namespace) -> int:
     from camt_mpc.design import design_report
     from camt_mpc.report import format_design
-    from camt_mpc.sim.config import ScenarioConfig, load_scenario
+    from camt_mpc.sim.config import ScenarioConfig, design_input_error, load_scenario
 
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
-    report = design_report(cfg)
+    try:
+        report = design_report(cfg)
+    except CamtMpcError as err:
+        raise design_input_error(cfg, "Theorem 2 observer design", err) from None
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
@@ -305,18 +350,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     finally:
         bars.close()
     print(rep.claims_table())
-    _warn_runs(rep.runs)
     args.wrote = _wrote(args.out, len(rep.runs))
-    return 0
+    return _warn_runs(rep.runs)
 
 
 def _simulate(args: argparse.Namespace) -> int:
     from camt_mpc.outputs import check_output_dir
     from camt_mpc.sim.config import load_scenario
+    from camt_mpc.sim.stepcheck import check_scenario_step
     from camt_mpc.study.reproduce import simulate_file
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
     kinds = _controllers(args.controllers)
+    check_scenario_step(cfg, kinds)
     out = args.out or str(DEFAULT_SIMULATE_ROOT / cfg.name)
     check_output_dir(out, args.force)
     bars = _bars(args)
@@ -328,21 +374,24 @@ def _simulate(args: argparse.Namespace) -> int:
         bars.close()
     for kind, res in runs.items():
         print(summary_line(kind, res.metrics()))
-    _warn_runs(runs)
     args.wrote = _wrote(out, len(runs))
-    return 0
+    return _warn_runs(runs)
 
 
-def _warn_runs(runs: dict) -> None:
-    """One line on stderr per run warning (e.g. theta left the certificate's box)."""
+def _warn_runs(runs: dict) -> int:
+    """One line on stderr per run warning (e.g. theta left the certificate's box); returns
+    :data:`~camt_mpc.errors.EXIT_DEGRADED` if a run's MPC rarely produced a verified gain,
+    else 0."""
     for name, res in runs.items():
         for w in res.warnings():
             sys.stderr.write(f"camt-mpc: warning: {name}: {w}\n")
+    return EXIT_DEGRADED if any(res.degraded for res in runs.values()) else 0
 
 
 def summary_line(kind: str, m: dict) -> str:
     """One line of metrics per controller: tracking (steps) or the ``cycle`` group (cycles)."""
-    fb = f"  fallbacks={m['mpc_fallback_steps']}" if "mpc_fallback_steps" in m else ""
+    fb = (f"  fallbacks={m['mpc_fallback_steps']}/{m['mpc_steps']}"
+          if "mpc_fallback_steps" in m else "")
     if "cycle_rms_speed_err_kmh" in m:
         return (f"{kind:9} rms err={m['cycle_rms_speed_err_kmh']:.3g} km/h  "
                 f"max err={m['cycle_max_speed_err_kmh']:.3g} km/h  "
@@ -399,7 +448,9 @@ def _campaign(args: argparse.Namespace) -> int:
         raise ConfigError("--scheduler", args.scheduler, "only with --executor dask")
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
                         controllers=_controllers(args.controllers))
-    load_scenario(spec.base)  # validate before any work
+    from camt_mpc.sim.stepcheck import check_scenario_step
+
+    check_scenario_step(load_scenario(spec.base), spec.controllers)  # before any work
     out = check_output_dir(args.out, args.force)
     if out.is_dir() and any(out.iterdir()) and not is_camt_result(out):
         shutil.rmtree(out)                 # --force: a folder camt-mpc did not write
@@ -417,7 +468,9 @@ def _campaign(args: argparse.Namespace) -> int:
         why = "interrupted" if isinstance(err, KeyboardInterrupt) else f"a worker died ({err})"
         sys.stderr.write(f"camt-mpc: campaign {why}; finished rows are saved in {out}; "
                          "run the same command again to resume\n")
-        return 130 if isinstance(err, KeyboardInterrupt) else 1
+        if isinstance(err, KeyboardInterrupt):
+            return 128 + getattr(err, "signum", int(signal.SIGINT))
+        return EXIT_FAILED
     finally:
         bars.close()
     elapsed = time.perf_counter() - t0
@@ -430,7 +483,22 @@ def _campaign(args: argparse.Namespace) -> int:
     print(f"{len(rows)} rows ({spec.runs} draws x {len(spec.controllers)} controllers; "
           "campaign.parquet, campaign.csv, campaign.json)")
     args.wrote = _wrote(out, spec.runs)
-    return 0
+    return _warn_rows(rows)
+
+
+def _warn_rows(rows: list[dict]) -> int:
+    """One warning line per controller whose MPC rarely produced a verified gain in some rows
+    (``mpc_degraded``); returns :data:`~camt_mpc.errors.EXIT_DEGRADED` if any, else 0."""
+    bad: dict[str, list[str]] = {}
+    for r in rows:
+        if r.get("mpc_degraded"):
+            bad.setdefault(str(r["controller"]), []).append(str(r.get("run", r.get("scenario"))))
+    for kind, which in bad.items():
+        sys.stderr.write(f"camt-mpc: warning: {kind}: the MPC had no verified gain at more "
+                         f"than controller.max_fallback_fraction of its samples in "
+                         f"{len(which)} run(s) ({shorten(', '.join(which), 120)}); those "
+                         "runs do not show the controller working (exit code 3)\n")
+    return EXIT_DEGRADED if bad else 0
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -450,7 +518,7 @@ def _compare(args: argparse.Namespace) -> int:
         bars.close()
     print(markdown_table(rows))
     args.wrote = _wrote(args.out, len(rows) + args.campaign_runs * len(kinds))
-    return 0
+    return _warn_rows(rows)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,13 +1,74 @@
 """Exception types of camt-mpc.
 
 Every error the package raises on purpose derives from :class:`CamtMpcError`, so a caller (and
-the CLI, which maps them to exit code 2) can tell them apart from programming errors.
+the CLI) can tell them apart from programming errors. The exit codes of the command line are
+defined here (:data:`EXIT_CODES`, documented in ``docs/failure-policy.md``): a
+:class:`ConfigError` exits with 2, any other :class:`CamtMpcError` with 1, a completed run whose
+controller rarely produced a verified gain with 3, an interrupt with 128 + the signal number.
+
+Values are echoed in messages through :func:`short_repr`, which truncates long ones, so a
+100 kB value gives a line of at most a few hundred characters.
 """
 
 from __future__ import annotations
 
 import difflib
+import signal
 from collections.abc import Sequence
+
+EXIT_OK = 0
+"""The command did what it was asked and every run is healthy."""
+EXIT_FAILED = 1
+"""A numerical failure: an uncertified design, a solver that gave no usable answer, a run whose
+trajectory or metrics are not finite. Nothing is written."""
+EXIT_BAD_INPUT = 2
+"""Bad input: a configuration value, a file, an option or an output folder that is not allowed.
+Detected before any work; nothing is written."""
+EXIT_DEGRADED = 3
+"""The results are written, but in at least one run the MPC fell back (no verified gain) at
+more than ``controller.max_fallback_fraction`` of its samples; one warning line names the run."""
+EXIT_INTERRUPTED = 128 + int(signal.SIGINT)
+"""Ctrl-C (SIGINT): 130. The output folder is left as it was."""
+EXIT_TERMINATED = 128 + int(signal.SIGTERM)
+"""SIGTERM: 143. The output folder is left as it was."""
+
+EXIT_CODES: dict[int, str] = {
+    EXIT_OK: "success",
+    EXIT_FAILED: "numerical failure (uncertified design, solver failure, non-finite run)",
+    EXIT_BAD_INPUT: "bad input (configuration, file, option or output folder)",
+    EXIT_DEGRADED: "written, but the MPC rarely produced a verified gain in a run",
+    EXIT_INTERRUPTED: "interrupted (SIGINT)",
+    EXIT_TERMINATED: "terminated (SIGTERM)",
+}
+"""Every exit code of ``camt-mpc`` and its meaning."""
+
+MAX_VALUE_CHARS = 120
+"""Longest representation of a value echoed in an error message (:func:`short_repr`)."""
+
+
+def short_repr(value: object, limit: int = MAX_VALUE_CHARS) -> str:
+    """``repr(value)`` cut to at most ``limit`` characters (``...`` plus the full length).
+
+    Used by every error message that echoes a value, so that an arbitrarily long input (a
+    100 kB string, a huge nested list) gives one short line. Never raises: an object whose
+    ``repr`` fails is shown by its type.
+    """
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a message must never fail
+        text = f"<{type(value).__name__}>"
+    return shorten(text, limit)
+
+
+def shorten(text: str, limit: int = MAX_VALUE_CHARS) -> str:
+    """``text`` cut to at most about ``limit`` characters, with ``... (N chars)`` appended;
+    control characters (a NUL byte, a newline) are escaped so the message stays one line."""
+    text = str(text)
+    if not text.isprintable():
+        text = text.encode("unicode_escape", "backslashreplace").decode("ascii")
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text)} chars)"
 
 
 class CamtMpcError(Exception):
@@ -36,7 +97,7 @@ class ConfigError(CamtMpcError, ValueError):
         self.value = value
         self.allowed = allowed
         self.choices = tuple(choices) if choices is not None else None
-        msg = f"{field} = {value!r} is not allowed: {allowed}"
+        msg = f"{shorten(field, 80)} = {short_repr(value)} is not allowed: {allowed}"
         hint = did_you_mean(value, self.choices or ())
         if hint:
             msg += f" (did you mean {hint!r}?)"
@@ -45,7 +106,7 @@ class ConfigError(CamtMpcError, ValueError):
 
 def did_you_mean(value: object, choices: Sequence[str]) -> str | None:
     """The choice closest to ``value`` (difflib ratio >= 0.6), or ``None``."""
-    if not isinstance(value, str) or not choices:
+    if not isinstance(value, str) or not choices or len(value) > 100:
         return None
     close = difflib.get_close_matches(value, list(choices), n=1, cutoff=0.6)
     return close[0] if close else None
@@ -71,3 +132,36 @@ class UncertifiedDesignError(CamtMpcError):
 
 class SolverError(CamtMpcError):
     """A solver could not be run or returned no usable answer."""
+
+
+class NonFiniteResultError(CamtMpcError):
+    """A closed-loop run produced a non-finite trajectory or metric (never reported as one).
+
+    Attributes
+    ----------
+    run : str
+        Scenario and controller of the run.
+    quantity : str
+        The first non-finite trajectory column or metric.
+    time_s : float or None
+        Time of its first non-finite sample (trajectories).
+    """
+
+    def __init__(self, run: str, quantity: str, time_s: float | None = None,
+                 hint: str = "") -> None:
+        self.run, self.quantity, self.time_s = run, quantity, time_s
+        at = f" from t = {time_s:.6g} s" if time_s is not None else ""
+        super().__init__(f"{run}: {quantity} is not finite{at}; a non-finite run is an error, "
+                         f"never a metric{hint}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM reached the command; ``signum`` says which (exit code 128 + signum).
+
+    A subclass of :class:`KeyboardInterrupt`, so the code that already cleans up on Ctrl-C
+    (staging folders, campaign parts) does the same on SIGTERM.
+    """
+
+    def __init__(self, signum: int = int(signal.SIGINT)) -> None:
+        self.signum = int(signum)
+        super().__init__(signal.Signals(self.signum).name)

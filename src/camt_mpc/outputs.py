@@ -12,6 +12,20 @@ line, camt-mpc version, UTC time, wall time, every file written with its size). 
   :class:`~camt_mpc.errors.ConfigError` (exit code 2 on the command line) unless
   ``force=True``, which replaces it too.
 
+Failure handling (``docs/failure-policy.md``):
+
+* :func:`check_output_dir` proves, before any work, that the folder can be written: it creates
+  and removes a probe folder beside it (a read-only folder, a path under ``/proc``, a full or
+  read-only file system are refused with exit code 2, before any simulation);
+* the swap is all-or-nothing: ``out`` is renamed to a sibling trash name and the staged folder
+  to ``out`` (two renames in one folder, SIGINT/SIGTERM blocked in between); if the second
+  rename fails the first is undone, so ``out`` holds the old result or the new one, never a mix;
+* the staging and trash folders carry the id of the process that made them
+  (``.<name>.staging-<pid>-...``, ``.<name>.old-<pid>-...``); each run first sweeps the stale
+  ones of processes that no longer exist (a killed run), restoring a previous result that a
+  killed swap left in a trash folder;
+* created files and folders follow the umask (no forced 0600/0700).
+
 Use :func:`output_folder` as a context manager::
 
     with output_folder("results/run1") as stage:
@@ -23,16 +37,21 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
+import re
+import secrets
 import shutil
+import signal
+import stat
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from camt_mpc.errors import ConfigError
+from camt_mpc.errors import ConfigError, shorten
 from camt_mpc.serialize import atomic_write_json
 
 MANIFEST = "manifest.json"
@@ -74,14 +93,20 @@ def check_output_dir(path: str | Path, force: bool = False, field: str = "--out"
     ------
     ConfigError
         If ``path`` or one of its parents is a file, if ``path`` is the working folder or one
-        of its parents, or if it is a non-empty folder without a manifest and ``force`` is
-        false.
+        of its parents, if it is a non-empty folder without a manifest and ``force`` is
+        false, or if its folder cannot be written (a probe folder is created and removed
+        beside it).
     """
+    if "\x00" in str(path):
+        raise ConfigError(field, str(path), "a folder path without NUL bytes")
     p = Path(path)
+    base = None
     for parent in (p, *p.parents):
-        if parent.exists():
+        if parent.exists() or parent.is_symlink():
             if not parent.is_dir():
-                raise ConfigError(field, str(path), f"a folder path ({parent} is a file)")
+                raise ConfigError(field, str(path), f"a folder path ({shorten(str(parent), 80)} "
+                                  "is a file)")
+            base = parent
             break
     if p.is_dir():
         cwd = Path.cwd().resolve()
@@ -93,7 +118,18 @@ def check_output_dir(path: str | Path, force: bool = False, field: str = "--out"
             raise ConfigError(field, str(path), f"an empty folder or one holding a previous "
                               f"camt-mpc result ({MANIFEST}); this one holds other files "
                               f"(--force replaces it)")
+    _probe_writable(p.parent if p.is_dir() else (base or Path(".")), path, field)
     return p
+
+
+def _probe_writable(folder: Path, path: str | Path, field: str) -> None:
+    """Create and remove a probe folder in ``folder`` (where the staging folder will go)."""
+    try:
+        probe = tempfile.mkdtemp(prefix=".camt-mpc-probe-", dir=folder)
+        os.rmdir(probe)
+    except OSError as err:
+        raise ConfigError(field, str(path), f"a folder camt-mpc can write "
+                          f"({shorten(str(folder), 80)}: {err.strerror or err})") from None
 
 
 def list_files(folder: str | Path) -> list[dict[str, Any]]:
@@ -136,25 +172,112 @@ def write_manifest(folder: str | Path, command: Sequence[str] | None = None,
     return manifest
 
 
+_HIDDEN = re.compile(r"\.(?P<name>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[0-9a-z_]+")
+
+
+def _sibling(out: Path, kind: str) -> Path:
+    """A fresh hidden sibling name ``.<name>.<kind>-<pid>-<random>`` (not created)."""
+    return out.parent / f".{out.name}.{kind}-{os.getpid()}-{secrets.token_hex(4)}"
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. EPERM: it exists
+        return True
+    return True
+
+
+def remove_tree(path: Path) -> bool:
+    """Remove a folder we wrote, making read-only sub-folders writable when needed; returns
+    whether it is gone (never raises)."""
+    def retry(func, p, _exc) -> None:
+        try:
+            parent = os.path.dirname(p)
+            os.chmod(parent, os.stat(parent).st_mode | stat.S_IWUSR | stat.S_IXUSR)
+            if os.path.isdir(p) and not os.path.islink(p):
+                os.chmod(p, os.stat(p).st_mode | stat.S_IRWXU)
+            func(p)
+        except OSError:
+            pass
+
+    if not path.exists() and not path.is_symlink():
+        return True
+    hook = {"onexc": retry} if sys.version_info >= (3, 12) else {"onerror": retry}
+    try:
+        shutil.rmtree(path, **hook)
+    except OSError:
+        pass
+    return not path.exists()
+
+
+def sweep_stale(out: str | Path) -> list[Path]:
+    """Remove the staging and trash siblings of ``out`` left by processes that no longer exist
+    (a run killed by SIGKILL or a power cut); returns what was removed. If ``out`` itself is
+    missing and such a trash folder holds the previous result (a swap killed between its two
+    renames), that result is first restored at ``out``."""
+    out = Path(out)
+    removed: list[Path] = []
+    try:
+        siblings = list(out.parent.iterdir()) if out.parent.is_dir() else []
+    except OSError:
+        return removed
+    stale = []
+    for p in siblings:
+        m = _HIDDEN.fullmatch(p.name)
+        if m and m["name"] == out.name and not _alive(int(m["pid"])):
+            stale.append((m["kind"], p))
+    if not out.exists():
+        olds = sorted((p for k, p in stale if k == "old" and is_camt_result(p)),
+                      key=lambda p: p.stat().st_mtime)
+        if olds:
+            os.replace(olds[-1], out)
+            stale = [(k, p) for k, p in stale if p != olds[-1]]
+    for _, p in stale:
+        if remove_tree(p):
+            removed.append(p)
+    return removed
+
+
+class _SignalsBlocked:
+    """Block SIGINT and SIGTERM (main thread) so that a swap is never cut between renames;
+    a signal that arrives meanwhile is delivered when the block ends."""
+
+    def __enter__(self) -> None:
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.pthread_sigmask(signal.SIG_BLOCK,
+                                              {signal.SIGINT, signal.SIGTERM})
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+
+
 def replace_folder(stage: Path, out: Path) -> None:
     """Swap the complete folder ``stage`` in at ``out`` (``out``'s old content is removed).
 
-    Two renames on the same file system: ``out`` to a sibling trash name, ``stage`` to ``out``;
-    if the second fails the first is undone, so ``out`` is never left holding a mix.
+    Two renames in ``out``'s folder, with SIGINT and SIGTERM blocked in between: ``out`` to a
+    sibling trash name, ``stage`` to ``out``; if the second fails the first is undone, so
+    ``out`` holds the old result or the new one, never a mix. The trash is then removed (a
+    trash that cannot be removed is left for :func:`sweep_stale` and never fails the run).
     """
-    if not out.exists():
-        os.replace(stage, out)
-        return
-    trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-    old = trash / out.name
-    os.replace(out, old)
-    try:
-        os.replace(stage, out)
-    except BaseException:
-        os.replace(old, out)
-        raise
-    finally:
-        shutil.rmtree(trash, ignore_errors=True)
+    with _SignalsBlocked():
+        if not out.exists():
+            os.replace(stage, out)
+            return
+        trash = _sibling(out, "old")
+        os.replace(out, trash)
+        try:
+            os.replace(stage, out)
+        except BaseException:
+            os.replace(trash, out)
+            raise
+    remove_tree(trash)
 
 
 @contextmanager
@@ -174,8 +297,9 @@ def output_folder(out: str | Path, force: bool = False, command: Sequence[str] |
     """
     out = check_output_dir(out, force)
     out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
-    os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes it 0700; a result folder is not private
+    sweep_stale(out)
+    stage = _sibling(out, "staging")
+    os.mkdir(stage)  # mode 0777 & ~umask: a result folder is not private (no 0700)
     t0 = time.perf_counter()
     extra = {} if extra is None else extra
     try:
@@ -183,13 +307,7 @@ def output_folder(out: str | Path, force: bool = False, command: Sequence[str] |
         write_manifest(stage, command, time.perf_counter() - t0, extra)
         replace_folder(stage, out)
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+        remove_tree(stage)
 
 
 def describe(out: str | Path) -> str:
@@ -209,4 +327,4 @@ def _human_bytes(n: float) -> str:
 
 __all__ = ["DEFAULT_CAMPAIGN_DIR", "DEFAULT_REPRODUCE_DIR", "DEFAULT_SIMULATE_ROOT", "MANIFEST",
            "check_output_dir", "describe", "is_camt_result", "list_files", "output_folder",
-           "replace_folder", "write_manifest"]
+           "remove_tree", "replace_folder", "sweep_stale", "write_manifest"]

@@ -358,6 +358,9 @@ def save_campaign_figure(rows: list[dict], path: str | Path,
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=120, format="png")
+        from camt_mpc.serialize import current_umask
+
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

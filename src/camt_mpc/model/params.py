@@ -11,15 +11,48 @@ field, the value and what is allowed.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from camt_mpc.errors import ConfigError
+
+Range = tuple[float, float, str, bool]
+"""A plausible range ``(lo, hi, unit, lo_open)`` of a physical field."""
+
+ROAD_RANGES: dict[str, Range] = {
+    "rho_air": (0.5, 2.0, "kg/m^3", False),
+    "C_d": (0.05, 2.0, "", False),
+    "A_f": (0.3, 20.0, "m^2", False),
+    "C_r": (0.0, 0.1, "", False),
+    "grade_rad": (-0.6, 0.6, "rad", False),
+}
+"""Plausible range of every :class:`RoadConditions` field (checked when it is built)."""
+
+VEHICLE_RANGES: dict[str, Range] = {
+    "J_m": (1e-4, 10.0, "kg m^2", False),
+    "J_g": (1e-4, 100.0, "kg m^2", False),
+    "J_w": (0.01, 1000.0, "kg m^2", False),
+    "c_m": (0.0, 10.0, "N m s/rad", False),
+    "c_f": (0.01, 1e5, "N m s/rad", False),
+    "k_f": (100.0, 1e7, "N m/rad", False),
+    "i_g": (0.2, 20.0, "", False),
+    "i_o": (0.5, 20.0, "", False),
+    "m_v": (100.0, 60000.0, "kg", False),
+    "r_w": (0.1, 1.5, "m", False),
+    "g": (9.0, 10.5, "m/s^2", False),
+}
+"""Plausible range of every :class:`VehicleParams` field (checked when it is built): from a
+light vehicle to a heavy truck. Values outside are refused at load time (a mass of 1e308 or
+1e-300 is a typo, and the design and the integration would fail on it later, less clearly)."""
 
 
 def check_real(field: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-               lo: float | None = None, hi: float | None = None) -> float:
+               lo: float | None = None, hi: float | None = None, unit: str = "",
+               lo_open: bool = False) -> float:
     """Validate one real scalar and return it as ``float``.
 
     Parameters
@@ -27,31 +60,55 @@ def check_real(field: str, value: Any, *, positive: bool = False, nonnegative: b
     field : str
         Dotted field name used in the error message.
     value : object
-        Candidate value; ``bool`` is rejected even though it is an ``int``.
+        Candidate value: a Python or numpy real number. ``bool``, complex numbers, strings and
+        integers too large for a float are rejected.
     positive, nonnegative : bool
         Require ``value > 0`` / ``value >= 0``.
     lo, hi : float, optional
-        Inclusive bounds.
+        Bounds of the plausible range (inclusive; ``lo`` exclusive with ``lo_open``); the
+        message states the whole range ``[lo, hi]`` with ``unit``.
+    unit : str
+        Unit shown in the message.
+    lo_open : bool
+        ``lo`` itself is not allowed.
 
     Raises
     ------
     ConfigError
         If the value is not a finite real number satisfying the requirements.
     """
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(field, value, "a real number")
-    v = float(value)
+    rng = _range_text(lo, hi, unit, lo_open, positive, nonnegative)
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        what = "a real number, not a complex one" if isinstance(value, numbers.Complex) \
+            else "a real number"
+        raise ConfigError(field, value, what + (f" {rng}" if rng else ""))
+    try:
+        v = float(value)
+    except (OverflowError, ValueError, TypeError):
+        v = math.inf
     if not math.isfinite(v):
-        raise ConfigError(field, value, "a finite real number")
-    if positive and not v > 0:
-        raise ConfigError(field, value, "a number > 0")
-    if nonnegative and not v >= 0:
-        raise ConfigError(field, value, "a number >= 0")
-    if lo is not None and v < lo:
-        raise ConfigError(field, value, f"a number >= {lo}")
-    if hi is not None and v > hi:
-        raise ConfigError(field, value, f"a number <= {hi}")
+        raise ConfigError(field, value, "a finite real number" + (f" {rng}" if rng else ""))
+    bad = ((positive and not v > 0) or (nonnegative and not v >= 0)
+           or (lo is not None and (v <= lo if lo_open else v < lo))
+           or (hi is not None and v > hi))
+    if bad:
+        raise ConfigError(field, value, f"a number {rng}")
     return v
+
+
+def _range_text(lo: float | None, hi: float | None, unit: str, lo_open: bool, positive: bool,
+                nonnegative: bool) -> str:
+    """``"in [lo, hi] unit"``, ``"> 0"``... (the allowed part of a range message)."""
+    u = f" {unit}" if unit else ""
+    if lo is None and (positive or nonnegative):
+        lo, lo_open = 0.0, positive
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]{u}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}{u}"
+    if hi is not None:
+        return f"<= {hi:g}{u}"
+    return ""
 
 
 def check_keys(section: str, data: Mapping[str, Any], allowed: Sequence[str]) -> None:
@@ -76,15 +133,17 @@ class RoadConditions:
     Attributes
     ----------
     rho_air : float
-        Air density (kg/m^3), > 0.
+        Air density (kg/m^3), in [0.5, 2.0].
     C_d : float
-        Aerodynamic drag coefficient (-), > 0.
+        Aerodynamic drag coefficient (-), in [0.05, 2.0].
     A_f : float
-        Frontal area (m^2), > 0.
+        Frontal area (m^2), in [0.3, 20].
     C_r : float
-        Rolling-resistance coefficient (-), >= 0.
+        Rolling-resistance coefficient (-), in [0, 0.1].
     grade_rad : float
-        Road grade angle alpha (rad), |alpha| < pi/2; positive uphill.
+        Road grade angle alpha (rad), in [-0.6, 0.6] (about +-34 degrees); positive uphill.
+
+    The ranges are :data:`ROAD_RANGES`.
     """
 
     rho_air: float = 1.2
@@ -94,9 +153,7 @@ class RoadConditions:
     grade_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        _validate(self, "road", {"rho_air": "positive", "C_d": "positive", "A_f": "positive",
-                                 "C_r": "nonnegative"})
-        check_real("road.grade_rad", self.grade_rad, lo=-1.5, hi=1.5)
+        _validate(self, "road", ROAD_RANGES)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], section: str = "road") -> RoadConditions:
@@ -111,27 +168,32 @@ class VehicleParams:
     Attributes
     ----------
     J_m : float
-        Motor inertia (kg m^2).
+        Motor inertia (kg m^2), in [1e-4, 10].
     J_g : float
-        Gearbox inertia (kg m^2), referred to the gearbox input.
+        Gearbox inertia (kg m^2), referred to the gearbox input, in [1e-4, 100].
     J_w : float
-        Wheel inertia (kg m^2).
+        Wheel inertia (kg m^2), in [0.01, 1000].
     c_m : float
-        Motor viscous damping (N m s/rad).
+        Motor viscous damping (N m s/rad), in [0, 10].
     c_f : float
-        Drive-shaft damping (N m s/rad).
+        Drive-shaft damping (N m s/rad), in [0.01, 1e5].
     k_f : float
-        Drive-shaft torsional stiffness (N m/rad; Table 1 prints N m s/rad, a typo).
+        Drive-shaft torsional stiffness (N m/rad; Table 1 prints N m s/rad, a typo), in
+        [100, 1e7].
     i_g : float
-        Gear ratio (-).
+        Gear ratio (-), in [0.2, 20].
     i_o : float
-        Final-drive ratio (-).
+        Final-drive ratio (-), in [0.5, 20].
     m_v : float
-        Vehicle mass (kg).
+        Vehicle mass (kg), in [100, 60000].
     r_w : float
-        Wheel radius (m).
+        Wheel radius (m), in [0.1, 1.5].
     g : float
-        Gravitational acceleration (m/s^2).
+        Gravitational acceleration (m/s^2), in [9, 10.5].
+
+    The ranges are :data:`VEHICLE_RANGES` (checked when the object is built). Whether the RK4
+    step resolves the resulting dynamics is checked when a closed loop is built
+    (:mod:`camt_mpc.sim.stepcheck`).
     """
 
     J_m: float = 0.01
@@ -147,8 +209,7 @@ class VehicleParams:
     g: float = 9.81
 
     def __post_init__(self) -> None:
-        _validate(self, "vehicle", {f.name: "positive" for f in fields(self)
-                                    if f.name not in ("c_m",)} | {"c_m": "nonnegative"})
+        _validate(self, "vehicle", VEHICLE_RANGES)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], section: str = "vehicle") -> VehicleParams:
@@ -266,11 +327,11 @@ class RoadSchedule:
         return cls(tuple(segs))
 
 
-def _validate(obj: Any, section: str, rules: Mapping[str, str]) -> None:
+def _validate(obj: Any, section: str, ranges: Mapping[str, Range]) -> None:
     for f in fields(obj):
-        rule = rules.get(f.name, "")
-        v = check_real(f"{section}.{f.name}", getattr(obj, f.name),
-                       positive=rule == "positive", nonnegative=rule == "nonnegative")
+        lo, hi, unit, lo_open = ranges[f.name]
+        v = check_real(f"{section}.{f.name}", getattr(obj, f.name), lo=lo, hi=hi, unit=unit,
+                       lo_open=lo_open)
         object.__setattr__(obj, f.name, v)
 
 

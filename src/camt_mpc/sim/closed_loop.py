@@ -41,13 +41,13 @@ from camt_mpc.control.peers import (
     default_covariances,
     default_decay_rate,
 )
-from camt_mpc.errors import ConfigError
+from camt_mpc.errors import CamtMpcError, ConfigError
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
 from camt_mpc.online.problem import OnlineProblemSettings
 from camt_mpc.paper import PAPER_L
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
-from camt_mpc.sim.config import ScenarioConfig
+from camt_mpc.sim.config import ScenarioConfig, design_input_error
 from camt_mpc.sim.engine import (
     RECORD_FIELDS,
     ReferenceTracker,
@@ -56,6 +56,7 @@ from camt_mpc.sim.engine import (
 )
 from camt_mpc.sim.engine import warmup as warmup_engine
 from camt_mpc.sim.results import SimulationResult
+from camt_mpc.sim.stepcheck import check_integration_step
 
 ProgressFn = Callable[[float], None]
 
@@ -179,13 +180,20 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
     else:
         from camt_mpc.design import theorem2
 
-        design = theorem2(model, tol, refine_gain=obs.refine_gain)
+        try:
+            design = theorem2(model, tol, refine_gain=obs.refine_gain)
+        except CamtMpcError as err:
+            raise design_input_error(config, "Theorem 2 observer design", err) from None
         L, source = np.asarray(design.L), "theorem2"
+    check_integration_step(config, L)
     eps = config.controller.eps
     if eps == "design":
         from camt_mpc.design import design_epsilon
 
-        eps_res = design_epsilon(model, np.asarray(L), tol=tol)
+        try:
+            eps_res = design_epsilon(model, np.asarray(L), tol=tol)
+        except CamtMpcError as err:
+            raise design_input_error(config, "epsilon GEVP design", err) from None
         eps = float(eps_res.epsilon)
     return ClosedLoopSetup(config, plant, model, LPVObserver(model, L, k_a_nom), source,
                            eps, design)
@@ -232,6 +240,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     if not continuous and abs(per_ctrl * dt - ctrl.period_s) > 1e-9:
         raise ConfigError("controller period", ctrl.period_s,
                           f"a multiple of simulation.dt_s = {dt} s")
+    if continuous and compiled_gain(ctrl) is not None:  # A + B K must be resolved by the step
+        check_integration_step(cfg, np.asarray(obs.L), compiled_gain(ctrl)[0])
     if engine == "compiled" and continuous and compiled_gain(ctrl) is None:
         engine = "python"
     if engine == "compiled":
@@ -259,9 +269,11 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "engine": engine,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }
-    return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
-                            info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
-                            compute_times_s=np.asarray(compute_times))
+    result = SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
+                              info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
+                              compute_times_s=np.asarray(compute_times))
+    result.check_finite()  # a non-finite run is an error, never a metric
+    return result
 
 
 def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sample: int,

@@ -31,7 +31,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from camt_mpc.errors import ConfigError
+from camt_mpc.errors import ConfigError, shorten
 from camt_mpc.model.params import RoadSchedule, VehicleParams, check_keys
 from camt_mpc.sim.config import (
     BaselineConfig,
@@ -86,26 +86,83 @@ def load_scenario(source: str | Path) -> ScenarioConfig:
         lists the shipped names and suggests the closest); ``scenario file`` if the file cannot
         be read or is not valid TOML; the offending field otherwise.
     """
+    if not isinstance(source, str | Path):
+        raise ConfigError("scenario", source, "a shipped scenario name or a file path")
     if isinstance(source, str) and source in SHIPPED_SCENARIOS:
         path = shipped_path(source)
     else:
         path = Path(source)
+        if "\x00" in str(source):
+            raise ConfigError("scenario", str(source), "a file path without NUL bytes")
         if _looks_like_name(source) and not path.exists():
             raise ConfigError("scenario", source, f"a shipped scenario ({_shipped_choices()}) "
                               "or the path of an existing TOML file", choices=SHIPPED_SCENARIOS)
     return scenario_from_dict(_read_toml(path))
 
 
+MAX_FILE_BYTES = 1_000_000
+"""Largest scenario file read (bytes); a scenario is a few kB."""
+
+MAX_NESTING = 4
+"""Deepest nesting of tables and arrays in a scenario file (``[[road]]`` entries are 2 deep,
+the reference steps 3)."""
+
+_ALLOWED_FILE = (f"a UTF-8 encoded TOML text file of at most {MAX_FILE_BYTES // 1000} kB with "
+                 "at least one of the tables [" + "], [".join(SECTIONS) + "]")
+
+
 def _read_toml(path: Path) -> dict[str, Any]:
+    """Parse a scenario file; any unreadable, non-UTF-8, binary, oversized, deeply nested or
+    empty file is a :class:`ConfigError` naming the file and what is allowed."""
+    name = "scenario file"
     try:
-        text = path.read_text(encoding="utf-8")
+        if not path.is_file():
+            why = "no such file" if not path.exists() else "not a regular file"
+            raise ConfigError(name, str(path), f"{_ALLOWED_FILE} ({why})")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ConfigError(name, str(path), f"{_ALLOWED_FILE} (this one has "
+                              f"{path.stat().st_size} bytes)")
+        raw = path.read_bytes()
     except OSError as err:
-        raise ConfigError("scenario file", str(path), f"a readable TOML file ({err.strerror})")\
-            from None
+        raise ConfigError(name, str(path), f"{_ALLOWED_FILE} ({err.strerror})") from None
+    except ValueError as err:  # e.g. a NUL byte in the path
+        raise ConfigError(name, str(path), f"a valid file path ({err})") from None
     try:
-        return tomllib.loads(text)
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise ConfigError(name, str(path), f"{_ALLOWED_FILE} (byte {err.start} is not UTF-8: "
+                          "binary data or another encoding)") from None
+    if "\x00" in text:
+        raise ConfigError(name, str(path), f"{_ALLOWED_FILE} (it holds NUL bytes: binary data "
+                          "or UTF-16/32 text)")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ConfigError("scenario file", str(path), f"valid TOML ({err})") from None
+        raise ConfigError(name, str(path), f"valid TOML ({err})") from None
+    except RecursionError:
+        raise ConfigError(name, str(path), f"valid TOML nested at most {MAX_NESTING} levels "
+                          "deep (this one is nested too deeply to parse)") from None
+    check_nesting(data, f"{name} {path}")
+    if not data:
+        raise ConfigError(name, str(path), f"{_ALLOWED_FILE} (this one is empty)")
+    return data
+
+
+def check_nesting(data: Any, where: str, limit: int = MAX_NESTING) -> None:
+    """Raise :class:`ConfigError` if tables/arrays in ``data`` nest deeper than ``limit``
+    (checked iteratively, so any depth is reported, never a RecursionError)."""
+    stack: list[tuple[Any, int, str]] = [(data, 0, "")]
+    while stack:
+        obj, depth, key = stack.pop()
+        if isinstance(obj, Mapping | list | tuple):
+            if depth > limit:
+                raise ConfigError(key or where, f"<nesting depth > {limit}>",
+                                  f"tables and arrays nested at most {limit} levels deep "
+                                  f"(in {shorten(where, 80)})")
+            items = obj.items() if isinstance(obj, Mapping) else enumerate(obj)
+            for k, v in items:
+                sub = f"{key}.{k}" if isinstance(obj, Mapping) else f"{key}[{k}]"
+                stack.append((v, depth + 1, sub.lstrip(".")))
 
 
 def _check_base(name: Any) -> str:
@@ -143,6 +200,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
     Keys are checked here (unknown key -> :class:`ConfigError` with a did-you-mean); values are
     checked by the dataclasses.
     """
+    if not isinstance(data, Mapping):
+        raise ConfigError("scenario", data, "a mapping of scenario tables")
+    check_nesting(data, "scenario")
     data = _resolve_base(data)
     head = data.get("scenario", {})
     vehicle = VehicleParams.from_dict(data.get("vehicle", {}), "vehicle")

@@ -42,10 +42,21 @@ TAIL_FRACTION = 0.4
 def settling_time(t: np.ndarray, y: np.ndarray, ref: np.ndarray, t_from: float,
                   band: float = SETTLING_BAND) -> float:
     """First time (s, measured from ``t_from``) after which ``|y - ref| <= band |ref|`` holds
-    until the end; ``inf`` if never."""
+    until the end; ``inf`` if never. A non-finite sample counts as outside the band (NaN is
+    never settled).
+
+    Raises
+    ------
+    ValueError
+        If no sample lies at or after ``t_from`` (the configuration refuses a reference step
+        at or after the end of the run).
+    """
     mask = t >= t_from - 1e-12
+    if not np.any(mask):
+        raise ValueError(f"settling_time: t_from = {t_from} s lies after the last sample "
+                         f"({t[-1] if len(t) else 'none'} s)")
     tt, err, r = t[mask], np.abs(y[mask] - ref[mask]), np.abs(ref[mask])
-    outside = np.nonzero(err > band * r)[0]
+    outside = np.nonzero(~(err <= band * r))[0]
     if len(outside) == 0:
         return 0.0
     last = outside[-1]
@@ -141,6 +152,7 @@ def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
         "mpc_held_steps": sum(1 for x in recs if x.branch == Branch.HELD),
         "mpc_infeasible_steps": sum(1 for x in attempted if x.status == SolverStatus.INFEASIBLE),
         "mpc_fallback_steps": sum(1 for x in recs if x.branch == Branch.FALLBACK),
+        "mpc_fallback_fraction": r.fallback_fraction(),
         "mpc_time_limit_steps": sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT),
         "mpc_retry_steps": sum(1 for x in recs if x.attempts > 1),
         "mpc_nan_guard_steps": sum(1 for x in recs if x.branch == Branch.NAN_GUARD),
@@ -233,8 +245,8 @@ def cycle_metrics(r: SimulationResult) -> dict[str, Any]:
     dist_km = trapezoid(np.abs(v), t) / 1e3
     to_kwh = 1.0 / 3.6e6
 
-    def per_km(e_kwh: float) -> float:
-        return 1e3 * e_kwh / dist_km if dist_km > 0 else math.nan
+    def per_km(e_kwh: float) -> float | None:
+        return 1e3 * e_kwh / dist_km if dist_km > 0 else None
 
     e = {"motor_energy_pos": trapezoid(np.maximum(p_motor, 0.0), t) * to_kwh,
          "motor_energy_net": trapezoid(p_motor, t) * to_kwh,
@@ -275,15 +287,44 @@ METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
 )
 
 
+INF_ALLOWED = ("settling_time_wheel_speed_s", "settling_time_motor_speed_s")
+"""Metrics where ``inf`` is a value ("never settles"); any other non-finite metric is an error."""
+
+
+def check_finite_metrics(m: dict[str, Any], run: str) -> None:
+    """Raise :class:`~camt_mpc.errors.NonFiniteResultError` for the first metric that is NaN
+    (or infinite, outside :data:`INF_ALLOWED`); ``None`` means "does not apply"."""
+    from camt_mpc.errors import NonFiniteResultError
+
+    stack = [(k, v) for k, v in m.items()]
+    while stack:
+        key, v = stack.pop()
+        if isinstance(v, dict):
+            stack += [(f"{key}.{k}", x) for k, x in v.items()]
+        elif isinstance(v, float | np.floating) and not math.isfinite(v):
+            if not (math.isinf(v) and v > 0 and key in INF_ALLOWED):
+                raise NonFiniteResultError(run, f"metric {key!r}")
+
+
 def compute_metrics(result: SimulationResult) -> dict[str, Any]:
     """The metrics of a run: every group of :data:`METRIC_GROUPS` that applies to it, plus
-    ``controller``, ``scenario``, ``wall_time_s`` and ``metric_groups`` (the groups reported)."""
+    ``controller``, ``scenario``, ``wall_time_s`` and ``metric_groups`` (the groups reported).
+
+    Raises
+    ------
+    NonFiniteResultError
+        If the trajectory or a metric is not finite (the settling times may be ``inf``:
+        never settled).
+    """
+    result.check_finite()
     out: dict[str, Any] = {"controller": result.controller, "scenario": result.config.name}
     groups = []
     for name, applies, fn in METRIC_GROUPS:
         if applies(result):
             out.update(fn(result))
             groups.append(name)
-    out["wall_time_s"] = float(result.info.get("wall_time_s", float("nan")))
+    wall = result.info.get("wall_time_s")
+    out["wall_time_s"] = None if wall is None else float(wall)
     out["metric_groups"] = groups
+    check_finite_metrics(out, result.label)
     return out

@@ -80,11 +80,67 @@ class SimulationResult:
 
         return compute_metrics(self)
 
+    @property
+    def label(self) -> str:
+        """``"<scenario> <controller>"``, the run's name in messages."""
+        return f"{self.config.name} {self.controller}"
+
+    def check_finite(self) -> None:
+        """Raise :class:`~camt_mpc.errors.NonFiniteResultError` naming the first trajectory
+        column (and its first time) or compute time that is not finite.
+
+        Called by :func:`~camt_mpc.sim.closed_loop.simulate` on every run and by
+        :func:`~camt_mpc.sim.metrics.compute_metrics`: a non-finite run is an error, never a
+        metric (NaN would otherwise compare as "inside the settling band").
+        """
+        from camt_mpc.errors import NonFiniteResultError
+
+        t = np.asarray(self.data.get("t", []), dtype=float)
+        for name, col in self.data.items():
+            a = np.asarray(col)
+            if a.dtype.kind not in "fciub":
+                continue
+            bad = ~np.isfinite(a)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                at = float(t[k]) if k < len(t) and np.isfinite(t[k]) else None
+                raise NonFiniteResultError(self.label, f"trajectory column {name!r}", at,
+                                           hint=" (the loop diverged or the integration step "
+                                           "is too coarse for it; docs/failure-policy.md)")
+        if not np.all(np.isfinite(np.asarray(self.compute_times_s, dtype=float))):
+            raise NonFiniteResultError(self.label, "a compute time")
+
+    def fallback_fraction(self) -> float | None:
+        """Fraction of the MPC's samples without a verified gain (fallback to F(k-1) or NaN
+        guard); ``None`` for a controller without an MPC log."""
+        from camt_mpc.control.mpc import Branch
+
+        recs = self.mpc_records
+        if not recs:
+            return None
+        bad = sum(1 for x in recs if x.branch in (Branch.FALLBACK, Branch.NAN_GUARD))
+        return bad / len(recs)
+
+    @property
+    def degraded(self) -> bool:
+        """True when :meth:`fallback_fraction` exceeds ``controller.max_fallback_fraction``
+        (the command line then exits with code 3)."""
+        frac = self.fallback_fraction()
+        return frac is not None and frac > self.config.controller.max_fallback_fraction
+
     def warnings(self) -> list[str]:
-        """One-line warnings about the run: the true theta left the design box of the
-        observer's certificate (the guarantees of Theorem 2 and of the polytope assume it
-        stays inside)."""
+        """One-line warnings about the run: the MPC rarely produced a verified gain (see
+        :attr:`degraded`), or the true theta left the design box of the observer's certificate
+        (the guarantees of Theorem 2 and of the polytope assume it stays inside)."""
         out = []
+        if self.degraded:
+            n = len(self.mpc_records)
+            frac = self.fallback_fraction() or 0.0
+            lim = self.config.controller.max_fallback_fraction
+            out.append(f"the MPC had no verified gain at {round(frac * n)} of {n} samples "
+                       f"({100 * frac:.3g} %, above controller.max_fallback_fraction = "
+                       f"{100 * lim:.3g} %) and kept F(k-1): this run does not show the "
+                       "controller working (exit code 3)")
         m = self.metrics()
         if m.get("theta_outside_box_s", 0.0) > 0:
             lo, hi = self.config.observer.theta_bounds

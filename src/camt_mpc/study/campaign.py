@@ -47,7 +47,13 @@ import numpy as np
 
 from camt_mpc.errors import ConfigError
 from camt_mpc.model.params import RoadSchedule, check_real
-from camt_mpc.serialize import atomic_write_json, atomic_write_text, jsonable, versions
+from camt_mpc.serialize import (
+    atomic_write_json,
+    atomic_write_text,
+    current_umask,
+    jsonable,
+    versions,
+)
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
 from camt_mpc.stats import summary
 
@@ -228,6 +234,8 @@ def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = N
     row.update({k: m.get(k) for k in _KEYS})
     row["solve_time_ms_max"] = m.get("solve_time_ms", {}).get("max")
     row["wall_time_s"] = res.info["wall_time_s"]
+    row["mpc_fallback_fraction"] = res.fallback_fraction()
+    row["mpc_degraded"] = bool(res.degraded)
     # tracking convergence only: under plant mismatch the observer's model is wrong, so its
     # error keeps a bias (reported separately, as estimation_error_final)
     row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"]))
@@ -297,6 +305,7 @@ class CampaignStore:
         os.close(fd)
         try:
             pq.write_table(pa.Table.from_pylist([row]), tmp)
+            os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it 0600
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

@@ -127,6 +127,7 @@ def comparison_row(res: SimulationResult, scenario: str,
         row["settling_time_s"] = None  # the reference of a cycle never settles
         row["peak_twist_rad"] = m["cycle_peak_twist_dev_rad"]  # over the whole cycle
     row["campaign_settled_fraction"] = settled_fraction
+    row["mpc_degraded"] = bool(res.degraded)  # not a column: the CLI's exit code 3
     return row
 
 
@@ -273,11 +274,14 @@ def compare(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
         raise ConfigError("--jobs", jobs, "an integer >= 1")
     if not scenarios:
         raise ConfigError("--scenarios", "", "at least one scenario")
+    from camt_mpc.sim.stepcheck import check_scenario_step
+
     configs: dict[str, ScenarioConfig] = {}
     for s in scenarios:
         cfg = load_scenario(s)
         if cfg.name in configs:
             raise ConfigError("--scenarios", s, "scenarios with distinct names")
+        check_scenario_step(cfg, kinds)
         configs[cfg.name] = cfg
     if campaign_runs:
         load_scenario(CAMPAIGN_BASE)
