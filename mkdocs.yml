@@ -9,6 +9,7 @@ nav:
   - Paper notes: paper-notes.md
   - Online solver: solver.md
   - Campaigns: campaigns.md
+  - Failure policy: failure-policy.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

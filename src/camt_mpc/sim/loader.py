@@ -107,8 +107,8 @@ MAX_NESTING = 4
 """Deepest nesting of tables and arrays in a scenario file (``[[road]]`` entries are 2 deep,
 the reference steps 3)."""
 
-_ALLOWED_FILE = (f"a UTF-8 encoded TOML text file of at most {MAX_FILE_BYTES // 1000} kB with "
-                 "at least one of the tables [" + "], [".join(SECTIONS) + "]")
+_ALLOWED_FILE = (f"a UTF-8 TOML text file (at most {MAX_FILE_BYTES // 1000} kB) with scenario "
+                 "tables such as [scenario], [vehicle], [controller]")
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
