@@ -33,6 +33,7 @@ import numpy as np
 from camt_mpc.control.baseline import StateFeedbackBaseline
 from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.control.observer import LPVObserver
+from camt_mpc.control.offset_free import OffsetFreeMPC
 from camt_mpc.control.peers import (
     LinearMPC,
     NonlinearMPC,
@@ -53,13 +54,15 @@ from camt_mpc.sim.engine import (
     ReferenceTracker,
     compiled_gain,
     compiled_loop,
+    initial_estimate,
+    observer_of,
 )
 from camt_mpc.sim.engine import warmup as warmup_engine
 from camt_mpc.sim.results import SimulationResult
 
 ProgressFn = Callable[[float], None]
 
-CONTROLLER_KINDS = ("proposed", "baseline", "lqr", "pi", "linear-mpc", "nmpc")
+CONTROLLER_KINDS = ("proposed", "proposed-of", "baseline", "lqr", "pi", "linear-mpc", "nmpc")
 
 ENGINES = ("compiled", "python")
 """Closed-loop integrators of :func:`simulate`."""
@@ -135,14 +138,20 @@ class ClosedLoopSetup:
 
     def make_controller(self, kind: str, solver: str | None = None,
                         tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
-        """``"proposed"`` (the LPV-MPC), ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``,
-        ``"linear-mpc"``, ``"nmpc"``, see :mod:`camt_mpc.control.peers`)."""
+        """``"proposed"`` (the LPV-MPC), ``"proposed-of"`` (the same MPC on the
+        disturbance-augmented observer, offset-free, :mod:`camt_mpc.control.offset_free`),
+        ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``, ``"linear-mpc"``, ``"nmpc"``, see
+        :mod:`camt_mpc.control.peers`)."""
         c = self.config.controller
-        if kind == "proposed":
+        if kind in ("proposed", "proposed-of"):
             budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
-            return LPVMPCController(self.model, self.online_settings(), solver or c.solver,
-                                    alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
-                                    time_budget_s=budget, tol=tol, tie_break=c.tie_break)
+            mpc = LPVMPCController(self.model, self.online_settings(), solver or c.solver,
+                                   alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
+                                   time_budget_s=budget, tol=tol, tie_break=c.tie_break)
+            if kind == "proposed":
+                return mpc
+            return OffsetFreeMPC(mpc, self.config.vehicle.k_a(self.config.road.nominal),
+                                 tol=tol)
         if kind == "baseline":
             b = self.config.baseline
             return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,
@@ -223,7 +232,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         ctrl, kind = kind, kind.name
     ctrl.reset()
     model = setup.model
-    obs = setup.observer
+    obs = observer_of(setup, ctrl)
     dt = sim.dt_s
     n_steps = int(round(sim.t_end_s / dt))
     per_sample = int(round(cfg.controller.T / dt))
@@ -248,7 +257,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     info = {
         "controller": kind,
         "solver": getattr(ctrl, "solver_name", None),
-        "observer_gains": setup.observer_source,
+        "observer_gains": ("augmented (OF4)" if obs is not setup.observer
+                           else setup.observer_source),
         "observer_L": np.asarray(obs.L)[:, :, 0].tolist(),
         "eps": setup.eps,
         "theta_bounds": list(model.box.lo + model.box.hi),
@@ -259,6 +269,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "engine": engine,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }
+    if callable(getattr(ctrl, "result_info", None)):
+        info.update(ctrl.result_info())
     return SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
                             info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
                             compute_times_s=np.asarray(compute_times))
@@ -274,14 +286,14 @@ def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sam
     sim = cfg.simulation
     vp = setup.plant.vehicle   # what the plant is (differs under a [plant] override)
     road = setup.plant.road
-    obs = setup.observer
+    obs = observer_of(setup, ctrl)
     dt = sim.dt_s
     rng = np.random.default_rng(sim.seed)
     noise = sim.noise_std
     tracker = ReferenceTracker(cfg)
     ss = tracker.ss
     z = np.array(cfg.initial.state, dtype=float)
-    xhat = np.array(cfg.initial.estimate, dtype=float)
+    xhat = initial_estimate(cfg, obs)
     u_hold = np.zeros(setup.model.m)
     rec = {name: np.empty(n_steps + 1) for name in RECORD_FIELDS}
     compute_times: list[float] = []
@@ -337,7 +349,7 @@ def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: n
     rec["omega_m"][n], rec["omega_w"][n], rec["phi"][n] = z
     rec["omega_m_ref"][n], rec["omega_w_ref"][n], rec["phi_ref"][n] = ss.z[0], ss.z[1], ss.z[2]
     rec["x1"][n], rec["x2"][n], rec["x3"][n] = x
-    rec["xhat1"][n], rec["xhat2"][n], rec["xhat3"][n] = xhat
+    rec["xhat1"][n], rec["xhat2"][n], rec["xhat3"][n] = xhat[:3]
     rec["u"][n] = float(u[0])
     rec["T_m"][n] = ss.T_m + float(u[0])
     rec["T_m_ref"][n] = ss.T_m
@@ -345,7 +357,7 @@ def _record(rec: dict[str, np.ndarray], n: int, t: float, z: np.ndarray, xhat: n
     rec["theta_hat"][n] = obs.theta_hat(x[1], ss.omega_w)
     rec["w_eff"][n] = (v.w_load(cond) - ss.w_nominal) + (ka - ss.k_a) * ss.omega_w**2
     rec["T_road"][n] = ka * z[1] * abs(z[1]) + v.w_load(cond)
-    e = x - xhat
+    e = x - xhat[:3]
     rec["est_err_norm"][n] = math.sqrt(float(e @ e))
 
 

@@ -61,7 +61,8 @@ class ReferenceTracker:
             new = steady_state(self.vehicle, self.nominal, w_ref, a_ref)
             self.a_cur = a_ref
             shift = new.z - self.ss.z
-            xhat = xhat - shift
+            xhat = np.array(xhat, dtype=float)
+            xhat[:shift.size] -= shift   # an augmented estimate keeps its extra states
             ctrl.shift_reference(shift)
             self.ss = new
         return xhat
@@ -150,8 +151,8 @@ def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, 
 
     Parameters
     ----------
-    s : ndarray (6,)
-        Joint state ``[z, xhat]``, advanced in place.
+    s : ndarray (3 + n_obs,)
+        Joint state ``[z, xhat]``, advanced in place (``xhat`` of the observer's dimension).
     u_hold : ndarray (m,)
         Held input (N m).
     par : ndarray (_NPAR,)
@@ -169,13 +170,14 @@ def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, 
     rec : ndarray (len(RECORD_FIELDS), n_steps + 1)
     """
     m = u_hold.shape[0]
+    ns = s.shape[0]
     u = np.empty(m)
     y = np.empty(1)
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    tmp = np.empty(6)
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
+    k4 = np.empty(ns)
+    tmp = np.empty(ns)
     zref = par[_Z0:_Z0 + 3].copy()
     dt = par[_DT]
     h = 0.5 * dt
@@ -195,16 +197,16 @@ def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, 
             break
         ka, wl, yn = road[0, n], road[1, n], noise[n - n_a]
         _stage(s, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k1, u, y, zref)
-        for j in range(6):
+        for j in range(ns):
             tmp[j] = s[j] + h * k1[j]
         _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k2, u, y, zref)
-        for j in range(6):
+        for j in range(ns):
             tmp[j] = s[j] + h * k2[j]
         _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k3, u, y, zref)
-        for j in range(6):
+        for j in range(ns):
             tmp[j] = s[j] + dt * k3[j]
         _stage(tmp, u_hold, par, K, ka, wl, yn, A0, Ath, B, C, L, k4, u, y, zref)
-        for j in range(6):
+        for j in range(ns):
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
@@ -224,6 +226,22 @@ def warmup() -> float:
                  np.zeros((2, 3, 1)), np.zeros((len(RECORD_FIELDS), 1)))
     _WARM = True
     return time.perf_counter() - t0
+
+
+def observer_of(setup: Any, ctrl: Any) -> Any:
+    """The observer integrated with the plant: the controller's ``own_observer`` when it has
+    one (an :class:`~camt_mpc.control.observer.LPVObserver` of any state dimension whose first
+    three states estimate the error state, e.g. the disturbance-augmented observer of
+    ``proposed-of``), else the scenario's."""
+    own = getattr(ctrl, "own_observer", None)
+    return setup.observer if own is None else own
+
+
+def initial_estimate(cfg: Any, obs: Any) -> np.ndarray:
+    """``xhat(0)``: the scenario's estimate, extra (augmented) states at 0."""
+    x0 = np.zeros(obs.model.n)
+    x0[:3] = np.asarray(cfg.initial.estimate, dtype=float)
+    return x0
 
 
 def compiled_gain(ctrl: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -265,7 +283,8 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     sim = cfg.simulation
     dt = sim.dt_s
     m = setup.model.m
-    k_nom, lo, hi, A0, Ath, B, C, L = setup.observer.kernel_args()
+    obs = observer_of(setup, ctrl)
+    k_nom, lo, hi, A0, Ath, B, C, L = obs.kernel_args()
     road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
     cont = per_ctrl == 0
     gain = compiled_gain(ctrl) if cont else None
@@ -281,7 +300,7 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     tracker = ReferenceTracker(cfg)
     ss_in_par = None
     s = np.concatenate([np.array(cfg.initial.state, dtype=float),
-                        np.array(cfg.initial.estimate, dtype=float)])
+                        initial_estimate(cfg, obs)])
     u_hold = np.zeros(m)
     rec = np.empty((len(RECORD_FIELDS), n_steps + 1))
     compute_times: list[float] = []
@@ -320,5 +339,5 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     return dict(zip(RECORD_FIELDS, rec, strict=True)), compute_times
 
 
-__all__ = ["RECORD_FIELDS", "ReferenceTracker", "compiled_gain", "compiled_loop", "road_tables",
-           "run_interval", "warmup"]
+__all__ = ["RECORD_FIELDS", "ReferenceTracker", "compiled_gain", "compiled_loop",
+           "initial_estimate", "observer_of", "road_tables", "run_interval", "warmup"]

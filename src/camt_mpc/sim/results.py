@@ -92,6 +92,9 @@ class SimulationResult:
                        f"{m['theta_outside_box_s']:.3g} s (range {m['theta_min']:.3g} .. "
                        f"{m['theta_max']:.3g} N m s/rad): the certificate does not cover that "
                        "time")
+        of_warning = self.info.get("offset_free", {}).get("warning")
+        if of_warning:   # proposed-of: a load beyond the input bound (a counted offset)
+            out.append(of_warning)
         return out
 
     def plot(self, ax=None):
