@@ -23,6 +23,7 @@ from camt_mpc.sim.results import SimulationResult
 
 CONTROLLER_COLOURS: dict[str, str] = {
     "proposed": "#d62728",     # red
+    "proposed-of": "#e377c2",  # pink
     "baseline": "#2ca02c",     # green
     "lqr": "#9467bd",          # purple
     "pi": "#ff7f0e",           # orange
@@ -34,7 +35,7 @@ CONTROLLER_COLOURS: dict[str, str] = {
 REFERENCE_COLOUR = "k"
 ESTIMATE_COLOUR = "#1f77b4"
 BOUND_COLOUR = "0.45"
-_SPARE_COLOURS = ("#e377c2", "#bcbd22", "#7f7f7f", "#1f3b73")
+_SPARE_COLOURS = ("#bcbd22", "#7f7f7f", "#1f3b73", "#aec7e8")
 
 CONTROLLER_LABELS: dict[str, str] = {"proposed": "proposed", "baseline": "ref. [4]"}
 """Legend names in the paper figures (other kinds are shown by name)."""
