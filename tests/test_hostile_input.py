@@ -37,10 +37,10 @@ from camt_mpc.sim.config import (
     NAME_PATTERN,
     InitialConfig,
     ScenarioConfig,
-    design_input_error,
     load_scenario,
     scenario_from_dict,
 )
+from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.metrics import compute_metrics, settling_time
 from camt_mpc.sim.results import SimulationResult
 from camt_mpc.sim.stepcheck import RK4_LAMBDA_DT_MAX, check_scenario_step, fastest_modes

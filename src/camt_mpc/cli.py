@@ -316,7 +316,8 @@ def _main(argv: Sequence[str] | None) -> int:
 def _design(args: argparse.Namespace) -> int:
     from camt_mpc.design import design_report
     from camt_mpc.report import format_design
-    from camt_mpc.sim.config import ScenarioConfig, design_input_error, load_scenario
+    from camt_mpc.sim.config import ScenarioConfig, load_scenario
+    from camt_mpc.sim.design_inputs import design_input_error
 
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
     try:

@@ -48,7 +48,8 @@ from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
 from camt_mpc.online.problem import OnlineProblemSettings
 from camt_mpc.paper import PAPER_L
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
-from camt_mpc.sim.config import ScenarioConfig, design_input_error
+from camt_mpc.sim.config import ScenarioConfig
+from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.engine import (
     RECORD_FIELDS,
     ReferenceTracker,
