@@ -77,6 +77,15 @@ class IPMSettings:
         ... or with ``pres <= reduced_tol`` and a relative suboptimality bound <= this.
     warm_weight : float
         Warm start blend ``warm_weight * previous + (1 - warm_weight) * cold start``, in [0, 1).
+    relaxed_dfeas_tol, relaxed_gap_tol : float
+        Last-resort acceptance (status ``optimal_inaccurate``, the analogue of Clarabel's
+        ``AlmostSolved``): an iterate with ``pres <= feas_tol``, ``dres <=
+        relaxed_dfeas_tol`` and ``relgap <= relaxed_gap_tol`` whose point passes the acceptance
+        test, returned when the iteration stalls before the tolerances above are met.
+    plain_radius : float
+        An infeasibility certificate that excludes every point with ``||z||_2 <
+        plain_radius`` (scaled units) is reported as ``infeasible``; one with a smaller
+        radius as ``infeasible_within_radius`` (``docs/solver.md`` section 3).
     """
 
     max_iter: int = 100
@@ -90,6 +99,9 @@ class IPMSettings:
     reduced_tol: float = 1e-6
     subopt_tol: float = 1e-5
     warm_weight: float = 0.9999
+    relaxed_dfeas_tol: float = 1e-4
+    relaxed_gap_tol: float = 5e-5
+    plain_radius: float = 1e9
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.warm_weight < 1.0:

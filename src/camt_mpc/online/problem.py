@@ -178,6 +178,17 @@ class OnlineProblem:
     q_min: float
     scaling: Scaling
 
+    def __post_init__(self) -> None:
+        for name in ("Ab", "Bb", "Eb", "Ac", "Bc", "Lh", "Rh"):
+            arr = np.asarray(getattr(self, name))
+            if np.iscomplexobj(arr) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"OnlineProblem.{name} must be real and finite")
+        for name in ("alpha", "q_min"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"OnlineProblem.{name} must be finite, got {getattr(self, name)}")
+        if np.isinf(self.eps):
+            raise ValueError(f"OnlineProblem.eps must be finite or nan, got {self.eps}")
+
     @classmethod
     def from_model(cls, model: PolytopicErrorModel, settings: OnlineProblemSettings
                    ) -> OnlineProblem:
@@ -284,8 +295,8 @@ class OnlineProblem:
     # ----------------------------------------------------------------- blocks
     def vertex_images(self, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
         """``v_l = (Ab_l + Bb F(k-1)) x(k)`` of (17), shape (p, n), scaled."""
-        xs = np.asarray(xs, dtype=float).reshape(-1)
-        u0 = np.atleast_2d(Fs_prev) @ xs
+        xs = real_array("xs", xs, 1)
+        u0 = real_array("Fs_prev", Fs_prev, 2) @ xs
         return self.Ab @ xs + (self.Bb @ u0)[None, :]
 
     def block_names(self) -> list[str]:
@@ -329,6 +340,22 @@ class OnlineProblem:
             for b, G in enumerate(lmi_blocks(self, xs, Fs_prev, e)):
                 Fi[b][i] = G - F0[b]
         return F0, Fi
+
+
+def real_array(name: str, value, ndim: int | None = None) -> np.ndarray:
+    """``value`` as a float array; a complex (or non-numeric) value is a :class:`ValueError`
+    naming ``name`` (never silently cast to its real part). ``ndim`` 1 flattens, 2 makes 2-d."""
+    arr = np.asarray(value)
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name} must be real, got a complex array (dtype {arr.dtype})")
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
+    arr = arr.astype(float)
+    if ndim == 1:
+        return arr.reshape(-1)
+    if ndim == 2:
+        return np.atleast_2d(arr)
+    return arr
 
 
 @functools.cache

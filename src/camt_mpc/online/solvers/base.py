@@ -27,7 +27,12 @@ class SolverStatus(enum.StrEnum):
     OPTIMAL_INACCURATE = "optimal_inaccurate"
     """A point the solver calls optimal at reduced accuracy (it must still verify)."""
     INFEASIBLE = "infeasible"
-    """The problem has no admissible gain (a Farkas certificate, up to the solver's tolerance)."""
+    """The problem has no admissible gain (a Farkas certificate, up to the solver's tolerance;
+    for the interior-point method: no feasible point with ``||z||_2`` below
+    ``IPMSettings.plain_radius``, checked in numpy)."""
+    INFEASIBLE_WITHIN_RADIUS = "infeasible_within_radius"
+    """A certificate that only excludes the points with ``||z||_2 < radius``
+    (:attr:`Solution.radius`); the problem may be feasible with a huge gamma. No point."""
     TIME_LIMIT = "time_limit"
     """The time budget was spent; no point is returned."""
     MAX_ITER = "max_iter"
@@ -59,6 +64,13 @@ class Solution:
         Wall time of the solve call (s), measured around it.
     detail : str
         Backend-specific explanation (the backend's own status name, an exception text).
+    radius : float
+        For ``infeasible`` / ``infeasible_within_radius`` with a certificate: no feasible point
+        has ``||z||_2 < radius`` (nan when the backend gives no certificate).
+    certificate : object or None
+        The numpy-checked Farkas certificate
+        (:class:`~camt_mpc.online.solvers.certificate.FarkasCertificate`), when the backend
+        provides one.
     """
 
     status: SolverStatus
@@ -66,6 +78,8 @@ class Solution:
     iterations: int
     solve_time_s: float
     detail: str = ""
+    radius: float = float("nan")
+    certificate: object | None = None
 
     @property
     def solved(self) -> bool:

@@ -25,5 +25,7 @@ NONFINITE = 7
 SCALING_FAILED = 8
 #: the work or output buffers are too short for the problem structure
 WORK_TOO_SMALL = 9
+#: the last-resort acceptance (relaxed dual residual and gap, point accepted by the test)
+OPTIMAL_INACCURATE = 10
 #: internal: keep iterating
 RUNNING = -1

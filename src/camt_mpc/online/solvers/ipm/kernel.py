@@ -13,9 +13,7 @@ import numba
 import numpy as np
 
 from camt_mpc.online.solvers.ipm.codes import (
-    INFEASIBLE,
     MAX_ITER,
-    OPTIMAL,
     RUNNING,
     SCALING_FAILED,
     SINGULAR_SCHUR,
@@ -40,9 +38,9 @@ from camt_mpc.online.solvers.ipm.structure import (
     workspace_fits,
 )
 from camt_mpc.online.solvers.ipm.termination import (
+    fallback,
     progress,
     residual_scales,
-    self_check,
     termination,
 )
 
@@ -109,6 +107,8 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
     it = 0
     have_best = False
     best_meas = np.inf
+    have_rel = False
+    rel_meas = np.inf
     x = ws.x
     dx = ws.dx
     for it in range(cfg.max_iter + 1):
@@ -119,9 +119,9 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
         cx, hz, nhrx, nrx, nhrz, nrz = residuals(st, ws, H0, tau)
         pres, dres, gap, relgap, pinfres, pcost, mu, rt = progress(
             st, cfg, ws, it, cx, hz, nhrx, nrx, nrz, tau, kappa, resx0, resz0)
-        code, have_best, best_meas = termination(
+        code, have_best, best_meas, have_rel, rel_meas = termination(
             st, cfg, ws, H0, it, pres, dres, gap, relgap, pinfres, pcost, cx, nhrz, nrx, tau,
-            resz0, have_best, best_meas)
+            resz0, have_best, best_meas, have_rel, rel_meas)
         if code != RUNNING:
             break
         if not schur_complement(st, ws):
@@ -141,12 +141,8 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
         if not scaling_update(st, ws, step):
             code = SCALING_FAILED
             break
-    # fallback: the best iterate at reduced accuracy, if it passes the acceptance test
-    if code != OPTIMAL and code != INFEASIBLE and code != TIME_LIMIT and have_best:
-        if self_check(st, ws, ws.xbest, H0, cfg.vtol):
-            code = OPTIMAL
-            info[7] = 1.0
-            for i in range(st.N):
-                xs[i] = ws.xbest[i]
+    # fallback: the best iterate at reduced accuracy, else the best relaxed one, if it passes
+    # the acceptance test
+    code = fallback(st, cfg, ws, H0, code, have_best, have_rel)
     unscale(st, ws, tau)   # final normalised iterates (for warm starts)
     return code, xs, it, info, S_out, Z_out

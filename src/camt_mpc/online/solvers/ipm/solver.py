@@ -17,6 +17,12 @@ acceptance test of :func:`camt_mpc.online.verify.verify` (tolerance times
 ``IPMSettings.verify_safety``), so the solver never returns a point that the numpy verification
 rejects.
 
+Infeasibility verdicts carry a Farkas certificate recomputed in numpy
+(:mod:`camt_mpc.online.solvers.certificate`); its radius decides between ``infeasible`` and
+``infeasible_within_radius``. At construction the problem of the data ``xs = 0`` (whose
+feasible set contains that of every state) is solved once: when it is infeasible with a plain
+certificate, every solve returns that certificate at once.
+
 Warm start: the starting point is a blend ``warm_weight * previous solution + (1 -
 warm_weight) * cold start of the base data`` (Skajaa, Andersen & Ye 2013; the cold partner is
 computed once at construction); a warm-started solve that does not end optimal or infeasible
@@ -34,8 +40,9 @@ import time
 
 import numpy as np
 
-from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
+from camt_mpc.online.solvers.certificate import CertificateChecker, FarkasCertificate
 from camt_mpc.online.solvers.ipm import codes
 from camt_mpc.online.solvers.ipm.kernel import ipm_kernel
 from camt_mpc.online.solvers.ipm.structure import (
@@ -53,6 +60,8 @@ _INFO_KEYS = ("pres", "dres", "gap", "relgap", "pinfres", "tau", "kappa", "reduc
 #: kernel return code -> (status, detail)
 STATUS_OF_CODE: dict[int, tuple[SolverStatus, str]] = {
     codes.OPTIMAL: (SolverStatus.OPTIMAL, ""),
+    codes.OPTIMAL_INACCURATE: (SolverStatus.OPTIMAL_INACCURATE,
+                               "relaxed acceptance (dual residual, gap)"),
     codes.INFEASIBLE: (SolverStatus.INFEASIBLE, ""),
     codes.MAX_ITER: (SolverStatus.MAX_ITER, ""),
     codes.TIME_LIMIT: (SolverStatus.TIME_LIMIT, ""),
@@ -64,7 +73,13 @@ STATUS_OF_CODE: dict[int, tuple[SolverStatus, str]] = {
     codes.WORK_TOO_SMALL: (SolverStatus.NUMERICAL_ERROR, "work buffer too small"),
 }
 #: codes after which a warm-started solve is not repeated cold
-_FINAL = (codes.OPTIMAL, codes.INFEASIBLE, codes.TIME_LIMIT)
+_FINAL = (codes.OPTIMAL, codes.OPTIMAL_INACCURATE, codes.INFEASIBLE, codes.TIME_LIMIT)
+#: codes that come with a point
+_POINT = (codes.OPTIMAL, codes.OPTIMAL_INACCURATE)
+#: codes after which a cold solve is restarted with another centring exponent
+_RESTART = (codes.STALL, codes.SINGULAR_SCHUR, codes.SCALING_FAILED, codes.NONFINITE)
+#: the centring exponents of the restarts (docs/solver.md section 3, "failure policy")
+_RESTART_EXPONENTS = (2, 1)
 
 
 class InteriorPointSolver:
@@ -108,6 +123,8 @@ class InteriorPointSolver:
         self.warm_weight = float(warm_weight)
         #: number of warm-started solves that had to be repeated cold
         self.n_cold_retries = 0
+        #: number of cold solves restarted with another centring exponent after a stall
+        self.n_restarts = 0
         self.last_info: dict[str, float] = {}
         n = prob.n
         rng = np.random.default_rng(12345)
@@ -166,6 +183,12 @@ class InteriorPointSolver:
         self._S_out = np.zeros(self._st.T2n)
         self._Z_out = np.zeros(self._st.T2n)
         self._info = np.zeros(9)
+        #: numpy check of infeasibility certificates
+        self.checker = CertificateChecker(prob)
+        #: the certificate of the data xs = 0 when it is plain (holds for every state)
+        self.global_certificate: FarkasCertificate | None = None
+        #: status of the solve of the data xs = 0 at construction
+        self.base_status = self._base_check()
 
     # ------------------------------------------------------------------ data
     def _check_fast_f0(self, rng: np.random.Generator, Fi_ref: list[np.ndarray]) -> bool:
@@ -190,33 +213,79 @@ class InteriorPointSolver:
         """Forget the previous solution (the next solve starts cold)."""
         self._prev = None
 
+    def _base_check(self) -> SolverStatus:
+        """Solve the data ``xs = 0`` once (cold): an infeasible verdict there holds for every
+        state (docs/solver.md section 3); a plain certificate is kept."""
+        zero_x, zero_F = np.zeros(self.prob.n), np.zeros((self.prob.m, self.prob.n))
+        code, _z, _it, _info, _S, Z_out = self._run(self._H0_base.copy(), False, -1.0)
+        if code != codes.INFEASIBLE:
+            return STATUS_OF_CODE.get(int(code), (SolverStatus.NUMERICAL_ERROR, ""))[0]
+        cert = self.checker.check(zero_x, zero_F, Z_out, decouple=True)
+        if cert is None or not cert.state_independent:
+            return SolverStatus.NUMERICAL_ERROR
+        if cert.radius >= self.tol.ipm.plain_radius:
+            self.global_certificate = cert
+            return SolverStatus.INFEASIBLE
+        return SolverStatus.INFEASIBLE_WITHIN_RADIUS
+
+    def _infeasible(self, xs, Fs_prev, Z_out, iters, t0, detail="") -> Solution | None:
+        cert = self.checker.check(xs, Fs_prev, Z_out)
+        if cert is None:
+            return None
+        status = (SolverStatus.INFEASIBLE if cert.radius >= self.tol.ipm.plain_radius
+                  else SolverStatus.INFEASIBLE_WITHIN_RADIUS)
+        detail = detail or f"Farkas certificate, no feasible point with ||z|| < {cert.radius:.3g}"
+        return Solution(status, None, iters, time.perf_counter() - t0, detail, cert.radius, cert)
+
     # ------------------------------------------------------------------ solve
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``.
 
         A warm-started solve that ends neither optimal nor infeasible is repeated from the cold
         starting point (within the time budget). "optimal" is only returned for a point that
-        passed the in-kernel :func:`verify` test.
+        passed the in-kernel :func:`verify` test; "infeasible" only with a certificate checked
+        in numpy (:attr:`Solution.certificate`). A complex ``xs`` or ``Fs_prev`` is a
+        :class:`ValueError`.
         """
         t0 = time.perf_counter()
         deadline = t0 + self.time_budget_s if self.time_budget_s is not None else -1.0
+        xs = real_array("xs", xs, 1)
+        Fs_prev = real_array("Fs_prev", Fs_prev, 2)
         try:
-            xs = np.asarray(xs, dtype=float).reshape(-1)
-            Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
             if xs.shape != (self.prob.n,) or Fs_prev.shape != (self.prob.m, self.prob.n):
                 return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
                                 "mis-shaped data")
             if not (np.isfinite(xs).all() and np.isfinite(Fs_prev).all()):
                 return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
                                 "non-finite data")
+            if self.global_certificate is not None:
+                cert = self.global_certificate
+                return Solution(SolverStatus.INFEASIBLE, None, 0, time.perf_counter() - t0,
+                                "infeasible for every state (certificate of xs = 0)",
+                                cert.radius, cert)
             H0 = self._h0(xs, Fs_prev)
             warm = self.warm_start and self._prev is not None
             code, z, iters, info, S_out, Z_out = self._run(H0, warm, deadline)
             total = int(iters)
+            infeas = None
+            if code == codes.INFEASIBLE:
+                infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
+                if infeas is None:
+                    code = codes.STALL    # rejected by the numpy check
             if warm and code not in _FINAL:
                 self.n_cold_retries += 1
                 code, z, iters, info, S_out, Z_out = self._run(H0, False, deadline)
                 total += int(iters)
+                if code == codes.INFEASIBLE:
+                    infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
+            for expon in _RESTART_EXPONENTS:
+                if code not in _RESTART:
+                    break
+                self.n_restarts += 1
+                code, z, iters, info, S_out, Z_out = self._run(H0, False, deadline, expon)
+                total += int(iters)
+                if code == codes.INFEASIBLE:
+                    infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
         except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
             self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
@@ -224,15 +293,22 @@ class InteriorPointSolver:
         dt = time.perf_counter() - t0
         self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
-        if code == codes.OPTIMAL:
+        if code == codes.INFEASIBLE:
+            if infeas is not None:
+                infeas.iterations = total
+                infeas.solve_time_s = dt
+                return infeas
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
+                            "infeasibility certificate rejected by the numpy check")
+        if code in _POINT:
             self._prev = (z.copy(), S_out.copy(), Z_out.copy())
         status, detail = STATUS_OF_CODE.get(int(code),
                                             (SolverStatus.NUMERICAL_ERROR, f"code {code}"))
-        if code == codes.OPTIMAL and self.time_budget_s is not None and dt > self.time_budget_s:
+        if code in _POINT and self.time_budget_s is not None and dt > self.time_budget_s:
             return Solution(SolverStatus.TIME_LIMIT, None, total, dt, "answered late")
-        return Solution(status, z.copy() if code == codes.OPTIMAL else None, total, dt, detail)
+        return Solution(status, z.copy() if code in _POINT else None, total, dt, detail)
 
-    def _run(self, H0: np.ndarray, warm: bool, deadline: float):
+    def _run(self, H0: np.ndarray, warm: bool, deadline: float, expon: int | None = None):
         if warm:
             omega = float(self.warm_weight)
             xp, Sp, Zp = self._prev
@@ -241,7 +317,10 @@ class InteriorPointSolver:
         if self._cfg.verbose != self.verbose:
             self._cfg = self._cfg._replace(verbose=int(self.verbose))
             self._cfg_fields = tuple(self._cfg)
-        return ipm_kernel(self._st_fields, self._cfg_fields, H0, omega, xp, Sp, Zp, float(deadline),
+        cfg = self._cfg_fields
+        if expon is not None:
+            cfg = tuple(self._cfg._replace(expon=int(expon)))
+        return ipm_kernel(self._st_fields, cfg, H0, omega, xp, Sp, Zp, float(deadline),
                           self._work, self._xs_out, self._S_out, self._Z_out, self._info)
 
     def warmup(self) -> float:

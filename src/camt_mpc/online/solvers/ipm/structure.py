@@ -44,7 +44,7 @@ Structure = namedtuple("Structure", [
 #: tolerance ``verify_safety * verify_rel_tol``; verbose prints the iteration log.
 KernelSettings = namedtuple("KernelSettings", [
     "feastol", "dfeastol", "abstol", "reltol", "redtol", "subtol", "vtol", "max_iter", "step",
-    "expon", "verbose"])
+    "expon", "verbose", "rdfeastol", "rgaptol"])
 
 #: Work arrays (views into the flat work buffer, plus the output arrays xs, S, Z, info).
 #: Flat s^2-buffers: R, Rti (NT scaling and its inverse transpose), Ht, rzt (scaled h and
@@ -53,11 +53,11 @@ KernelSettings = namedtuple("KernelSettings", [
 #: Tt: scatter buffer. W (8 smax^2; A1 its leading smax x smax matrix) and WN (6 smax^2):
 #: scratch of the block loops and of the NT update. td, te, tv, tp, tq: smax-vectors; vb, Mb:
 #: kmax-vector and kmax^2 block Gram; vf: smax^2 vector. M, LM: Schur complement and its
-#: factor; x, rx, hrx, rhs, dx, x1, xbest: N-vectors.
+#: factor; x, rx, hrx, rhs, dx, x1, xbest, xrel: N-vectors.
 Workspace = namedtuple("Workspace", [
     "R", "Rti", "Ht", "rzt", "U", "dzt", "dst", "dza", "dsa", "z1", "lam", "Ft", "Tt", "W", "A1",
     "WN", "td", "te", "tv", "tp", "tq", "vb", "vf", "Mb", "M", "LM", "x", "rx", "hrx", "rhs", "dx",
-    "x1", "xbest", "xs", "Sm", "Zm", "info"])
+    "x1", "xbest", "xrel", "xs", "Sm", "Zm", "info"])
 
 
 def sparse_structure(F0: list[np.ndarray], Fi: list[np.ndarray]):
@@ -121,7 +121,8 @@ def kernel_settings(tol: Tolerances, verbose: int = 0) -> KernelSettings:
         feastol=float(s.feas_tol), dfeastol=float(s.dfeas_tol), abstol=float(s.gap_tol_abs),
         reltol=float(s.gap_tol), redtol=float(s.reduced_tol), subtol=float(s.subopt_tol),
         vtol=float(s.verify_safety * tol.verify_rel_tol), max_iter=int(s.max_iter),
-        step=float(s.step), expon=int(s.expon), verbose=int(verbose))
+        step=float(s.step), expon=int(s.expon), verbose=int(verbose),
+        rdfeastol=float(s.relaxed_dfeas_tol), rgaptol=float(s.relaxed_gap_tol))
 
 
 @jit
@@ -129,7 +130,7 @@ def work_len(st):
     """Length of the flat work buffer of the kernel for the structure ``st``."""
     ss = st.smax * st.smax
     return (10 * st.T2n + st.n1 + 2 * st.nft + 15 * ss + 5 * st.smax + st.kmax
-            + st.kmax * st.kmax + 2 * st.N * st.N + 7 * st.N)
+            + st.kmax * st.kmax + 2 * st.N * st.N + 8 * st.N)
 
 
 @jit_inline
@@ -172,7 +173,7 @@ def workspace(st, work, xs, S_out, Z_out, info):
         M=m(work, wm, N), LM=m(work, wm + N * N, N),
         x=vv(work, wx, N), rx=vv(work, wx + N, N), hrx=vv(work, wx + 2 * N, N),
         rhs=vv(work, wx + 3 * N, N), dx=vv(work, wx + 4 * N, N), x1=vv(work, wx + 5 * N, N),
-        xbest=vv(work, wx + 6 * N, N), xs=vv(xs, 0, xs.shape[0]),
+        xbest=vv(work, wx + 6 * N, N), xrel=vv(work, wx + 7 * N, N), xs=vv(xs, 0, xs.shape[0]),
         Sm=vv(S_out, 0, S_out.shape[0]), Zm=vv(Z_out, 0, Z_out.shape[0]),
         info=vv(info, 0, info.shape[0]))
 

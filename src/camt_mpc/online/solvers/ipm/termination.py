@@ -18,12 +18,14 @@ from camt_mpc.online.solvers.ipm.codes import (
     MAX_ITER,
     NONFINITE,
     OPTIMAL,
+    OPTIMAL_INACCURATE,
     RUNNING,
     STALL,
+    TIME_LIMIT,
 )
 from camt_mpc.online.solvers.ipm.linalg import jit, jit_inline, m, sturm, tridiag
 
-__all__ = ["progress", "residual_scales", "self_check", "termination"]
+__all__ = ["fallback", "progress", "residual_scales", "self_check", "termination"]
 
 
 @jit
@@ -122,22 +124,24 @@ def progress(st, cfg, ws, it, cx, hz, nhrx, nrx, nrz, tau, kappa, resx0, resz0):
 
 @jit_inline
 def termination(st, cfg, ws, H0, it, pres, dres, gap, relgap, pinfres, pcost, cx, nhrz, nrx,
-                tau, resz0, have_best, best_meas):
-    """The termination test; returns ``(code, have_best, best_meas)``, code :data:`RUNNING`
-    to continue.
+                tau, resz0, have_best, best_meas, have_rel, rel_meas):
+    """The termination test; returns ``(code, have_best, best_meas, have_rel, rel_meas)``,
+    code :data:`RUNNING` to continue.
 
     optimal: full tolerances and the acceptance test (:func:`self_check`) of x/tau (in
     ``ws.xs``). The best iterate at reduced accuracy (pres <= redtol and dres, relgap <=
     redtol or subopt <= subtol) is kept in ``ws.xbest`` for the fallback; the iteration stops
     when it has lost accuracy (residuals > 100x the best), on a Farkas certificate of primal or
-    dual infeasibility, or at the iteration limit. ``ws.info[8]`` receives subopt.
+    dual infeasibility, or at the iteration limit. ``ws.info[8]`` receives subopt. The best
+    iterate of the relaxed acceptance (pres <= feastol, dres <= rdfeastol, relgap <= rgaptol)
+    is kept in ``ws.xrel`` for the last-resort fallback (:func:`fallback`).
     """
     N = st.N
     x = ws.x
     xs = ws.xs
     if not (math.isfinite(pres) and math.isfinite(dres) and math.isfinite(gap)
             and math.isfinite(tau)):
-        return NONFINITE, have_best, best_meas
+        return NONFINITE, have_best, best_meas, have_rel, rel_meas
     # bound on the relative suboptimality of x/tau from the approximate dual point z/tau:
     # c'x' >= -<h, z>/tau - ||rho_x||/tau ||x'|| for every feasible x'; evaluated with
     # ||x'|| = ||x/tau|| (meaningful when the dual is huge, e.g. near-infeasible problems)
@@ -158,22 +162,53 @@ def termination(st, cfg, ws, H0, it, pres, dres, gap, relgap, pinfres, pcost, cx
         if (pres <= cfg.feastol and dres <= cfg.dfeastol
                 and (gap <= abstol or relgap <= cfg.reltol)):
             if self_check(st, ws, xs, H0, cfg.vtol):
-                return OPTIMAL, have_best, best_meas
+                return OPTIMAL, have_best, best_meas, have_rel, rel_meas
         meas = max(pres, min(max(dres, min(gap, relgap)), sub))
         if meas < best_meas:
             best_meas = meas
             have_best = True
             for i in range(N):
                 ws.xbest[i] = xs[i]
+    elif (not have_best and pres <= cfg.feastol and dres <= cfg.rdfeastol
+          and (gap <= abstol or relgap <= cfg.rgaptol)):
+        meas = max(dres, min(gap, relgap))
+        if meas < rel_meas:
+            rel_meas = meas
+            have_rel = True
+            for i in range(N):
+                ws.xrel[i] = x[i] / tau
     if have_best and max(pres, dres) > 100.0 * best_meas:
-        return STALL, have_best, best_meas   # lost accuracy: fall back to the best iterate
+        # lost accuracy: fall back to the best iterate
+        return STALL, have_best, best_meas, have_rel, rel_meas
+    if have_rel and max(pres, dres) > 100.0 * max(rel_meas, cfg.feastol):
+        return STALL, have_best, best_meas, have_rel, rel_meas
     if pinfres <= cfg.feastol:
-        return INFEASIBLE, have_best, best_meas
+        return INFEASIBLE, have_best, best_meas, have_rel, rel_meas
     if cx < 0.0 and nhrz / resz0 / (-cx) <= cfg.feastol:
-        return DUAL_INFEASIBLE, have_best, best_meas
+        return DUAL_INFEASIBLE, have_best, best_meas, have_rel, rel_meas
     if it == cfg.max_iter:
-        return MAX_ITER, have_best, best_meas
-    return RUNNING, have_best, best_meas
+        return MAX_ITER, have_best, best_meas, have_rel, rel_meas
+    return RUNNING, have_best, best_meas, have_rel, rel_meas
+
+
+@jit_inline
+def fallback(st, cfg, ws, H0, code, have_best, have_rel):
+    """After a stop without a verdict: the best iterate at reduced accuracy (``optimal``,
+    ``info[7] = 1``) or else the best relaxed iterate (``optimal_inaccurate``, ``info[7] =
+    2``), each only if it passes the acceptance test; otherwise ``code`` unchanged."""
+    if code == OPTIMAL or code == INFEASIBLE or code == TIME_LIMIT:
+        return code
+    if have_best and self_check(st, ws, ws.xbest, H0, cfg.vtol):
+        ws.info[7] = 1.0
+        for i in range(st.N):
+            ws.xs[i] = ws.xbest[i]
+        return OPTIMAL
+    if have_rel and self_check(st, ws, ws.xrel, H0, cfg.vtol):
+        ws.info[7] = 2.0
+        for i in range(st.N):
+            ws.xs[i] = ws.xrel[i]
+        return OPTIMAL_INACCURATE
+    return code
 
 
 @jit_inline

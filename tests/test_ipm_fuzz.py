@@ -1,0 +1,170 @@
+"""The interior-point solver on seeded problems outside the recorded sequence (issue 13).
+
+Cases from :mod:`camt_mpc.online.solvers.fuzz`: random vehicles (every parameter +-50 %), random
+tuning, synthetic sizes, random states from 1e-4 to 1e2, states moved to 0.97-0.999 of the
+edge of feasibility. Checked: every point verified, every infeasibility verdict a valid
+certificate (re-checked here from ``lmi_form``, independently of the solver's checker),
+agreement with CVXOPT at tight tolerances where CVXOPT is optimal, bounded iterations, and
+clear errors for complex or non-finite data. ``benchmarks/bench_ipm_fuzz.py`` is the large run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from camt_mpc.online.problem import OnlineProblem, paper_problem
+from camt_mpc.online.solvers import SolverStatus
+from camt_mpc.online.solvers.fuzz import (
+    cvxopt_reference,
+    generate,
+    random_state,
+    random_synthetic_problem,
+)
+from camt_mpc.online.solvers.ipm import InteriorPointSolver
+from camt_mpc.online.verify import verify
+from camt_mpc.settings import DEFAULT_TOLERANCES
+
+#: kernel iterations of one solve (warm, cold retry and restarts counted together)
+MAX_ITERATIONS = 150
+INFEASIBLE = (SolverStatus.INFEASIBLE, SolverStatus.INFEASIBLE_WITHIN_RADIUS)
+
+
+def certificate_radius(prob, xs, Fs, W: np.ndarray) -> float:
+    """Independent check of a Farkas certificate: every block PSD, <F0, W> = -1; returns the
+    radius 1 / ||g|| it proves (0 if it is not a certificate)."""
+    F0, Fi = prob.lmi_form(xs, Fs)
+    off, h, g = 0, 0.0, np.zeros(prob.n_vars)
+    for f0, fb in zip(F0, Fi, strict=True):
+        s = f0.shape[0]
+        Wb = W[off:off + s * s].reshape(s, s)
+        off += s * s
+        if np.linalg.eigvalsh(0.5 * (Wb + Wb.T))[0] < -1e-12 * max(1.0, np.abs(Wb).max()):
+            return 0.0
+        h += float(np.sum(f0 * Wb))
+        g += np.einsum("ijk,jk->i", fb, Wb)
+    if abs(h + 1.0) > 1e-9:
+        return 0.0
+    return 1.0 / max(np.linalg.norm(g), 1e-300)
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return generate(seed=2024, n_vehicle=6, n_synthetic=5, n_edge=3, states=3)
+
+
+@pytest.fixture(scope="module")
+def results(cases):
+    out, solvers = [], {}
+    for c in cases:
+        if id(c.prob) not in solvers:
+            solvers[id(c.prob)] = InteriorPointSolver(c.prob)
+        out.append(solvers[id(c.prob)].solve(c.xs, c.Fs_prev))
+    return out
+
+
+def test_verified_points_or_valid_certificates(cases, results):
+    kinds = {c.kind for c in cases}
+    assert kinds == {"vehicle", "synthetic", "edge"}
+    n_point = n_cert = 0
+    for c, r in zip(cases, results, strict=True):
+        if r.solved:
+            assert verify(c.prob, c.xs, c.Fs_prev, r.z).ok, c.label
+            n_point += 1
+        elif r.status in INFEASIBLE:
+            assert r.z is None and r.certificate is not None
+            R = certificate_radius(c.prob, c.xs, c.Fs_prev, r.certificate.W)
+            assert R >= 0.99 * r.radius > 0.0, (c.label, R, r.radius)
+            if r.status is SolverStatus.INFEASIBLE:
+                assert r.radius >= DEFAULT_TOLERANCES.ipm.plain_radius
+            n_cert += 1
+        else:
+            assert r.z is None
+        assert r.iterations <= MAX_ITERATIONS, (c.label, r.status, r.iterations)
+    assert n_point >= 10 and n_cert >= 10
+
+
+def test_edge_cases_are_solved(cases, results):
+    """States at 0.97-0.999 of a verified feasible scale: a verified point every time."""
+    edge = [(c, r) for c, r in zip(cases, results, strict=True) if c.kind == "edge"]
+    assert len(edge) == 3
+    for c, r in edge:
+        assert c.feasible and r.solved, (c.label, c.fraction, r.status, r.detail)
+
+
+def test_agreement_with_cvxopt(cases, results):
+    pytest.importorskip("cvxopt")
+    compared = 0
+    for c, r in list(zip(cases, results, strict=True))[::2]:
+        ref = cvxopt_reference(c.prob, c.xs, c.Fs_prev)
+        if ref["status"] == "optimal" and verify(c.prob, c.xs, c.Fs_prev, ref["z"]).ok:
+            assert r.solved, (c.label, r.status, r.detail)
+            rtol = 1e-5 if r.status is SolverStatus.OPTIMAL else 1e-3
+            assert abs(r.z[-2] - ref["gamma"]) <= rtol * abs(ref["gamma"]), c.label
+            compared += 1
+        elif ref["status"] == "infeasible":
+            assert not r.solved, c.label
+    assert compared >= 3
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_well_posed_synthetic_n8_p4_m2(seed):
+    rng = np.random.default_rng(100 + seed)
+    prob, label = random_synthetic_problem(rng, n=8, p=4, m=2)
+    solver = InteriorPointSolver(prob, warm_start=False)
+    for k in range(3):
+        xs = 1e-3 * random_state(rng, 8) / (1 + k)
+        r = solver.solve(xs, np.zeros((2, 8)))
+        if solver.base_status is SolverStatus.OPTIMAL and np.linalg.norm(xs) < 1e-2:
+            assert r.iterations <= MAX_ITERATIONS, (label, r.iterations)
+        assert r.solved or r.status in INFEASIBLE or r.status is SolverStatus.MAX_ITER
+
+
+def test_infeasible_for_every_state_is_certified_at_once():
+    prob = paper_problem(q_min=100.0)
+    solver = InteriorPointSolver(prob)
+    assert solver.base_status is SolverStatus.INFEASIBLE
+    cert = solver.global_certificate
+    assert cert is not None and cert.state_independent
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        xs, Fs = random_state(rng, 3), rng.normal(size=(1, 3))
+        r = solver.solve(xs, Fs)
+        assert r.status is SolverStatus.INFEASIBLE and r.iterations == 0
+        assert certificate_radius(prob, xs, Fs, r.certificate.W) >= 0.99 * r.radius
+
+
+def test_enormous_gamma_is_not_plain_infeasible():
+    """A feasible problem whose gamma is ~1e10 larger: a point, or a certificate whose radius
+    does not exclude the feasible point (never a plain 'infeasible')."""
+    base = paper_problem()
+    prob = dataclasses.replace(base, Lh=1e5 * base.Lh)
+    xs = np.array([-0.5, -0.5, -0.2])
+    solver = InteriorPointSolver(prob, warm_start=False)
+    r = solver.solve(xs, np.zeros((1, 3)))
+    ref = InteriorPointSolver(base, warm_start=False).solve(xs, np.zeros((1, 3)))
+    assert ref.solved
+    if r.solved:
+        assert verify(prob, xs, np.zeros((1, 3)), r.z).ok
+    else:
+        assert r.status is not SolverStatus.INFEASIBLE, r.detail
+
+
+def test_complex_and_non_finite_data():
+    prob = paper_problem()
+    solver = InteriorPointSolver(prob)
+    with pytest.raises(ValueError, match="xs"):
+        solver.solve(np.array([0.1, 0.2, 0.3 + 1e-3j]), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="Fs_prev"):
+        solver.solve(np.zeros(3), np.zeros((1, 3)) + 0j)
+    for xs, Fs in [(np.array([np.nan, 0.0, 0.0]), np.zeros((1, 3))),
+                   (np.zeros(3), np.full((1, 3), np.inf))]:
+        r = solver.solve(xs, Fs)
+        assert r.status is SolverStatus.INVALID_DATA and r.z is None
+    with pytest.raises(ValueError, match="Ab"):
+        dataclasses.replace(prob, Ab=np.full_like(prob.Ab, np.nan))
+    with pytest.raises(ValueError, match="Lh"):
+        OnlineProblem(**{**{f.name: getattr(prob, f.name) for f in dataclasses.fields(prob)},
+                         "Lh": prob.Lh * (1 + 1j)})
