@@ -178,7 +178,8 @@ def test_hard_instances_never_return_unverified_points(model, case):
             assert verify(p, xs, np.zeros((1, 3)), r.z).ok
         else:
             assert r.z is None
-            assert r.status in ("infeasible", "max_iter", "time_limit", "numerical_error")
+            assert r.status in ("infeasible", "infeasible_within_radius", "max_iter", "time_limit",
+                                "numerical_error")
 
 
 def test_time_budget(prob, ipm):

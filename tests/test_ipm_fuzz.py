@@ -137,19 +137,25 @@ def test_infeasible_for_every_state_is_certified_at_once():
 
 
 def test_enormous_gamma_is_not_plain_infeasible():
-    """A feasible problem whose gamma is ~1e10 larger: a point, or a certificate whose radius
-    does not exclude the feasible point (never a plain 'infeasible')."""
+    """A feasible problem with gamma ~9e6 times the paper's (weight L x 3000): a verified point,
+    or a certificate whose radius does not exclude a known feasible point (the paper
+    problem's solution with gamma x 9e6), never a plain 'infeasible'."""
     base = paper_problem()
-    prob = dataclasses.replace(base, Lh=1e5 * base.Lh)
-    xs = np.array([-0.5, -0.5, -0.2])
-    solver = InteriorPointSolver(prob, warm_start=False)
-    r = solver.solve(xs, np.zeros((1, 3)))
-    ref = InteriorPointSolver(base, warm_start=False).solve(xs, np.zeros((1, 3)))
+    k = 3000.0
+    prob = dataclasses.replace(base, Lh=k * base.Lh)
+    xs, Fs = np.array([-0.5, -0.5, -0.2]), np.zeros((1, 3))
+    ref = InteriorPointSolver(base, warm_start=False).solve(xs, Fs)
     assert ref.solved
+    z_big = ref.z.copy()
+    z_big[-2] *= k * k
+    assert verify(prob, xs, Fs, z_big).ok
+    r = InteriorPointSolver(prob, warm_start=False).solve(xs, Fs)
     if r.solved:
-        assert verify(prob, xs, np.zeros((1, 3)), r.z).ok
+        assert verify(prob, xs, Fs, r.z).ok
     else:
         assert r.status is not SolverStatus.INFEASIBLE, r.detail
+        if r.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS:
+            assert r.radius <= np.linalg.norm(z_big)
 
 
 def test_complex_and_non_finite_data():

@@ -101,7 +101,7 @@ class IPMSettings:
     warm_weight: float = 0.9999
     relaxed_dfeas_tol: float = 1e-4
     relaxed_gap_tol: float = 5e-5
-    plain_radius: float = 1e9
+    plain_radius: float = 1e8
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.warm_weight < 1.0:

@@ -272,12 +272,18 @@ class InteriorPointSolver:
                 infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                 if infeas is None:
                     code = codes.STALL    # rejected by the numpy check
-            if warm and code not in _FINAL:
+            weak = infeas is not None and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS
+            if warm and (code not in _FINAL or weak):
+                # a give-up, or a warm certificate with a small radius: repeat cold
                 self.n_cold_retries += 1
                 code, z, iters, info, S_out, Z_out = self._run(H0, False, deadline)
                 total += int(iters)
                 if code == codes.INFEASIBLE:
-                    infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
+                    cold = self._infeasible(xs, Fs_prev, Z_out, total, t0)
+                    if cold is not None and (infeas is None or cold.radius > infeas.radius):
+                        infeas = cold
+                elif weak and code not in _POINT:
+                    code = codes.INFEASIBLE     # keep the warm certificate
             for expon in _RESTART_EXPONENTS:
                 if code not in _RESTART:
                     break
