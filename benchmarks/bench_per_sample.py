@@ -88,12 +88,12 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     out: dict = {"repeats": args.repeats, "versions": versions(True), "scenarios": {}}
+    cfg1 = load_scenario("scenario1")
+    short = build(replace(cfg1, simulation=replace(cfg1.simulation, t_end_s=0.05)))
+    for tol in POLICIES.values():         # warm up: numba compile/cache load
+        _run(short, tol, False)
     for name in ("scenario1", "scenario2"):
         setup = build(load_scenario(name))
-        short = replace(setup, config=replace(setup.config, simulation=replace(
-            setup.config.simulation, t_end_s=0.05)))
-        for tol in POLICIES.values():     # warm up: numba compile/cache load
-            _run(short, tol, False)
         runs: dict[str, list[dict]] = {p: [] for p in POLICIES}
         for _ in range(args.repeats):
             for p, tol in POLICIES.items():

@@ -145,3 +145,27 @@ def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
     assert all(r.attempts == 1 for r in res.mpc_records[1:])
     # F(-1) itself could not be computed within the budget, so it is 0 and u stays 0
     assert np.all(res.data["u"] == 0.0)
+
+
+def test_complex_data_is_an_error_on_every_path(paper_problem, paper_model):
+    """A complex state, gain or point is a ValueError naming it, never cast to its real part:
+    verification (both forms), the tie-break, both CVXPY/Clarabel solvers and the controller."""
+    from camt_mpc.online.solvers import make_solver
+    from camt_mpc.online.tiebreak import AnalyticCentre
+    from camt_mpc.online.verify import Verifier
+
+    xs, Fs = np.array([0.1, 0.2, 0.3]), np.zeros((1, 3))
+    xc = xs + 1e-3j
+    z = np.ones(paper_problem.n_vars)
+    with pytest.raises(ValueError, match="xs"):
+        verify(paper_problem, xc, Fs, z)
+    with pytest.raises(ValueError, match="z must be real"):
+        Verifier(paper_problem).check(xs, Fs, z + 0j)
+    with pytest.raises(ValueError, match="Fs_prev"):
+        AnalyticCentre(paper_problem).solve(xs, Fs + 1j, z)
+    for name in ("clarabel", "reference"):
+        with pytest.raises(ValueError, match="xs"):
+            make_solver(name, paper_problem).solve(xc, Fs)
+    ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm", F_init=np.zeros(3))
+    with pytest.raises(ValueError, match="xhat"):
+        ctrl.step(1, 0.01, np.array([1.0, 2.0, 3.0]) * (1 + 1j))

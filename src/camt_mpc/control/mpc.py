@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from camt_mpc.model.lpv import PolytopicErrorModel
-from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, real_array
 from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
 from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre, minimum_tolerances
 from camt_mpc.online.verify import Verifier, gain_from_solution
@@ -271,7 +271,7 @@ class LPVMPCController:
         xhat : ndarray (n,)
             Estimated error state at ``t`` (physical units).
         """
-        xhat = np.asarray(xhat, dtype=float).reshape(-1)
+        xhat = real_array("xhat", xhat, 1)
         if not np.all(np.isfinite(xhat)):
             u = np.zeros(self.model.m)
             self._record(k, t, Branch.NAN_GUARD, np.array([np.nan]), u)

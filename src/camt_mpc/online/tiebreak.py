@@ -43,7 +43,7 @@ from dataclasses import replace
 import numpy as np
 
 from camt_mpc.jit import jit
-from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
 from camt_mpc.online.solvers.ipm.structure import DataSlots, assemble_block, sparse_structure
@@ -348,8 +348,7 @@ class AnalyticCentre:
         not converge; the caller then keeps the minimum-gamma point.
         """
         t0 = time.perf_counter()
-        xs = np.asarray(xs, dtype=float).reshape(-1)
-        Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
+        xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
         z_star = np.asarray(z_star, dtype=float)
         gamma_max = (1.0 + self.rel_gap) * float(z_star[-2])
         H0 = self._h0(xs, Fs_prev, gamma_max)

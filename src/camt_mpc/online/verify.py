@@ -3,7 +3,8 @@
 A candidate point of the online problem is accepted only when every LMI block of
 :func:`camt_mpc.online.problem.lmi_blocks`, evaluated in numpy at the point, has a minimum
 eigenvalue ``>= -verify_rel_tol * max(1, ||block||_2)``, the point is finite and Q is positive
-definite (so that ``F = Y Q^-1`` exists). Nothing unverified reaches the actuator.
+definite (so that ``F = Y Q^-1`` exists). Nothing unverified reaches the actuator. Complex data
+or points are a ``ValueError`` (never silently cast to their real part).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camt_mpc.jit import jit
-from camt_mpc.online.problem import OnlineProblem, lmi_blocks
+from camt_mpc.online.problem import OnlineProblem, lmi_blocks, real_array
 from camt_mpc.online.solvers.ipm.structure import assemble_block
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -59,7 +60,8 @@ def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarr
     Accepts when all entries are finite, Q is positive definite (so F = Y Q^-1 exists) and the
     minimum eigenvalue of every block is ``>= -tol.verify_rel_tol * max(1, ||block||_2)``.
     """
-    z = np.asarray(z, dtype=float)
+    z = real_array("z", z)
+    xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
     names = prob.block_names()
     if z.shape != (prob.n_vars,) or not np.all(np.isfinite(z)):
         return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
@@ -163,10 +165,11 @@ class Verifier:
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""
         prob = self.prob
-        z = np.asarray(z, dtype=float)
+        z = real_array("z", z)
         if z.shape != (prob.n_vars,):
             return Verification(False, {}, "", float("inf"), "non-finite or mis-shaped solution")
-        H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
+        H0 = self._slots.fill(self._H0_base, real_array("xs", xs, 1),
+                              real_array("Fs_prev", Fs_prev, 2))
         finite, w, q_min = _check_kernel(H0, *self._struct, z, prob.n, self._min, self._scale,
                                          self._rel)
         if not finite:

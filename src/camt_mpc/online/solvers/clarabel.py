@@ -20,7 +20,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -158,9 +158,8 @@ class ClarabelDirectSolver:
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
         t0 = time.perf_counter()
+        xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
         try:
-            xs = np.asarray(xs, dtype=float).reshape(-1)
-            Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
             b = self._b_fast(xs, Fs_prev)
             if self._solver is None or not self._update_ok:
                 self._solver = self._build(b)

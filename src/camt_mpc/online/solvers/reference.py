@@ -17,7 +17,7 @@ import warnings
 import cvxpy as cp
 import numpy as np
 
-from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -90,6 +90,7 @@ class CvxpyClarabelSolver:
 
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``."""
+        xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
         for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
             par.value = v
         t0 = time.perf_counter()
@@ -227,8 +228,7 @@ class CvxpyAnalyticCentre:
 
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
         """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``."""
-        xs = np.asarray(xs, dtype=float).reshape(-1)
-        Fs_prev = np.atleast_2d(np.asarray(Fs_prev, dtype=float))
+        xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
         for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
             par.value = v
         gamma_max = (1.0 + self.rel_gap) * float(np.asarray(z_star)[-2])
