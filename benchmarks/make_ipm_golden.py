@@ -120,8 +120,11 @@ def main() -> None:
         if pname not in probs:
             probs[pname] = build_problem(pname)
         prob = probs[pname]
-        warm = run_sequence(InteriorPointSolver(prob), problems)
-        cold = run_sequence(InteriorPointSolver(prob, warm_start=False), problems)
+        # the kernel's iterates: no certificate reuse (it skips the kernel on repeated
+        # infeasible problems)
+        extra = {} if args.legacy else {"reuse_certificates": False}
+        warm = run_sequence(InteriorPointSolver(prob, **extra), problems)
+        cold = run_sequence(InteriorPointSolver(prob, warm_start=False, **extra), problems)
         out["sets"][key] = {
             "problem": pname,
             "problems": [{"xs": hexlist(xs), "Fs": hexlist(Fs), "Fs_shape": list(Fs.shape)}

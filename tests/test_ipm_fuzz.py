@@ -174,3 +174,35 @@ def test_complex_and_non_finite_data():
     with pytest.raises(ValueError, match="Lh"):
         OnlineProblem(**{**{f.name: getattr(prob, f.name) for f in dataclasses.fields(prob)},
                          "Lh": prob.Lh * (1 + 1j)})
+
+
+def test_previous_certificate_is_reused_when_it_still_holds():
+    """A loop whose nominal-alpha problem stays infeasible (u_max = 10 N m, q_min = 0): the next
+    sample's data are answered by re-checking the previous certificate (0 iterations), the
+    reused certificate is valid for the new data (independent check), and data that became
+    feasible are solved normally."""
+    from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+    from camt_mpc.model.params import VehicleParams
+    from camt_mpc.online.problem import OnlineProblemSettings
+
+    model = PolytopicErrorModel.from_vehicle(VehicleParams(), ParameterBox(-0.58, 0.58))
+    st = OnlineProblemSettings(T=0.01, u_max=[10.0], w_max=[10.0],
+                               L_weight=np.diag([1 / 50**2, 1 / 5**2, 1 / 0.01**2]),
+                               R_weight=np.array([[1e-2]]), eps=-0.26, q_min=0.0)
+    prob = OnlineProblem.from_model(model, st)
+    solver = InteriorPointSolver(prob)
+    x0 = prob.scaling.x_to_scaled(np.array([-20.0, -5.0, -0.0043]))
+    Fs = np.zeros((1, 3))
+    first = solver.solve(x0, Fs)
+    assert first.status is SolverStatus.INFEASIBLE and first.iterations > 0
+    for step in (1.001, 1.002, 0.999):
+        again = solver.solve(step * x0, Fs)
+        assert again.status is SolverStatus.INFEASIBLE and again.iterations == 0
+        assert "previous sample" in again.detail
+        assert certificate_radius(prob, step * x0, Fs, again.certificate.W) >= 0.5 * again.radius
+    assert solver.n_certificate_reuses == 3
+    feasible = solver.solve(0.05 * x0, Fs)
+    assert feasible.solved and verify(prob, 0.05 * x0, Fs, feasible.z).ok
+    solver.reset()
+    cold = solver.solve(1.001 * x0, Fs)
+    assert cold.status is SolverStatus.INFEASIBLE and cold.iterations > 0   # reset forgets it

@@ -62,7 +62,8 @@ def test_iterates_match_the_golden_file(golden, problems, probs, key, mode):
     pname, seq = problems[key]
     if pname not in probs:
         probs[pname] = build_problem(pname)
-    solver = InteriorPointSolver(probs[pname], warm_start=(mode == "warm"))
+    solver = InteriorPointSolver(probs[pname], warm_start=(mode == "warm"),
+                                 reuse_certificates=False)
     got = run_sequence(solver, seq)
     want = golden["sets"][key][mode]
     assert len(got) == len(want)

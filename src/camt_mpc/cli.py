@@ -177,6 +177,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="also time the tie-break (analytic centre within 1 + DELTA of the minimum) "
                    "of every path and compare the applied gains (the CVXPY centre is slow: "
                    "combine with --steps)")
+    b.add_argument("--scenario", default=None, metavar="SCENARIO",
+                   help="record this scenario (TOML file or shipped name) instead of scenarios 1 "
+                   "and 2 (default None)")
     _common(b, writes=False)
 
     c = sub.add_parser("campaign", help="Monte Carlo robustness campaign (plant/road mismatch)",
@@ -412,6 +415,10 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.steps is not None and args.steps <= 0:
         raise ConfigError("--steps", args.steps, "a positive integer")
+    if args.scenario is not None:
+        from camt_mpc.sim.config import load_scenario
+
+        load_scenario(args.scenario)   # validate before the recording starts
     paths = None
     if args.paths:
         paths = [p.strip() for p in args.paths.split(",")]
@@ -423,7 +430,7 @@ def _bench(args: argparse.Namespace) -> int:
         if args.tie_break is not None and not args.tie_break > 0:
             raise ConfigError("--tie-break", args.tie_break, "a number > 0")
         res = recorded_bench(steps=args.steps, paths=paths, progress=False, report=bars.reporter,
-                             tie_break=args.tie_break,
+                             tie_break=args.tie_break, scenario=args.scenario,
                              replay_progress=bars.counter("replay", unit="problem"))
     finally:
         bars.close()

@@ -34,7 +34,7 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
     problems: list[tuple[np.ndarray, np.ndarray]] = []
     prob = None
     for name in scenarios:
-        cfg = load_scenario(name)
+        cfg = load_scenario(name)   # a shipped name or a TOML file
         cfg = replace(cfg, controller=replace(cfg.controller, gain_hold=False))
         setup = build(cfg)
         prog = None if report is None else (lambda f, n=name: report(f"recording {n}", f))
@@ -49,11 +49,15 @@ def record_closed_loop_problems(scenarios: tuple[str, ...] = ("scenario1", "scen
 def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
                    progress: bool = True, tie_break: float | None = None,
                    report: Callable[[str, float], None] | None = None,
-                   replay_progress: Callable[[int, int], None] | None = None) -> dict:
+                   replay_progress: Callable[[int, int], None] | None = None,
+                   scenario: str | None = None) -> dict:
     """Record the closed-loop problems and replay them through every solver path.
 
     Parameters
     ----------
+    scenario : str, optional
+        Record this scenario (shipped name or TOML file) instead of scenarios 1 and 2; its
+        nominal-alpha online problem is the one replayed.
     steps : int, optional
         Replay only the first ``steps`` recorded problems.
     paths : list of str, optional
@@ -71,11 +75,12 @@ def recorded_bench(steps: int | None = None, paths: list[str] | None = None,
 
     from camt_mpc.study.bench import run_bench
 
+    names = ("scenario1", "scenario2") if scenario is None else (scenario,)
     if progress:
-        sys.stderr.write("recording the scenario 1 and 2 closed loops (tailored solver)...\n")
-    prob, problems = record_closed_loop_problems(report=report)
+        sys.stderr.write(f"recording the {' and '.join(names)} closed loops (tailored solver)...\n")
+    prob, problems = record_closed_loop_problems(names, report=report)
     if steps is not None:
         problems = problems[:steps]
     res = run_bench(prob, problems, paths=paths, progress=replay_progress, tie_break=tie_break)
-    res["source"] = "scenario1+scenario2 closed loops, per-sample solves (ipm path)"
+    res["source"] = f"{'+'.join(names)} closed loops, per-sample solves (ipm path)"
     return res

@@ -132,6 +132,15 @@ class CertificateChecker:
                 best = cand
         return best
 
+    def recheck(self, xs: np.ndarray, Fs_prev: np.ndarray,
+                cert: FarkasCertificate) -> FarkasCertificate | None:
+        """``cert`` (already PSD) re-evaluated for the data ``(xs, Fs_prev)``: the certificate
+        of another sample holds here when ``<F0(xs, Fs_prev), W> < 0``; its radius is recomputed
+        (the ``F_i`` do not depend on the data, so ``g`` only changes by the normalisation).
+        None when it is not a certificate for these data."""
+        H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
+        return self._evaluate(H0, cert.W)
+
     def decouple(self, Z: np.ndarray) -> np.ndarray:
         """``(W + D W D) / 2`` of every (17) block: the entries that couple row/column 0 to
         the state-dependent positions (and the rest of row/column 0) set to zero."""

@@ -100,13 +100,17 @@ class InteriorPointSolver:
         Start from a blend of the previous optimal point (default True).
     warm_weight : float or None
         Blend weight in [0, 1) of the previous point (None: ``tol.ipm.warm_weight``).
+    reuse_certificates : bool
+        Try the previous sample's infeasibility certificate before iterating (a numpy
+        re-check; default True). Off, every solve runs the kernel (the golden-file test of the
+        kernel's iterates).
     """
 
     name = "ipm"
 
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES,
                  time_budget_s: float | None = None, *, warm_start: bool = True,
-                 warm_weight: float | None = None) -> None:
+                 warm_weight: float | None = None, reuse_certificates: bool = True) -> None:
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s!r}")
         if warm_weight is None:
@@ -189,6 +193,11 @@ class InteriorPointSolver:
         self.global_certificate: FarkasCertificate | None = None
         #: status of the solve of the data xs = 0 at construction
         self.base_status = self._base_check()
+        #: the plain certificate of the last solve, if it was infeasible (tried first next time)
+        self._last_cert: FarkasCertificate | None = None
+        self.reuse_certificates = bool(reuse_certificates)
+        #: number of solves answered by re-checking the previous sample's certificate
+        self.n_certificate_reuses = 0
 
     # ------------------------------------------------------------------ data
     def _check_fast_f0(self, rng: np.random.Generator, Fi_ref: list[np.ndarray]) -> bool:
@@ -210,8 +219,26 @@ class InteriorPointSolver:
         return self._slots.fill(self._H0_base, xs, Fs_prev)
 
     def reset(self) -> None:
-        """Forget the previous solution (the next solve starts cold)."""
+        """Forget the previous solution and certificate (the next solve starts cold)."""
         self._prev = None
+        self._last_cert = None
+
+    def _reuse_certificate(self, xs: np.ndarray, Fs_prev: np.ndarray,
+                           t0: float) -> Solution | None:
+        """The previous sample's plain certificate, if it still proves infeasibility with a
+        radius >= ``plain_radius`` for these data (a numpy re-check, no iteration): the data
+        change little between samples, so an infeasible problem usually stays infeasible with
+        the same certificate (e.g. the nominal-alpha rung on a loop whose retries succeed)."""
+        if self._last_cert is None or not self.reuse_certificates:
+            return None
+        cert = self.checker.recheck(xs, Fs_prev, self._last_cert)
+        if cert is None or cert.radius < self.tol.ipm.plain_radius:
+            return None
+        self.n_certificate_reuses += 1
+        self._last_cert = cert
+        return Solution(SolverStatus.INFEASIBLE, None, 0, time.perf_counter() - t0,
+                        "the previous sample's Farkas certificate holds: no feasible point "
+                        f"with ||z|| < {cert.radius:.3g}", cert.radius, cert)
 
     def _base_check(self) -> SolverStatus:
         """Solve the data ``xs = 0`` once (cold): an infeasible verdict there holds for every
@@ -263,6 +290,9 @@ class InteriorPointSolver:
                 return Solution(SolverStatus.INFEASIBLE, None, 0, time.perf_counter() - t0,
                                 "infeasible for every state (certificate of xs = 0)",
                                 cert.radius, cert)
+            reused = self._reuse_certificate(xs, Fs_prev, t0)
+            if reused is not None:
+                return reused
             H0 = self._h0(xs, Fs_prev)
             warm = self.warm_start and self._prev is not None
             code, z, iters, info, S_out, Z_out = self._run(H0, warm, deadline)
@@ -299,10 +329,13 @@ class InteriorPointSolver:
         dt = time.perf_counter() - t0
         self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
+        self._last_cert = None
         if code == codes.INFEASIBLE:
             if infeas is not None:
                 infeas.iterations = total
                 infeas.solve_time_s = dt
+                if infeas.status is SolverStatus.INFEASIBLE:
+                    self._last_cert = infeas.certificate
                 return infeas
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
                             "infeasibility certificate rejected by the numpy check")
