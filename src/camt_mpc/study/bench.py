@@ -167,7 +167,7 @@ def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
     outcomes (``"optimal"`` verified, ``"infeasible"`` or ``"failure"``), violations, gammas,
     and with ``centres`` the tie-break times (s) and the applied (centre) points."""
     rec = {p: {"times": [], "statuses": [], "outcome": [], "viol": [], "gamma": [],
-               "centre_times": [], "centre_z": []} for p in solvers}
+               "iterations": [], "centre_times": [], "centre_z": []} for p in solvers}
     for k_prob, (xs, Fs) in enumerate(problems):
         if progress is not None:
             progress(k_prob, len(problems))
@@ -202,6 +202,7 @@ def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
                 r_p["centre_z"].append(zc)
             r_p["times"].append(float(np.median(ts)))
             r_p["statuses"].append(raw.status)
+            r_p["iterations"].append(int(raw.iterations))
             r_p["outcome"].append(res)
             r_p["viol"].append(v)
             r_p["gamma"].append(g)
@@ -228,6 +229,15 @@ def _centre_summary(r: dict[str, list], ref: dict[str, list], prob: OnlineProble
             "n_centres": int(sum(z is not None for z in r["centre_z"])),
             "max_F_rel_diff": max(diffs) if diffs else None,
             "n_F_compared": len(diffs)}
+
+
+def _mean_iterations(r: dict[str, list]) -> dict[str, float]:
+    """Mean solver iterations per status (iterations < 0, unknown, are left out)."""
+    out: dict[str, list[int]] = {}
+    for st, it in zip(r["statuses"], r["iterations"], strict=True):
+        if it >= 0:
+            out.setdefault(str(st), []).append(it)
+    return {k: float(np.mean(v)) for k, v in sorted(out.items())}
 
 
 def _path_summary(r: dict[str, list], ref: dict[str, list], prob: OnlineProblem) -> dict:
@@ -259,6 +269,7 @@ def _path_summary(r: dict[str, list], ref: dict[str, list], prob: OnlineProblem)
         "max_gamma_rel_err_all": _num(np.max(rel_all)) if rel_all.size else None,
         "n_gamma_compared": int(plain.sum()),
         "statuses": {str(k): int(c) for k, c in zip(uniq, cnt, strict=True)},
+        "mean_iterations": _mean_iterations(r),
         **(_centre_summary(r, ref, prob) if r["centre_times"] else {}),
     }
 
@@ -282,6 +293,9 @@ def format_bench_table(result: dict) -> str:
                      f"infeasible {r['n_agreed_infeasible']}, gamma excess "
                      f"{_fmt(r['max_gamma_excess'], 0, '.1e')}, gamma err incl. reference "
                      f"optimal_inaccurate {_fmt(r['max_gamma_rel_err_all'], 0, '.1e')}")
+        if r.get("mean_iterations"):
+            its = ", ".join(f"{k} {v:.1f}" for k, v in r["mean_iterations"].items())
+            lines.append(f"{name} mean iterations by status: {its}")
     if result.get("tie_break") is not None:
         lines.append(f"with the tie-break (delta = {result['tie_break']}): centre and whole sample "
                      "(minimum + centre) per path")
