@@ -187,3 +187,13 @@ def test_simulate_warns_when_theta_leaves_the_box(tmp_path, capsys):
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if "warning" in ln]
     assert len(lines) == 1 and "design box [-0.58, 0.58]" in lines[0]
+
+
+def test_bench_scenario_is_validated_before_recording(tmp_path, capsys):
+    """`camt-mpc bench --scenario FILE`: a bad file is exit 2 with one line, before any run."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[scenario]\nbase = "scenario1"\n[controller]\nu_max = -3.0\n')
+    assert main(["bench", "--scenario", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller.u_max" in err[0]
+    assert main(["bench", "--scenario", str(tmp_path / "missing.toml"), "--quiet"]) == 2
