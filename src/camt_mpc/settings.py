@@ -86,6 +86,11 @@ class IPMSettings:
         An infeasibility certificate that excludes every point with ``||z||_2 <
         plain_radius`` (scaled units) is reported as ``infeasible``; one with a smaller
         radius as ``infeasible_within_radius`` (``docs/solver.md`` section 3).
+    strengthen_certificates : bool
+        Repeat a warm-started solve cold when it ended with a within-radius certificate, to
+        look for a plain one (default True). The online controller turns it off
+        (:func:`camt_mpc.online.tiebreak.minimum_tolerances`): it treats both verdicts alike
+        (not solved: next rung of its alpha ladder), so the repetition only costs time.
     """
 
     max_iter: int = 100
@@ -102,6 +107,7 @@ class IPMSettings:
     relaxed_dfeas_tol: float = 1e-4
     relaxed_gap_tol: float = 5e-5
     plain_radius: float = 1e8
+    strengthen_certificates: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.warm_weight < 1.0:

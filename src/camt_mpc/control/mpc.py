@@ -213,6 +213,9 @@ class LPVMPCController:
         xs = np.ones(self.model.n)
         self._solve(0, 0.0, xs, np.zeros((self.model.m, self.model.n)), np.zeros(1), np.zeros(1))
         ok = self.records and self.records[-1].branch == Branch.SOLVED
+        for att in self._attempts:      # its centre: the tie-break's warm start after reset()
+            if hasattr(att.centre, "keep_as_home"):
+                att.centre.keep_as_home()
         return self.F.copy() if ok else np.zeros((self.model.m, self.model.n))
 
     def _make_centre(self, prob: OnlineProblem):
@@ -235,6 +238,7 @@ class LPVMPCController:
         """Forget the gain history (F(-1) = F_init, no previous ellipsoid, cold solvers)."""
         self.F = self._F0.copy()
         self._Qs_prev_inv: np.ndarray | None = None
+        self._last_centre: np.ndarray | None = None
         self.records: list[MPCStepRecord] = []
         self.problem_log: list[tuple[np.ndarray, np.ndarray]] = []
         for att in self._attempts:
@@ -340,12 +344,16 @@ class LPVMPCController:
         """
         centre, why, iters, dt = att.centre, "off", 0, 0.0
         if centre is not None:
-            sol = centre.solve(xs, Fs_prev, z_star)
+            if isinstance(centre, AnalyticCentre):   # warm start from another rung's centre
+                sol = centre.solve(xs, Fs_prev, z_star, hint=self._last_centre)
+            else:
+                sol = centre.solve(xs, Fs_prev, z_star)
             iters, dt = max(sol.iterations, 0), sol.solve_time_s
             if sol.solved:
                 check = att.verifier.check(xs, Fs_prev, sol.z)
                 level = (1.0 + centre.rel_gap) * z_star[-2]
                 if check.ok and sol.z[-2] <= level * (1.0 + 1e-9):
+                    self._last_centre = sol.z
                     return sol.z, check, "centre", iters, dt
                 why = f"failed: {check.reason or 'gamma above the tie-break level'}"
             else:

@@ -56,6 +56,19 @@ DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
 MAX_NEWTON = 80
 """Newton iteration limit of one start."""
 
+WARM_NEWTON = 8
+"""Iteration limit of the warm start from the previous centre: it converges in 2-5 iterations
+while the data change slowly; when they jump (a reference step, the first transient) the
+previous centre can be far from the new one and the damped phase slow, so the next start is
+tried instead."""
+
+BLEND = 0.7
+"""Second start: ``BLEND * previous centre + (1 - BLEND) * minimum-gamma point``. The
+minimum-gamma point alone lies on the boundary of the set (its slacks are shifted into the
+interior by a multiple of I, far from the centre: ~65 iterations in scenarios 1 and 2); the blend
+with the previous centre is an interior-ish point near the new centre (7 iterations median, 20
+at most there)."""
+
 
 def minimum_tolerances(tol: Tolerances) -> Tolerances:
     """Tolerances of the minimum-gamma solve that precedes the tie-break.
@@ -64,12 +77,14 @@ def minimum_tolerances(tol: Tolerances) -> Tolerances:
     ``tol.gamma_star_rel_tol`` (never lowered): gamma* only sets the level ``(1 + delta)
     gamma*`` of the near-optimal set, so it needs far less accuracy than delta, and a looser
     gap saves about one interior-point iteration per sample. Feasibility tolerances and the
-    acceptance test are unchanged, so the point is still verified and feasible.
+    acceptance test are unchanged, so the point is still verified and feasible. A
+    within-radius infeasibility certificate is not strengthened by a cold repetition
+    (``strengthen_certificates = False``): the controller treats it as the plain verdict.
     """
     r = float(tol.gamma_star_rel_tol)
     ipm = replace(tol.ipm, gap_tol=max(tol.ipm.gap_tol, r),
                   reduced_tol=max(tol.ipm.reduced_tol, r),
-                  subopt_tol=max(tol.ipm.subopt_tol, r))
+                  subopt_tol=max(tol.ipm.subopt_tol, r), strengthen_certificates=False)
     return replace(tol, ipm=ipm)
 
 
@@ -329,6 +344,9 @@ class AnalyticCentre:
         self._slots = DataSlots(prob, self._o2)
         self._N = N
         self._prev: np.ndarray | None = None
+        #: the warm start after :meth:`reset` (e.g. the centre of the problem that defined the
+        #: controller's initial gain); None: the minimum-gamma point
+        self.home: np.ndarray | None = None
         self._z_out = np.zeros(N)
         self.last_lambda = math.nan
 
@@ -337,12 +355,22 @@ class AnalyticCentre:
         H0[self._level_index] = gamma_max
         return H0
 
-    def reset(self) -> None:
-        """Forget the previous centre."""
-        self._prev = None
+    def keep_as_home(self) -> None:
+        """Make the last centre the warm start after every :meth:`reset`."""
+        self.home = None if self._prev is None else self._prev.copy()
 
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
+    def reset(self) -> None:
+        """Forget the previous centre (the next warm start is :attr:`home`, if set)."""
+        self._prev = None if self.home is None else self.home.copy()
+
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray,
+              hint: np.ndarray | None = None) -> Solution:
         """The analytic centre for data ``(xs, Fs_prev)`` given a minimum-gamma point ``z_star``.
+
+        Starts (each until Newton converges): the previous centre (at most
+        :data:`WARM_NEWTON` iterations), its :data:`BLEND` with ``z_star``, then ``z_star``;
+        ``hint`` (e.g. the centre another rung of the controller's alpha ladder applied last)
+        stands in for the previous centre when there is none.
 
         Returns ``OPTIMAL`` with the centre, or ``NUMERICAL_ERROR`` (no point) when Newton did
         not converge; the caller then keeps the minimum-gamma point.
@@ -352,15 +380,18 @@ class AnalyticCentre:
         z_star = np.asarray(z_star, dtype=float)
         gamma_max = (1.0 + self.rel_gap) * float(z_star[-2])
         H0 = self._h0(xs, Fs_prev, gamma_max)
-        starts = [z_star]
-        if self.warm_start and self._prev is not None:
-            starts.insert(0, self._prev)
+        starts = [(z_star, MAX_NEWTON)]
+        warm = self._prev if self._prev is not None else hint
+        if self.warm_start and warm is not None:
+            warm = np.asarray(warm, dtype=float)
+            starts = [(warm, WARM_NEWTON),
+                      (BLEND * warm + (1.0 - BLEND) * z_star, MAX_NEWTON), *starts]
         total = 0
         code, lam = -1, math.nan
-        for z0 in starts:
+        for z0, cap in starts:
             code, iters, lam = _centre_kernel(
                 self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
-                self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), MAX_NEWTON,
+                self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), cap,
                 self.newton_tol, self._z_out)
             total += int(iters)
             if code == 0:
@@ -368,7 +399,7 @@ class AnalyticCentre:
         self.last_lambda = float(lam)
         dt = time.perf_counter() - t0
         if code != 0:
-            self._prev = None
+            self._prev = None if self.home is None else self.home.copy()
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
                             f"analytic centre: Newton code {code}, lambda {lam:.2e}")
         z = self._z_out.copy()

@@ -302,7 +302,8 @@ class InteriorPointSolver:
                 infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                 if infeas is None:
                     code = codes.STALL    # rejected by the numpy check
-            weak = infeas is not None and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS
+            weak = (infeas is not None and self.tol.ipm.strengthen_certificates
+                    and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS)
             if warm and (code not in _FINAL or weak):
                 # a give-up, or a warm certificate with a small radius: repeat cold
                 self.n_cold_retries += 1
