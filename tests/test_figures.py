@@ -119,7 +119,7 @@ def test_figures_use_one_colour_per_controller(tmp_path):
                 if line.get_label() in ("ref. [4]", "baseline"):
                     assert mcolors.to_rgba(line.get_color()) == green
     fig = prop.plot()
-    assert "scenario2" in fig._suptitle.get_text() and "proposed" in fig._suptitle.get_text()
+    assert "scenario1" in fig._suptitle.get_text() and "proposed" in fig._suptitle.get_text()
     paths = save_figure(fig, tmp_path, "one")
     assert {p.suffix for p in paths} == {".png", ".pdf"}
     w, h = _png_size(tmp_path / "one.png")
