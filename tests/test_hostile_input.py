@@ -308,18 +308,16 @@ def test_sigterm_in_the_write_phase_leaves_no_staging_and_umask_is_respected(tmp
 
 
 def test_sigint_during_simulate_exits_130_with_one_line(tmp_path):
-    scen = tmp_path / "long.toml"  # 20 s of MPC: still running when the signal comes
+    scen = tmp_path / "long.toml"  # 200 s of MPC (tens of seconds): running when the signal comes
     scen.write_text('[scenario]\nbase = "scenario1"\nname = "long"\n[simulation]\n'
-                    't_end_s = 20.0\n')
+                    't_end_s = 200.0\n')
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "camt_mpc.cli", "simulate", str(scen),
                              "--out", str(out), "--no-figures"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    if proc.returncode == 0:  # pragma: no cover - the machine finished the run first
-        pytest.skip("the run ended before the signal")
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
     assert _lines(err) == ["camt-mpc: interrupted (SIGINT); no partial result and no staging "
                            "folder were left"]
