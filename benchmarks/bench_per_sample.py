@@ -6,7 +6,8 @@ tie-break on) under two accuracy policies, alternating them on the same setup:
 * ``current``  -- the defaults: gamma* to ``Tolerances.gamma_star_rel_tol`` (1e-5) and the
   tie-break's Newton method to ``Tolerances.newton_tol`` (1e-7);
 * ``tight``    -- gamma* to the solver's own tolerances (``gamma_star_rel_tol = 1e-6``, no
-  change) and Newton to 1e-9, the policy before these two settings existed.
+  change) and Newton to 1e-9: the accuracy before these two settings existed (everything else,
+  e.g. the Newton starts and the certificate reuse, is today's in both).
 
 For each it prints the median / p90 / p99 of the per-sample controller time (the whole call:
 solve, tie-break, verification and bookkeeping, ``compute_time_ms`` of metrics.json), the mean

@@ -14,6 +14,7 @@ import signal
 import stat
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import replace
 
@@ -307,18 +308,39 @@ def test_sigterm_in_the_write_phase_leaves_no_staging_and_umask_is_respected(tmp
     assert stat.S_IMODE(out.stat().st_mode) == 0o750
 
 
-def test_sigint_during_simulate_exits_130_with_one_line(tmp_path):
+@pytest.mark.parametrize("phase", ["design", "loop"])
+def test_sigint_during_simulate_exits_130_with_one_line(tmp_path, phase):
+    """Ctrl-C in the offline design or inside the MPC loop (where the exception can land in a
+    numba callback that swallows it: the loop re-raises it) exits 130 with one line."""
     scen = tmp_path / "long.toml"  # 200 s of MPC (tens of seconds): running when the signal comes
     scen.write_text('[scenario]\nbase = "scenario1"\nname = "long"\n[simulation]\n'
                     't_end_s = 200.0\n')
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "camt_mpc.cli", "simulate", str(scen),
-                             "--out", str(out), "--no-figures"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    time.sleep(2.0)
+                             "--out", str(out), "--no-figures", "--progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # wait for the first progress output (the imports are over, the handler is installed);
+    # "loop": until the proposed run is under way
+    seen: list[str] = []
+    started = threading.Event()
+
+    def reader() -> None:
+        for chunk in iter(lambda: proc.stderr.read(1), ""):
+            seen.append(chunk)
+            text = "".join(seen[-400:])
+            if phase == "design" or "proposed" in text:
+                started.set()
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    assert started.wait(60), "no progress output"
+    if phase == "loop":
+        time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    proc.wait(timeout=120)
+    t.join(10)
+    err = "".join(seen)
     assert proc.returncode == 130, err[-2000:]
-    assert _lines(err) == ["camt-mpc: interrupted (SIGINT); no partial result and no staging "
-                           "folder were left"]
+    # the message is the last line (after a progress bar's unfinished line, if any)
+    assert err.strip().splitlines()[-1].endswith("camt-mpc: interrupted (SIGINT); no partial "
+                                                 "result and no staging folder were left")
     assert [p.name for p in tmp_path.iterdir()] == ["long.toml"]

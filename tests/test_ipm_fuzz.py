@@ -152,10 +152,9 @@ def test_enormous_gamma_is_not_plain_infeasible():
     r = InteriorPointSolver(prob, warm_start=False).solve(xs, Fs)
     if r.solved:
         assert verify(prob, xs, Fs, r.z).ok
-    else:
-        assert r.status is not SolverStatus.INFEASIBLE, r.detail
-        if r.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS:
-            assert r.radius <= np.linalg.norm(z_big)
+    else:   # a point or a radius-qualified verdict whose radius excludes no feasible point
+        assert r.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS, (r.status, r.detail)
+        assert r.radius <= np.linalg.norm(z_big)
 
 
 def test_complex_and_non_finite_data():

@@ -33,10 +33,10 @@ from camt_mpc.errors import (
     EXIT_BAD_INPUT,
     EXIT_DEGRADED,
     EXIT_FAILED,
-    EXIT_INTERRUPTED,
     CamtMpcError,
     ConfigError,
-    Interrupted,
+    clear_interrupt,
+    raise_interrupt,
     shorten,
 )
 from camt_mpc.outputs import DEFAULT_CAMPAIGN_DIR, DEFAULT_REPRODUCE_DIR, DEFAULT_SIMULATE_ROOT
@@ -256,10 +256,6 @@ def _say(args: argparse.Namespace, text: str) -> None:
         sys.stderr.flush()
 
 
-def _raise_terminated(signum: int, frame: object) -> None:
-    raise Interrupted(signum)
-
-
 def _one_line(text: object, limit: int = 400) -> str:
     return shorten(" ".join(str(text).split()), limit)
 
@@ -267,9 +263,10 @@ def _one_line(text: object, limit: int = 400) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``camt-mpc`` console script; returns the exit code
     (:data:`camt_mpc.errors.EXIT_CODES`)."""
-    prev = None
+    prev: dict[int, object] = {}
     if threading.current_thread() is threading.main_thread():
-        prev = signal.signal(signal.SIGTERM, _raise_terminated)  # clean up like Ctrl-C
+        for sig in (signal.SIGINT, signal.SIGTERM):   # both clean up like Ctrl-C
+            prev[sig] = signal.signal(sig, raise_interrupt)
     try:
         return _main(argv)
     except KeyboardInterrupt as err:  # SIGINT, or SIGTERM via Interrupted
@@ -277,10 +274,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         what = "interrupted" if signum == signal.SIGINT else "terminated"
         sys.stderr.write(f"camt-mpc: {what} ({signal.Signals(signum).name}); no partial "
                          "result and no staging folder were left\n")
-        return 128 + signum if signum else EXIT_INTERRUPTED
+        return 128 + signum
     finally:
-        if prev is not None:
-            signal.signal(signal.SIGTERM, prev)
+        clear_interrupt()
+        for sig, handler in prev.items():
+            signal.signal(sig, handler)
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -165,3 +165,31 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int = int(signal.SIGINT)) -> None:
         self.signum = int(signum)
         super().__init__(signal.Signals(self.signum).name)
+
+
+_PENDING_SIGNAL = 0
+"""The last SIGINT/SIGTERM the command line's handler received (0: none)."""
+
+
+def raise_interrupt(signum: int, frame: object = None) -> None:
+    """Signal handler of the command line: remember the signal, then raise :class:`Interrupted`.
+
+    The exception can be lost when the signal lands while compiled (numba) code calls back into
+    Python (numba's constant unpickling swallows it), so the simulation loops also call
+    :func:`check_interrupt` after every controller call.
+    """
+    global _PENDING_SIGNAL
+    _PENDING_SIGNAL = int(signum)
+    raise Interrupted(signum)
+
+
+def check_interrupt() -> None:
+    """Raise :class:`Interrupted` again if a signal was received and its exception was lost."""
+    if _PENDING_SIGNAL:
+        raise Interrupted(_PENDING_SIGNAL)
+
+
+def clear_interrupt() -> None:
+    """Forget a received signal (the command line, once it has reported it)."""
+    global _PENDING_SIGNAL
+    _PENDING_SIGNAL = 0

@@ -90,7 +90,8 @@ class IPMSettings:
         Repeat a warm-started solve cold when it ended with a within-radius certificate, to
         look for a plain one (default True). The online controller turns it off
         (:func:`camt_mpc.online.tiebreak.minimum_tolerances`): it treats both verdicts alike
-        (not solved: next rung of its alpha ladder), so the repetition only costs time.
+        (not solved: next rung of its alpha ladder), so the repetition only costs time
+        (:class:`camt_mpc.control.mpc.LPVMPCController` turns it off in any case).
     """
 
     max_iter: int = 100
@@ -142,7 +143,9 @@ class Tolerances:
         gap, reduced-accuracy and suboptimality tolerances of ``ipm`` are raised to this value
         for that solve (never lowered). gamma* only sets the tie-break level
         ``(1 + delta) gamma*``, so an error of 1e-5 moves the level by 1e-5 relative, a
-        thousandth of delta = 0.01. The feasibility tolerances are not changed.
+        thousandth of delta = 0.01. The feasibility tolerances of an ``optimal`` answer are
+        not changed (the reduced-accuracy fallback's are, to this value; its point must still
+        pass the acceptance test).
     newton_tol : float
         Convergence of the tie-break's Newton method: Newton decrement ``lambda <= newton_tol``
         (the centre is then accurate to about ``lambda`` in the local norm).

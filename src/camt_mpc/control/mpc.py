@@ -184,8 +184,10 @@ class LPVMPCController:
         self._attempts: list[Attempt] = []
         alpha = settings.alpha
         t0 = time.perf_counter()
-        # gamma* only sets the tie-break level: computed to tol.gamma_star_rel_tol
+        # gamma* only sets the tie-break level: computed to tol.gamma_star_rel_tol; a
+        # within-radius certificate is never strengthened (both verdicts mean "next rung")
         tol_min = tol if tie_break is None else minimum_tolerances(tol)
+        tol_min = replace(tol_min, ipm=replace(tol_min.ipm, strengthen_certificates=False))
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
             slv = make_solver(solver, prob, tol_min, time_budget_s)
@@ -214,7 +216,7 @@ class LPVMPCController:
         self._solve(0, 0.0, xs, np.zeros((self.model.m, self.model.n)), np.zeros(1), np.zeros(1))
         ok = self.records and self.records[-1].branch == Branch.SOLVED
         for att in self._attempts:      # its centre: the tie-break's warm start after reset()
-            if hasattr(att.centre, "keep_as_home"):
+            if att.centre is not None:
                 att.centre.keep_as_home()
         return self.F.copy() if ok else np.zeros((self.model.m, self.model.n))
 
@@ -344,10 +346,7 @@ class LPVMPCController:
         """
         centre, why, iters, dt = att.centre, "off", 0, 0.0
         if centre is not None:
-            if isinstance(centre, AnalyticCentre):   # warm start from another rung's centre
-                sol = centre.solve(xs, Fs_prev, z_star, hint=self._last_centre)
-            else:
-                sol = centre.solve(xs, Fs_prev, z_star)
+            sol = centre.solve(xs, Fs_prev, z_star, hint=self._last_centre)
             iters, dt = max(sol.iterations, 0), sol.solve_time_s
             if sol.solved:
                 check = att.verifier.check(xs, Fs_prev, sol.z)

@@ -36,8 +36,7 @@ observer-controller loop at vertex pair (i true, j measured) is
 (the target identities remove every ``dhat`` term from the xihat equation and
 ``(A_i - A_j) N_s = 0`` the ``dhat`` part of the scheduling mismatch). (OF2) has the structure of
 (41) with ``L_j C`` replaced by ``T L_j C_a`` and a non-square coupling block; for ``n_d = 0``
-(``T = I``, ``A_a = A``) it *is* (41) (:func:`condition41_augmented` reduces to
-:func:`camt_mpc.design.certificate.condition41`, a test checks it). It is jointly affine in the
+(``T = I``, ``A_a = A``) it is the loop of (41). It is jointly affine in the
 weights ``rho_i(theta) rho_j(thetahat)``, so the ``p^2`` pairs cover the box, as in note 3.4.
 """
 

@@ -1,26 +1,23 @@
-"""Theorem 2 on the disturbance-augmented model: the LMI of (OF2), solved by Clarabel and
-certified in numpy (docs/paper-notes.md, "Offset-free tracking").
+"""Offset-free observer design on the disturbance-augmented model: the LMI (OF4) on the loop
+(OF3), solved by Clarabel and certified in numpy (docs/paper-notes.md, "Offset-free tracking").
 
-The change of variables of Theorem 2 carries over unchanged: with the SVD
-``C_a = U [S 0] V^T`` of the (scaled) augmented output matrix, ``X2 = V diag(X11, X22) V^T``
-(so ``C_a X2 = Xbar2 C_a``, ``Xbar2 = U S X11 S^-1 U^T``, erratum E9), ``Z_j = L_j Xbar2`` and
-``M = F X1``, the bounded-real matrix of (OF2) is affine in ``(X1, X11, X22, M, Z_j, gamma^2)``:
-
-    [[A_j X1 + X1 A_j^T + B M + M^T B^T,   *,                                   *,  *],
-     [Delta_ij X1 + C_a^T Z_j^T T^T,  A_a,i X2 + X2 A_a,i^T - Z_j C_a - C_a^T Z_j^T, *,  *],
-     [0,                               E_a^T,                          -gamma^2 I,   *],
-     [C X1,                            C_a X2,                                  0,  -I]] < 0
-
-for every pair (i, j) -- (39) with ``C^T Z_j^T`` replaced by ``C_a^T Z_j^T T^T`` and
-``A_i - A_j`` by ``Delta_ij``. ``L_j = Z_j Xbar2^-1``, ``F* = M X1^-1``. As for (39) the
-minimum-gamma point is degenerate, so the default is the same two-stage design as
-:func:`camt_mpc.design.theorem2` with ``refine_gain``: minimum gamma, then the smallest
-``sum_j ||Z_j||_F`` with ``gamma <= refine_gain gamma*`` and ``X11 >= 1e-3 I``.
+Theorem 2's own change of variables (39) cannot be used here: it forces the unmeasured part of
+the augmented model (motor speed, twist and the disturbance, an integrator) to be stable on its
+own, and Clarabel reports it infeasible. Instead the design feedback F is fixed (the MPC's
+F(-1), which meets (16) and (50) at every vertex) and the bounded-real condition of the loop
+(OF3) in true deviation ``xi`` and augmented estimation error ``e_a`` is written with
+``P = diag(P1, P2)`` and ``Y_j = P2 L_j``: it is then an LMI (OF4) in ``(P1, P2, Y_j,
+gamma^2)`` at every pair (i, j), with the disturbance rate and the measurement noise as weighted
+inputs (:data:`DEFAULT_RATE_WEIGHT`, :data:`DEFAULT_NOISE_WEIGHT`), and every pole of (OF3) is
+required, with the same P, in the disk of :data:`DEFAULT_POLE_DISK`. ``L_j = P2^-1 Y_j``.
+One stage by default (minimum gamma); ``refine_gain`` adds the second stage, the smallest
+``sum_j ||Y_j||_F`` with ``gamma <= refine_gain gamma*`` and ``P2 >= p2_min I``.
 
 Numerics as in :mod:`camt_mpc.design.theorem2`: scaled coordinates (the CAMT state scale and
 ``w_max`` for d), margins ``tol.lmi_margin``, Clarabel called explicitly and its status
-checked, and the point re-certified in numpy (:func:`~.augmented.certificate_augmented`, every
-pair's largest eigenvalue ``< -tol.certify_tol`` and ``X1, X2 > 0``) before a gain is returned.
+checked, and the point re-certified in numpy (:func:`~.augmented.certificate_of3`:
+the bounded-real matrix of (OF3) and the disk matrix rebuilt from the returned gains, every
+pair's largest eigenvalue ``< -tol.certify_tol`` and ``P1, P2 > 0``) before a gain is returned.
 """
 
 from __future__ import annotations

@@ -350,7 +350,7 @@ def real_array(name: str, value, ndim: int | None = None) -> np.ndarray:
         raise ValueError(f"{name} must be real, got a complex array (dtype {arr.dtype})")
     if arr.dtype.kind not in "biuf":
         raise ValueError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
-    arr = arr.astype(float)
+    arr = arr.astype(float, copy=False)
     if ndim == 1:
         return arr.reshape(-1)
     if ndim == 2:

@@ -76,8 +76,10 @@ def minimum_tolerances(tol: Tolerances) -> Tolerances:
     The gap, reduced-accuracy and suboptimality tolerances of the tailored solver are raised to
     ``tol.gamma_star_rel_tol`` (never lowered): gamma* only sets the level ``(1 + delta)
     gamma*`` of the near-optimal set, so it needs far less accuracy than delta, and a looser
-    gap saves about one interior-point iteration per sample. Feasibility tolerances and the
-    acceptance test are unchanged, so the point is still verified and feasible. A
+    gap saves about one interior-point iteration per sample. The full feasibility tolerances
+    of an ``optimal`` answer and the acceptance test are unchanged (only the reduced-accuracy
+    fallback iterate may now have a primal residual up to ``gamma_star_rel_tol``, and it must
+    pass the acceptance test too), so the point is still verified and feasible. A
     within-radius infeasibility certificate is not strengthened by a cold repetition
     (``strengthen_certificates = False``): the controller treats it as the plain verdict.
     """
@@ -344,8 +346,8 @@ class AnalyticCentre:
         self._slots = DataSlots(prob, self._o2)
         self._N = N
         self._prev: np.ndarray | None = None
-        #: the warm start after :meth:`reset` (e.g. the centre of the problem that defined the
-        #: controller's initial gain); None: the minimum-gamma point
+        #: the warm start when there is neither a previous centre nor a hint (e.g. the centre of
+        #: the problem that defined the controller's initial gain); None: the minimum-gamma point
         self.home: np.ndarray | None = None
         self._z_out = np.zeros(N)
         self.last_lambda = math.nan
@@ -356,12 +358,12 @@ class AnalyticCentre:
         return H0
 
     def keep_as_home(self) -> None:
-        """Make the last centre the warm start after every :meth:`reset`."""
+        """Make the last centre the warm start of last resort (see :meth:`solve`)."""
         self.home = None if self._prev is None else self._prev.copy()
 
     def reset(self) -> None:
-        """Forget the previous centre (the next warm start is :attr:`home`, if set)."""
-        self._prev = None if self.home is None else self.home.copy()
+        """Forget the previous centre (the next warm start is the hint or :attr:`home`)."""
+        self._prev = None
 
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray,
               hint: np.ndarray | None = None) -> Solution:
@@ -370,7 +372,8 @@ class AnalyticCentre:
         Starts (each until Newton converges): the previous centre (at most
         :data:`WARM_NEWTON` iterations), its :data:`BLEND` with ``z_star``, then ``z_star``;
         ``hint`` (e.g. the centre another rung of the controller's alpha ladder applied last)
-        stands in for the previous centre when there is none.
+        stands in for the previous centre when there is none, and :attr:`home` when there is
+        neither.
 
         Returns ``OPTIMAL`` with the centre, or ``NUMERICAL_ERROR`` (no point) when Newton did
         not converge; the caller then keeps the minimum-gamma point.
@@ -380,15 +383,16 @@ class AnalyticCentre:
         z_star = np.asarray(z_star, dtype=float)
         gamma_max = (1.0 + self.rel_gap) * float(z_star[-2])
         H0 = self._h0(xs, Fs_prev, gamma_max)
-        starts = [(z_star, MAX_NEWTON)]
-        warm = self._prev if self._prev is not None else hint
+        warm = next((w for w in (self._prev, hint, self.home) if w is not None), None)
+        starts: list[tuple[str, int]] = [("star", MAX_NEWTON)]
         if self.warm_start and warm is not None:
             warm = np.asarray(warm, dtype=float)
-            starts = [(warm, WARM_NEWTON),
-                      (BLEND * warm + (1.0 - BLEND) * z_star, MAX_NEWTON), *starts]
+            starts = [("warm", WARM_NEWTON), ("blend", MAX_NEWTON), *starts]
         total = 0
         code, lam = -1, math.nan
-        for z0, cap in starts:
+        for kind, cap in starts:
+            z0 = (warm if kind == "warm" else z_star if kind == "star"
+                  else BLEND * warm + (1.0 - BLEND) * z_star)
             code, iters, lam = _centre_kernel(
                 self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
                 self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), cap,
@@ -399,7 +403,7 @@ class AnalyticCentre:
         self.last_lambda = float(lam)
         dt = time.perf_counter() - t0
         if code != 0:
-            self._prev = None if self.home is None else self.home.copy()
+            self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
                             f"analytic centre: Newton code {code}, lambda {lam:.2e}")
         z = self._z_out.copy()

@@ -42,7 +42,7 @@ from camt_mpc.control.peers import (
     default_covariances,
     default_decay_rate,
 )
-from camt_mpc.errors import CamtMpcError, ConfigError
+from camt_mpc.errors import CamtMpcError, ConfigError, check_interrupt
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
 from camt_mpc.online.problem import OnlineProblemSettings
@@ -250,8 +250,10 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     if not continuous and abs(per_ctrl * dt - ctrl.period_s) > 1e-9:
         raise ConfigError("controller period", ctrl.period_s,
                           f"a multiple of simulation.dt_s = {dt} s")
-    if continuous and compiled_gain(ctrl) is not None:  # A + B K must be resolved by the step
-        check_integration_step(cfg, np.asarray(obs.L), compiled_gain(ctrl)[0])
+    K = compiled_gain(ctrl)[0] if continuous and compiled_gain(ctrl) is not None else None
+    if K is not None or obs is not setup.observer:
+        # the step must resolve A + B K and the modes of an observer the controller brings
+        check_integration_step(cfg, np.asarray(obs.L), K, observer_model=obs.model)
     if engine == "compiled" and continuous and compiled_gain(ctrl) is None:
         engine = "python"
     if engine == "compiled":
@@ -333,6 +335,7 @@ def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sam
         if not continuous and n % per_ctrl == 0 and n < n_steps:
             tc = time.perf_counter()
             u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
+            check_interrupt()   # a signal whose exception compiled code swallowed
             compute_times.append(time.perf_counter() - tc)
         y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
         cond = road.at(t + 0.5 * dt)

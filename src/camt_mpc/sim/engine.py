@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.control.observer import observer_rhs
+from camt_mpc.errors import check_interrupt
 from camt_mpc.jit import jit
 from camt_mpc.model.lpv import SteadyState, steady_state, theta_hat_clipped
 from camt_mpc.model.plant import plant_constants, plant_rhs
@@ -320,6 +321,7 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
             tc = time.perf_counter()
             u = ctrl.control(n // per_ctrl, t, s[3:].copy(), s[:3] - zref)
             compute_times.append(time.perf_counter() - tc)
+            check_interrupt()   # a signal whose exception compiled code swallowed
             u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
         if n == n_steps:
             nxt = n

@@ -145,12 +145,13 @@ def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
 
     recs = r.mpc_records
     u_max = float(r.info["u_max"])
+    INFEASIBLE_STATUSES = {str(s) for s in SolverStatus if s.is_infeasible}  # noqa: N806
     attempted = [x for x in recs if x.branch in (Branch.SOLVED, Branch.FALLBACK)]
     return {
         "mpc_steps": len(recs),
         "mpc_solved_steps": sum(1 for x in recs if x.branch == Branch.SOLVED),
         "mpc_held_steps": sum(1 for x in recs if x.branch == Branch.HELD),
-        "mpc_infeasible_steps": sum(1 for x in attempted if x.status == SolverStatus.INFEASIBLE),
+        "mpc_infeasible_steps": sum(1 for x in attempted if x.status in INFEASIBLE_STATUSES),
         "mpc_fallback_steps": sum(1 for x in recs if x.branch == Branch.FALLBACK),
         "mpc_fallback_fraction": r.fallback_fraction(),
         "mpc_time_limit_steps": sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT),

@@ -83,12 +83,13 @@ def _fastest(mats: list[tuple[np.ndarray, str]]) -> FastestMode:
     return best
 
 
-def fastest_modes(config, L: np.ndarray | None = None, K: np.ndarray | None = None
-                  ) -> list[FastestMode]:
+def fastest_modes(config, L: np.ndarray | None = None, K: np.ndarray | None = None,
+                  observer_model=None) -> list[FastestMode]:
     """The fastest mode of the plant linearisation, of the observer error dynamics (when the
-    gains ``L`` (p, n[, 1]) are given) and of the closed loop ``A + B K`` (when ``K`` (1, n) is
-    given); see the module docstring."""
-    from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+    gains ``L`` (p, n[, 1]) are given; on ``observer_model``, a polytopic model of any state
+    dimension such as the disturbance-augmented one, else the scenario's) and of the closed
+    loop ``A + B K`` (when ``K`` (1, n) is given); see the module docstring."""
+    from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, observer_error_poles
 
     A0, A_th, B, _, _ = error_matrices(config.true_vehicle)
     thetas = _theta_values(config)
@@ -96,13 +97,25 @@ def fastest_modes(config, L: np.ndarray | None = None, K: np.ndarray | None = No
     out = [_fastest([(A0 + th * A_th, f"plant linearisation ({who}) at theta = {th:.3g} "
                       "N m s/rad") for th in thetas])]
     if L is not None:
-        model = PolytopicErrorModel.from_vehicle(config.vehicle,
-                                                 ParameterBox(*config.observer.theta_bounds))
+        model = observer_model if observer_model is not None else (
+            PolytopicErrorModel.from_vehicle(config.vehicle,
+                                             ParameterBox(*config.observer.theta_bounds)))
         Ls = np.asarray(L, dtype=float).reshape(model.p, model.n, -1)
-        out.append(_fastest([(Ai - Lj @ model.C, f"observer error dynamics A_{i + 1} - "
-                              f"L_{j + 1} C")
-                             for i, Ai in enumerate(model.A_vertices)
-                             for j, Lj in enumerate(Ls)]))
+        poles = observer_error_poles(model, Ls)           # [i, j]: A_i - L_j C
+        best = FastestMode(0j, "")
+        for i in range(model.p):
+            for j in range(model.p):
+                src = f"observer error dynamics A_{i + 1} - L_{j + 1} C (n = {model.n})"
+                ev = poles[i, j]
+                if not np.all(np.isfinite(ev)):
+                    best = FastestMode(complex(math.inf), src)
+                    break
+                k = int(np.argmax(np.abs(ev)))
+                if abs(ev[k]) > best.magnitude:
+                    best = FastestMode(complex(ev[k]), src)
+            if not math.isfinite(best.magnitude):
+                break
+        out.append(best)
     if K is not None:
         K = np.atleast_2d(np.asarray(K, dtype=float))
         out.append(_fastest([(A0 + th * A_th + B @ K, f"closed loop A + B K with the "
@@ -112,7 +125,7 @@ def fastest_modes(config, L: np.ndarray | None = None, K: np.ndarray | None = No
 
 
 def check_integration_step(config, L: np.ndarray | None = None,
-                           K: np.ndarray | None = None) -> float:
+                           K: np.ndarray | None = None, observer_model=None) -> float:
     """Refuse a step ``simulation.dt_s`` that does not resolve the fastest mode of the loop.
 
     Parameters
@@ -122,6 +135,8 @@ def check_integration_step(config, L: np.ndarray | None = None,
         Observer gains in use.
     K : ndarray (1, n), optional
         Gain of a continuous-time state feedback on the true error state.
+    observer_model : PolytopicErrorModel, optional
+        The model the observer gains ``L`` belong to (default: the scenario's).
 
     Returns
     -------
@@ -135,7 +150,7 @@ def check_integration_step(config, L: np.ndarray | None = None,
         admissible divisor of ``controller.T``.
     """
     dt, T = config.simulation.dt_s, config.controller.T
-    modes = fastest_modes(config, L, K)
+    modes = fastest_modes(config, L, K, observer_model)
     top = max(m.magnitude for m in modes)
     worst = next(m for m in modes if m.magnitude >= 0.999 * top)  # the plant first on a tie
     z = worst.magnitude * dt

@@ -74,13 +74,14 @@ def run_bench(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]]
         "n_problems", "machine"}``. Times are wall times of ``solver.solve`` calls (Python
         overhead included).
 
-        ``failures`` counts the problems whose status is neither a verified ``"optimal"`` nor an
-        ``"infeasible"`` that the reference also reports (for the reference itself,
-        ``"optimal_inaccurate"`` counts as optimal when its point passes
-        :func:`~camt_mpc.online.problem.verify`, else as a failure, and ``"infeasible"`` as
-        infeasible); ``n_optimal`` and ``n_agreed_infeasible`` count the two good outcomes and
-        ``statuses`` the raw statuses. ``max_gamma_rel_err`` is over the problems where both the
-        path and the reference return a verified optimal point *and* the reference status is
+        ``failures`` counts the problems whose outcome is neither a verified point (status
+        ``"optimal"`` or ``"optimal_inaccurate"``, on every path, whose point passes
+        :func:`~camt_mpc.online.problem.verify`, as the controller would accept it) nor an
+        infeasibility verdict (plain or within a radius) that the reference also reports (for
+        the reference itself its own verdict counts); ``n_optimal`` and
+        ``n_agreed_infeasible`` count the two good outcomes and ``statuses`` the raw
+        statuses. ``max_gamma_rel_err`` is over the problems where both the path and the
+        reference return a verified optimal point *and* the reference status is
         plain ``"optimal"`` (:data:`GAMMA_ERR_RESTRICTION`); ``max_gamma_excess`` is the
         one-sided version (how much the path's gamma exceeds the reference's, relative; a lower
         gamma at a verified point means the reference was suboptimal) and
@@ -179,15 +180,15 @@ def _replay(prob: OnlineProblem, problems: list[tuple[np.ndarray, np.ndarray]],
                 ts.append(time.perf_counter() - t0)
                 if r == 0:
                     raw = out
-            claims_opt = raw.status is SolverStatus.OPTIMAL or (
-                p == "reference" and raw.status is SolverStatus.OPTIMAL_INACCURATE)
+            # a point the controller would accept (verified below), on every path alike
+            claims_opt = raw.status in (SolverStatus.OPTIMAL, SolverStatus.OPTIMAL_INACCURATE)
             g, v, res = np.nan, np.nan, "failure"
             if claims_opt and raw.z is not None:
                 ver = verify(prob, xs, Fs, raw.z, tol)
                 v = float(ver.max_violation)
                 if ver.ok:
                     res, g = "optimal", float(raw.z[-2])
-            elif raw.status is SolverStatus.INFEASIBLE:
+            elif raw.status.is_infeasible:
                 res = "infeasible"     # counted as a failure unless the reference agrees
             r_p = rec[p]
             if centres is not None:

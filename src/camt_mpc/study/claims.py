@@ -298,7 +298,8 @@ def _s1_8(ctx: ClaimContext) -> Outcome:
     recs = [x for r in runs for x in solves(r)]
     T_ms = 1e3 * runs[0].config.controller.T
     times = np.array([x.solve_time_ms for x in recs], dtype=float)
-    infeasible = sum(1 for x in recs if x.status == SolverStatus.INFEASIBLE)
+    verdicts = {str(s) for s in SolverStatus if s.is_infeasible}
+    infeasible = sum(1 for x in recs if x.status in verdicts)
     fallback = sum(1 for r in runs for x in r.mpc_records if x.branch == Branch.FALLBACK)
     limit = sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT)
     mx = float(np.max(times)) if len(times) else float("nan")

@@ -43,6 +43,11 @@ class SolverStatus(enum.StrEnum):
     """The per-step data were mis-shaped or non-finite; nothing was solved."""
 
     @property
+    def is_infeasible(self) -> bool:
+        """An infeasibility verdict (plain or radius-qualified)."""
+        return self in (SolverStatus.INFEASIBLE, SolverStatus.INFEASIBLE_WITHIN_RADIUS)
+
+    @property
     def has_point(self) -> bool:
         """Whether a status of this kind comes with a candidate point."""
         return self in (SolverStatus.OPTIMAL, SolverStatus.OPTIMAL_INACCURATE)

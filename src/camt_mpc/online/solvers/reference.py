@@ -226,8 +226,14 @@ class CvxpyAnalyticCentre:
             z = zn
         return None
 
-    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray) -> Solution:
-        """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``."""
+    def keep_as_home(self) -> None:
+        """No-op: CVXPY needs no warm start (the interface of the numba tie-break)."""
+
+    def solve(self, xs: np.ndarray, Fs_prev: np.ndarray, z_star: np.ndarray,
+              hint: np.ndarray | None = None) -> Solution:
+        """The centre for data ``(xs, Fs_prev)`` given the minimum-gamma point ``z_star``
+        (``hint`` is accepted for the interface of the numba tie-break and not used: the polish
+        starts from Clarabel's answer or the previous centre)."""
         xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
         for par, v in zip(self._v, self.prob.vertex_images(xs, Fs_prev), strict=True):
             par.value = v

@@ -313,6 +313,8 @@ class InteriorPointSolver:
                     cold = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                     if cold is not None and (infeas is None or cold.radius > infeas.radius):
                         infeas = cold
+                    if infeas is None:
+                        code = codes.STALL    # rejected by the numpy check: restart
                 elif weak and code not in _POINT:
                     code = codes.INFEASIBLE     # keep the warm certificate
             for expon in _RESTART_EXPONENTS:
@@ -323,6 +325,8 @@ class InteriorPointSolver:
                 total += int(iters)
                 if code == codes.INFEASIBLE:
                     infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
+                    if infeas is None:
+                        code = codes.STALL    # rejected by the numpy check: next restart
         except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
             self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
