@@ -244,8 +244,10 @@ def sweep_stale(out: str | Path) -> list[Path]:
 
 
 class _SignalsBlocked:
-    """Block SIGINT and SIGTERM (main thread) so that a swap is never cut between renames;
-    a signal that arrives meanwhile is delivered when the block ends."""
+    """Block SIGINT and SIGTERM in the main thread during a swap; a signal that arrives
+    meanwhile is delivered when the block ends. Only the main thread is blocked: with other
+    threads alive (progress bars, dask) a signal can still be handled inside the block, so the
+    swap itself also undoes a half-done rename (:func:`replace_folder`)."""
 
     def __enter__(self) -> None:
         self.old = None
@@ -271,11 +273,14 @@ def replace_folder(stage: Path, out: Path) -> None:
             os.replace(stage, out)
             return
         trash = _sibling(out, "old")
-        os.replace(out, trash)
-        try:
+        moved = False
+        try:   # both renames inside: a signal handled by another thread can still land here
+            os.replace(out, trash)
+            moved = True
             os.replace(stage, out)
         except BaseException:
-            os.replace(trash, out)
+            if moved and not out.exists():
+                os.replace(trash, out)
             raise
     remove_tree(trash)
 
