@@ -232,6 +232,11 @@ class LPVMPCController:
         return centre
 
     @property
+    def F_init(self) -> np.ndarray:
+        """F(-1) (physical, u = +F x): the gain applied until the first solve."""
+        return self._F0.copy()
+
+    @property
     def problem(self) -> OnlineProblem:
         """The first-attempt (nominal alpha) problem."""
         return self._attempts[0].prob

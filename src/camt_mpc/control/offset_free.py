@@ -12,8 +12,9 @@ CAMT):
 
 1. target: ``u_s = N_u dhat`` (the shift of T_m*) and ``x_s = N_s dhat`` (the shift of the
    state reference, phi* + dhat/k_f), recomputed from the estimate at every sample. If
-   ``|u_s| >= u_max`` the load cannot be held within the input bound: the target is scaled back
-   onto ``|u_s| = target_limit * u_max`` and the sample is counted (``target_saturated_steps``;
+   ``|u_s| > target_limit * u_max`` the load cannot be held with room to spare within the input
+   bound: the target is scaled back onto ``|u_s| = target_limit * u_max`` (continuously: a
+   target just below the limit is kept) and the sample is counted (``target_saturated_steps``;
    during the observer's initial transient a few samples may be, and are, counted); when the
    target is still saturated at the end of the run, :meth:`result_info` carries a warning
    (``camt-mpc`` prints it) -- the remaining offset is then physical and reported, never silent;
@@ -83,7 +84,7 @@ class OffsetFreeMPC:
         self.mpc = mpc
         self.aug: AugmentedModel = augment(mpc.model, E_d) if design is None else design.aug
         if design is None:
-            design = theorem2_augmented(self.aug, mpc._F0, tol, **design_options)
+            design = theorem2_augmented(self.aug, mpc.F_init, tol, **design_options)
         if not design.certified:
             raise ConfigError("offset_free.design", design.certificate_margin,
                               "a certified augmented design")
@@ -122,7 +123,7 @@ class OffsetFreeMPC:
         u_s = self.aug.N_u @ dhat
         bound = self.target_limit * self.u_max
         worst = float(np.max(np.abs(u_s) / np.asarray(self.u_max, dtype=float)))
-        saturated = worst >= 1.0
+        saturated = worst > self.target_limit   # clamped continuously at target_limit u_max
         if saturated:
             dhat = dhat * (self.target_limit / worst)
             u_s = np.clip(self.aug.N_u @ dhat, -bound, bound)
