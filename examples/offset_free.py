@@ -6,41 +6,17 @@ the final speed error against ``proposed`` (docs/paper-notes.md, "Offset-free tr
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
+from dataclasses import replace
 
 import numpy as np
 
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 
-GRADE = """
-[scenario]
-base = "scenario2"
-name = "scenario2-grade2"
-
-[[road]]
-t_start_s = 0.0
-rho_air = 1.2
-C_d = 0.3
-A_f = 2.7
-C_r = 0.015
-grade_rad = 0.0
-
-[[road]]          # the aerodynamic change of (52) and a 2 % grade from t = 1 s
-t_start_s = 1.0
-rho_air = 1.4
-C_d = 0.4
-A_f = 2.6
-grade_rad = 0.02
-"""
-
 
 def main() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "grade2.toml"
-        path.write_text(GRADE)
-        cfg = load_scenario(str(path))
+    base = load_scenario("scenario2")   # the aerodynamic change of (52) at t = 1 s, and a 2 % grade
+    cfg = replace(base, name="scenario2-grade2", road=base.road.with_grade(0.02, from_s=1.0))
     setup = build(cfg)
     ctrl = setup.make_controller("proposed-of")
     des = ctrl.design

@@ -210,3 +210,18 @@ def test_plant_road_switch_changes_drag():
         (VEH.k_a(ROAD1) - VEH.k_a(ROAD0)) * 18.0**2)
     assert plant.theta(1.5, 18.0, 18.0) == pytest.approx(0.5815, abs=1e-4)
     assert math.isfinite(plant.shaft_torque(np.array([249.0, 18.0, 0.01])))
+
+
+def test_road_with_grade_step():
+    """RoadSchedule.with_grade sets the grade from a time on, splitting a segment if needed."""
+    from camt_mpc.model.params import RoadConditions, RoadSchedule
+
+    road = RoadSchedule(((0.0, RoadConditions()), (1.0, RoadConditions(C_d=0.4))))
+    at_switch = road.with_grade(0.02, from_s=1.0)
+    assert at_switch.switch_times == (1.0,)
+    assert at_switch.at(0.5).grade_rad == 0.0 and at_switch.at(1.5).grade_rad == 0.02
+    assert at_switch.at(1.5).C_d == 0.4
+    split = road.with_grade(-0.01, from_s=2.5)
+    assert split.switch_times == (1.0, 2.5)
+    assert split.at(2.0).grade_rad == 0.0 and split.at(3.0).grade_rad == -0.01
+    assert split.at(3.0).C_d == 0.4

@@ -4,6 +4,7 @@ bad configurations (docs/paper-notes.md, "Offset-free tracking")."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -20,35 +21,13 @@ from camt_mpc.errors import ConfigError
 from camt_mpc.sim.closed_loop import CONTROLLER_KINDS, build, simulate
 from camt_mpc.sim.config import load_scenario
 
-ROAD_GRADE = """
-[scenario]
-base = "{base}"
-name = "grade-step"
 
-[[road]]
-t_start_s = 0.0
-rho_air = 1.2
-C_d = 0.3
-A_f = 2.7
-C_r = 0.015
-grade_rad = 0.0
-
-[[road]]
-t_start_s = 1.0
-rho_air = 1.4
-C_d = 0.4
-A_f = 2.6
-grade_rad = {grade}
-
-[simulation]
-t_end_s = {t_end}
-"""
-
-
-def grade_scenario(tmp_path, grade: float, t_end: float, base: str = "scenario2"):
-    path = tmp_path / f"grade_{grade:g}.toml"
-    path.write_text(ROAD_GRADE.format(base=base, grade=grade, t_end=t_end))
-    return load_scenario(str(path))
+def grade_scenario(grade: float, t_end: float, base: str = "scenario2"):
+    """``base`` with a grade of ``grade`` (rad) from t = 1 s (with the aerodynamic change of
+    (52)), run for ``t_end`` s."""
+    cfg = load_scenario(base)
+    return replace(cfg, name="grade-step", road=cfg.road.with_grade(grade, from_s=1.0),
+                   simulation=replace(cfg.simulation, t_end_s=t_end))
 
 
 @pytest.fixture(scope="module")
@@ -123,8 +102,8 @@ def test_disturbance_estimate_converges_to_known_load(setup2, ctrl):
     np.testing.assert_allclose(xa[:3], x_inf, rtol=1e-4, atol=1e-6)
 
 
-def test_offset_vanishes_on_grade_step(tmp_path):
-    cfg = grade_scenario(tmp_path, 0.02, 4.0)
+def test_offset_vanishes_on_grade_step():
+    cfg = grade_scenario(0.02, 4.0)
     setup = build(cfg)
     v, road = cfg.vehicle, cfg.road
     res_of = simulate(setup, "proposed-of")
@@ -141,8 +120,8 @@ def test_offset_vanishes_on_grade_step(tmp_path):
     assert not any("input bound" in w for w in res_of.warnings())
 
 
-def test_load_beyond_input_bound_is_counted_and_warned(tmp_path):
-    cfg = grade_scenario(tmp_path, 0.6, 2.0, base="scenario1")  # ~1650 N m: > i u_max
+def test_load_beyond_input_bound_is_counted_and_warned():
+    cfg = grade_scenario(0.6, 2.0, base="scenario1")  # ~1650 N m: > i u_max
     res = simulate(build(cfg), "proposed-of")
     info = res.info["offset_free"]
     assert info["target_saturated_final"] and info["target_saturated_steps"] > 0

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -283,6 +283,16 @@ class RoadSchedule:
     def switch_times(self) -> tuple[float, ...]:
         """Times (s) at which the conditions change."""
         return tuple(t for t, _ in self.segments[1:])
+
+    def with_grade(self, grade_rad: float, from_s: float) -> RoadSchedule:
+        """The schedule with the road grade set to ``grade_rad`` (rad) from ``from_s`` (s) on
+        (a held-out grade step); a segment is split at ``from_s`` when no segment starts
+        there. The other conditions are kept."""
+        segs = list(self.segments)
+        if all(t != from_s for t, _ in segs):
+            segs = sorted([*segs, (float(from_s), self.at(from_s))], key=lambda s: s[0])
+        return RoadSchedule(tuple((t, replace(c, grade_rad=grade_rad) if t >= from_s else c)
+                                  for t, c in segs))
 
     def at(self, t: float) -> RoadConditions:
         """Conditions in force at time ``t`` (s)."""
