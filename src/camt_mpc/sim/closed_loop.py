@@ -195,7 +195,7 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
         except CamtMpcError as err:
             raise design_input_error(config, "Theorem 2 observer design", err) from None
         L, source = np.asarray(design.L), "theorem2"
-    check_integration_step(config, L)
+    check_integration_step(config, L, observer_model=model)
     eps = config.controller.eps
     if eps == "design":
         from camt_mpc.design import design_epsilon

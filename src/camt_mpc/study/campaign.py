@@ -234,7 +234,7 @@ def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = N
     row.update({k: m.get(k) for k in _KEYS})
     row["solve_time_ms_max"] = m.get("solve_time_ms", {}).get("max")
     row["wall_time_s"] = res.info["wall_time_s"]
-    row["mpc_fallback_fraction"] = res.fallback_fraction()
+    row["mpc_fallback_fraction"] = m.get("mpc_fallback_fraction")
     row["mpc_degraded"] = bool(res.degraded)
     # tracking convergence only: under plant mismatch the observer's model is wrong, so its
     # error keeps a bias (reported separately, as estimation_error_final)
