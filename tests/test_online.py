@@ -169,3 +169,26 @@ def test_complex_data_is_an_error_on_every_path(paper_problem, paper_model):
     ctrl = LPVMPCController(paper_model, online_settings(), solver="ipm", F_init=np.zeros(3))
     with pytest.raises(ValueError, match="xhat"):
         ctrl.step(1, 0.01, np.array([1.0, 2.0, 3.0]) * (1 + 1j))
+
+
+def test_vertex_images_memo_follows_the_data(paper_problem):
+    """The kept images of the last data are returned only for the same data (values and
+    shapes); they are read-only, and DataSlots places them where lmi_form puts them."""
+    from camt_mpc.online.solvers.ipm.structure import DataSlots, sparse_structure
+    prob = paper_problem
+    rng = np.random.default_rng(3)
+    data = [(rng.normal(size=3), rng.normal(size=(1, 3))) for _ in range(3)]
+    F0b, Fi = prob.lmi_form(np.zeros(3), np.zeros((1, 3)))
+    ints, _ev, H0b = sparse_structure(F0b, Fi)
+    slots = DataSlots(prob, ints[2])
+    for xs, Fs in [*data, data[0], data[0]]:
+        V = prob.vertex_images(xs, Fs)
+        assert np.array_equal(V, prob.Ab @ xs + (prob.Bb @ (Fs @ xs))[None, :])
+        assert not V.flags.writeable
+        F0, _ = prob.lmi_form(xs, Fs)
+        H0 = np.concatenate([(0.5 * (f + f.T)).ravel() for f in F0])
+        assert np.allclose(slots.fill(H0b, xs, Fs), H0, rtol=0, atol=1e-15)
+    xs, Fs = data[1]
+    prob.vertex_images(xs, Fs)
+    with pytest.raises(ValueError):
+        prob.vertex_images(xs, Fs.reshape(3, 1))     # same bytes, other shape: not the memo

@@ -187,3 +187,57 @@ def test_minimum_before_the_tie_break_is_accurate_enough(paper_problem):
         Fa, Fb = _F(paper_problem, ca.z), _F(paper_problem, cb.z)
         assert np.max(np.abs(Fa - Fb)) <= 1e-4 * np.max(np.abs(Fa))
     assert iters["loose"] <= iters["tight"]
+
+
+def test_dense_and_sparse_newton_routes_agree(paper_model):
+    """Every block by the dense route, every block by the sparse one, and the default mix:
+    the same centre (rounding only), also from the infeasible-start phase (a far start)."""
+    prob = OnlineProblem.from_model(paper_model, online_settings())
+    xs = 0.4 * prob.scaling.x_to_scaled(X0_ERR)
+    Fs = prob.scaling.F_to_scaled(np.array([[-0.1, -16.0, 5.0]]))
+    star = InteriorPointSolver(prob).solve(xs, Fs)
+    out = []
+    for route in ("default", "dense", "sparse"):
+        centre = AnalyticCentre(prob, 0.01, warm_start=False)
+        if route != "default":
+            centre._dense[:] = route == "dense"
+        sol = centre.solve(xs, Fs, star.z)
+        assert sol.solved, route
+        out.append(sol.z)
+    assert AnalyticCentre(prob, 0.01)._dense.any() and not AnalyticCentre(prob, 0.01)._dense.all()
+    for z in out[1:]:
+        assert np.max(np.abs(z - out[0])) <= 1e-9 * np.max(np.abs(out[0]))
+
+
+def test_newton_stops_on_the_self_concordance_bound(paper_model):
+    """The last step is taken without a confirming system when (lam / (1 - lam))^2 <= tol: the
+    decrement measured at the returned point is then below tol (here re-measured by a second
+    solve from that point, which converges at once)."""
+    prob = OnlineProblem.from_model(paper_model, online_settings())
+    xs = 0.4 * prob.scaling.x_to_scaled(X0_ERR)
+    Fs = np.zeros((1, 3))
+    star = InteriorPointSolver(prob).solve(xs, Fs)
+    centre = AnalyticCentre(prob, 0.01, warm_start=True)
+    first = centre.solve(xs, Fs, star.z)
+    assert first.solved and centre.last_lambda <= centre.newton_tol
+    again = centre.solve(xs, Fs, star.z)      # warm from the returned centre
+    assert again.solved and again.iterations == 1
+    assert centre.last_lambda <= centre.newton_tol
+    assert np.max(np.abs(again.z - first.z)) <= 1e-9 * np.max(np.abs(first.z))
+
+
+def test_compiled_gain_matches_numpy_solve(paper_problem):
+    """gain_from_solution (Cholesky, compiled) against numpy's solve on a solved point; a Q that
+    is not positive definite goes the numpy way (and a singular one raises)."""
+    prob = paper_problem
+    z = InteriorPointSolver(prob).solve(np.full(3, 0.2), np.zeros((1, 3))).z
+    Q, Y, _, _, _ = prob.unpack(z)
+    assert np.allclose(gain_from_solution(prob, z), np.linalg.solve(Q, Y.T).T,
+                       rtol=1e-12, atol=0.0)
+    zi = z.copy()
+    zi[0] = -abs(zi[0]) - 1.0       # Q indefinite, still invertible
+    Q, Y, _, _, _ = prob.unpack(zi)
+    assert np.allclose(gain_from_solution(prob, zi), np.linalg.solve(Q, Y.T).T, rtol=1e-12)
+    zs = np.zeros_like(z)
+    with pytest.raises(np.linalg.LinAlgError):
+        gain_from_solution(prob, zs)

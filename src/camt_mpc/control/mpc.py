@@ -283,12 +283,12 @@ class LPVMPCController:
             Estimated error state at ``t`` (physical units).
         """
         xhat = real_array("xhat", xhat, 1)
-        if not np.all(np.isfinite(xhat)):
+        if not np.isfinite(xhat).all():
             u = np.zeros(self.model.m)
             self._record(k, t, Branch.NAN_GUARD, np.array([np.nan]), u)
             return u
         u_unsat = self.F @ xhat
-        u = np.clip(u_unsat, -self.u_max, self.u_max)
+        u = np.minimum(np.maximum(u_unsat, -self.u_max), self.u_max)   # np.clip, cheaper
         if k == 0 and not np.any(xhat):
             self._record(k, t, Branch.INITIAL, u_unsat, u)
             return u
@@ -323,7 +323,7 @@ class LPVMPCController:
                 status = f"unverified: {check.reason}"
                 continue
             F_new = self.scaling.F_to_physical(gain_from_solution(prob, z))
-            if not np.all(np.isfinite(F_new)):
+            if not np.isfinite(F_new).all():
                 status = "unverified: non-finite gain"
                 continue
             self.F = F_new

@@ -294,10 +294,21 @@ class OnlineProblem:
 
     # ----------------------------------------------------------------- blocks
     def vertex_images(self, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
-        """``v_l = (Ab_l + Bb F(k-1)) x(k)`` of (17), shape (p, n), scaled."""
+        """``v_l = (Ab_l + Bb F(k-1)) x(k)`` of (17), shape (p, n), scaled (read-only).
+
+        The images of the last data are kept: the solver, the tie-break and the verification
+        of one sample ask for the same ones.
+        """
         xs = real_array("xs", xs, 1)
-        u0 = real_array("Fs_prev", Fs_prev, 2) @ xs
-        return self.Ab @ xs + (self.Bb @ u0)[None, :]
+        Fs_prev = real_array("Fs_prev", Fs_prev, 2)
+        key = (xs.shape, Fs_prev.shape, xs.tobytes(), Fs_prev.tobytes())
+        memo = self.__dict__.get("_vertex_memo")
+        if memo is not None and memo[0] == key:
+            return memo[1]
+        V = self.Ab @ xs + (self.Bb @ (Fs_prev @ xs))[None, :]
+        V.flags.writeable = False
+        object.__setattr__(self, "_vertex_memo", (key, V))   # a cache, not a field
+        return V
 
     def block_names(self) -> list[str]:
         """Names of the PSD blocks in the order :func:`lmi_blocks` returns them."""
@@ -342,9 +353,15 @@ class OnlineProblem:
         return F0, Fi
 
 
+_FLOAT = np.dtype(float)
+
+
 def real_array(name: str, value, ndim: int | None = None) -> np.ndarray:
     """``value`` as a float array; a complex (or non-numeric) value is a :class:`ValueError`
     naming ``name`` (never silently cast to its real part). ``ndim`` 1 flattens, 2 makes 2-d."""
+    if type(value) is np.ndarray and value.dtype == _FLOAT and (ndim is None
+                                                                 or value.ndim == ndim):
+        return value    # the hot path: already a real float array of the right rank
     arr = np.asarray(value)
     if np.iscomplexobj(arr):
         raise ValueError(f"{name} must be real, got a complex array (dtype {arr.dtype})")

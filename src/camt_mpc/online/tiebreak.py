@@ -45,13 +45,17 @@ import numpy as np
 from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
-from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
+from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve, gemm, m, mv, vv
 from camt_mpc.online.solvers.ipm.structure import DataSlots, assemble_block, sparse_structure
 from camt_mpc.paper import TIE_BREAK_REL_GAP
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
 """Default delta: the applied gamma is within 1 % of the minimum."""
+
+SPARSE_COST = 4.0
+"""Cost of one gather-multiply of the sparse Newton-system route, in multiply-adds of the dense
+route's matrix products (:func:`dense_blocks`)."""
 
 MAX_NEWTON = 80
 """Newton iteration limit of one start."""
@@ -88,17 +92,6 @@ def minimum_tolerances(tol: Tolerances) -> Tolerances:
                   reduced_tol=max(tol.ipm.reduced_tol, r),
                   subopt_tol=max(tol.ipm.subopt_tol, r), strengthen_certificates=False)
     return replace(tol, ipm=ipm)
-
-
-@jit
-def _inverse_from_chol(L, s, W, col):
-    """W = (L L^T)^-1, column by column."""
-    for j in range(s):
-        for i in range(s):
-            col[i] = 1.0 if i == j else 0.0
-        cholsolve(L, col, s)
-        for i in range(s):
-            W[i, j] = col[i]
 
 
 @jit
@@ -146,8 +139,10 @@ def _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L):
 
 @jit
 def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, Wall, Mall,
-                    A, L, W, R, T1, col):
-    """W_b = S_b^-1 and M_b = W_b + W_b r_b W_b (r_b = S_b - G_b(z)); False if S is not PD."""
+                    Uall, A, L, R, T1):
+    """Per block, from the Cholesky factor S_b = L L^T: Ut_b = L^-T (``Uall``), W_b = S_b^-1 =
+    Ut Ut^T (``Wall``) and M_b = W_b + W_b r_b W_b with r_b = S_b - G_b(z) (``Mall``); False if
+    S is not positive definite."""
     for b in range(bsz.shape[0]):
         s = bsz[b]
         a2 = o2[b]
@@ -156,35 +151,103 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
                 A[i, j] = S[a2 + i * s + j]
         if not chol(A, L, s):
             return False
-        _inverse_from_chol(L, s, W, col)
-        for i in range(s):
-            for j in range(s):
-                Wall[a2 + i * s + j] = W[i, j]
-                Mall[a2 + i * s + j] = W[i, j]
+        Ut = m(Uall, a2, s)
+        for j in range(s):          # column j of L^-1 (lower) is row j of Ut = L^-T
+            for i in range(j):
+                Ut[j, i] = 0.0
+            Ut[j, j] = 1.0 / L[j, j]
+            for i in range(j + 1, s):
+                acc = 0.0
+                for k in range(j, i):
+                    acc += L[i, k] * Ut[j, k]
+                Ut[j, i] = -acc / L[i, i]
+        for i in range(s):          # W = Ut Ut^T (Ut upper triangular: k >= max(i, j))
+            for j in range(i, s):
+                acc = 0.0
+                for k in range(j, s):
+                    acc += Ut[i, k] * Ut[j, k]
+                Wall[a2 + i * s + j] = acc
+                Wall[a2 + j * s + i] = acc
+        for i in range(s * s):
+            Mall[a2 + i] = Wall[a2 + i]
         if feasible:
             continue
+        W = m(Wall, a2, s)
         assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         for i in range(s):
             for j in range(s):
                 R[i, j] = S[a2 + i * s + j] - A[i, j]
-        for i in range(s):      # T1 = W R
-            for j in range(s):
-                acc = 0.0
-                for q in range(s):
-                    acc += W[i, q] * R[q, j]
-                T1[i, j] = acc
-        for i in range(s):      # M += T1 W
+        gemm(W, R, T1)              # M += W R W
+        Mb = m(Mall, a2, s)
+        for i in range(s):
             for j in range(s):
                 acc = 0.0
                 for q in range(s):
                     acc += T1[i, q] * W[q, j]
-                Mall[a2 + i * s + j] += acc
+                Mb[i, j] += acc
     return True
 
 
 @jit
-def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a):
-    """H_ij = sum_b tr(W_b F_bi W_b F_bj), a_i = sum_b tr(M_b F_bi), from the sparse F."""
+def _hessian_block_dense(b, s, bsz, o2, kptr, kvar, eptr, er, ec, ev, Uall, P, Ft, Hb, H):
+    """H += sum over the variables of block b of <Ut^T F_i Ut, Ut^T F_j Ut> (= tr(W F_i W F_j)):
+    the scaled F_i stacked by one product ``[F_1 Ut | ... ]^T Ut`` (the sparse F_i scattered
+    into P first), then their Gram matrix; the dense route of large blocks."""
+    a2 = o2[b]
+    k0 = kptr[b]
+    kb = kptr[b + 1] - k0
+    Ut = m(Uall, a2, s)
+    ws_ = kb * s
+    Pw = mv(P, 0, s, ws_)
+    for i in range(s * ws_):
+        P[i] = 0.0
+    for kk in range(kb):
+        k = k0 + kk
+        for q in range(eptr[k], eptr[k + 1]):
+            val = ev[q]
+            prow = vv(P, er[q] * ws_ + kk * s, s)
+            urow = vv(Uall, a2 + ec[q] * s, s)
+            for j in range(s):
+                prow[j] += val * urow[j]
+    gemm(Pw.T, Ut, mv(Ft, 0, ws_, s))
+    F2 = mv(Ft, 0, kb, s * s)
+    Hv = mv(Hb, 0, kb, kb)
+    gemm(F2, F2.T, Hv)
+    for i in range(kb):
+        vi = kvar[k0 + i]
+        for j in range(kb):
+            vj = kvar[k0 + j]
+            if vj >= vi:
+                H[vi, vj] += Hv[i, j]
+
+
+@jit
+def _hessian_block_sparse(b, s, o2, kptr, kvar, eptr, er, ec, ev, Wall, H):
+    """H_ij += tr(W F_i W F_j) over the variables of block b from the sparse F_i (entries
+    (p, q) of F_i and (r, t) of F_j: F_i[p, q] F_j[r, t] W[q, r] W[t, p]); small blocks."""
+    a2 = o2[b]
+    for k in range(kptr[b], kptr[b + 1]):
+        vi = kvar[k]
+        for k2 in range(kptr[b], kptr[b + 1]):
+            vj = kvar[k2]
+            if vj < vi:
+                continue
+            acc = 0.0
+            for q in range(eptr[k], eptr[k + 1]):
+                p_ = er[q]
+                q_ = ec[q]
+                fv = ev[q]
+                for q2 in range(eptr[k2], eptr[k2 + 1]):
+                    acc += (fv * ev[q2] * Wall[a2 + q_ * s + er[q2]]
+                            * Wall[a2 + ec[q2] * s + p_])
+            H[vi, vj] += acc
+
+
+@jit
+def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, Wall, Mall, Uall, P, Ft,
+                   Hb, H, a):
+    """H_ij = sum_b tr(W_b F_bi W_b F_bj), a_i = sum_b tr(M_b F_bi); block b by the dense
+    route when ``dense[b]`` (see :func:`dense_blocks`), else from the sparse F."""
     for i in range(N):
         a[i] = 0.0
         for j in range(N):
@@ -193,27 +256,39 @@ def _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a):
         s = bsz[b]
         a2 = o2[b]
         for k in range(kptr[b], kptr[b + 1]):
-            vi = kvar[k]
             acc = 0.0
             for q in range(eptr[k], eptr[k + 1]):
                 acc += ev[q] * Mall[a2 + ec[q] * s + er[q]]
-            a[vi] += acc
-            for k2 in range(kptr[b], kptr[b + 1]):
-                vj = kvar[k2]
-                if vj < vi:
-                    continue
-                acc = 0.0
-                for q in range(eptr[k], eptr[k + 1]):
-                    p_ = er[q]
-                    q_ = ec[q]
-                    fv = ev[q]
-                    for q2 in range(eptr[k2], eptr[k2 + 1]):
-                        acc += (fv * ev[q2] * Wall[a2 + q_ * s + er[q2]]
-                                * Wall[a2 + ec[q2] * s + p_])
-                H[vi, vj] += acc
+            a[kvar[k]] += acc
+        if kptr[b + 1] == kptr[b]:
+            continue
+        if dense[b]:
+            _hessian_block_dense(b, s, bsz, o2, kptr, kvar, eptr, er, ec, ev, Uall, P, Ft, Hb,
+                                 H)
+        else:
+            _hessian_block_sparse(b, s, o2, kptr, kvar, eptr, er, ec, ev, Wall, H)
     for i in range(N):
         for j in range(i):
             H[i, j] = H[j, i]
+
+
+def dense_blocks(bsz: np.ndarray, kptr: np.ndarray, eptr: np.ndarray) -> np.ndarray:
+    """Which blocks take the dense route of the Newton system.
+
+    The sparse route costs one gather-multiply per pair of nonzeros of two variables of the
+    block (``sum_{i <= j} nnz_i nnz_j``), the dense one ``kb s^3 + kb^2 s^2`` multiply-adds in
+    two matrix products (kb variables, order s); a gather-multiply costs about
+    :data:`SPARSE_COST` multiply-adds of the products (measured with
+    ``benchmarks/bench_per_sample.py``; the choice changes only the time, not the result
+    beyond rounding).
+    """
+    out = np.zeros(len(bsz), dtype=np.bool_)
+    for b, s in enumerate(bsz):
+        nnz = np.diff(eptr[kptr[b]:kptr[b + 1] + 1]).astype(float)
+        kb = len(nnz)
+        sparse = 0.5 * (nnz.sum() ** 2 + (nnz ** 2).sum())
+        out[b] = kb > 0 and SPARSE_COST * sparse > kb * s ** 3 + kb ** 2 * s ** 2
+    return out
 
 
 @jit
@@ -245,7 +320,8 @@ def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
 
 
 @jit
-def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, tol, z_out):
+def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_iter, tol,
+                   z_out):
     """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
 
     code 0 converged, 1 iteration limit, 2 singular Newton system, 3 no admissible step.
@@ -256,9 +332,13 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
         smax = max(smax, bsz[b])
     T2n = o2[nb]
     S, dS, Wall, Mall = np.empty(T2n), np.empty(T2n), np.empty(T2n), np.empty(T2n)
+    Uall = np.empty(T2n)
+    kmax = 1
+    for b in range(nb):
+        kmax = max(kmax, kptr[b + 1] - kptr[b])
+    P, Ft, Hb = np.empty(kmax * smax * smax), np.empty(kmax * smax * smax), np.empty(kmax * kmax)
     A, L = np.empty((smax, smax)), np.empty((smax, smax))
-    W, R, T1 = np.empty((smax, smax)), np.empty((smax, smax)), np.empty((smax, smax))
-    col = np.empty(smax)
+    R, T1 = np.empty((smax, smax)), np.empty((smax, smax))
     H, LH = np.empty((N, N)), np.empty((N, N))
     a, dz = np.empty(N), np.empty(N)
     z = z_out
@@ -270,9 +350,10 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
     code = 1
     for it in range(max_iter):
         if not _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible,
-                               Wall, Mall, A, L, W, R, T1, col):
+                               Wall, Mall, Uall, A, L, R, T1):
             return 3, it, lam
-        _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, Wall, Mall, H, a)
+        _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, Wall, Mall, Uall, P, Ft,
+                       Hb, H, a)
         if not chol(H, LH, N):
             return 2, it, lam
         for i in range(N):
@@ -286,6 +367,13 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, H0, z0, max_iter, t
             code = 0
             break
         _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A)
+        bound = (lam / (1.0 - lam)) ** 2 if lam < 1.0 else np.inf
+        if feasible and bound <= tol and _slacks_pd(S, dS, 1.0, o2, bsz, A, L):
+            # quadratic phase: after this full step the decrement is <= (lam / (1 - lam))^2
+            # (self-concordance), below tol; no further system is needed to confirm it
+            for i in range(N):
+                z[i] += dz[i]
+            return 0, it + 1, bound
         # damped Newton (self-concordance) once feasible; backtracking keeps S positive definite
         t = 1.0 / (1.0 + lam) if feasible and lam > 0.25 else 1.0
         ok = False
@@ -341,6 +429,7 @@ class AnalyticCentre:
         ints, self._ev, H0 = sparse_structure(F0, Fi)
         self._bsz, _o1, self._o2, self._kptr, self._kvar, _fo, self._eptr, self._er, \
             self._ec = ints
+        self._dense = dense_blocks(self._bsz, self._kptr, self._eptr)
         self._H0_base = H0
         self._level_index = int(self._o2[len(F0) - 1])
         self._slots = DataSlots(prob, self._o2)
@@ -395,7 +484,7 @@ class AnalyticCentre:
                   else BLEND * warm + (1.0 - BLEND) * z_star)
             code, iters, lam = _centre_kernel(
                 self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
-                self._ec, self._ev, H0, np.ascontiguousarray(z0, dtype=float), cap,
+                self._ec, self._ev, self._dense, H0, np.ascontiguousarray(z0, dtype=float), cap,
                 self.newton_tol, self._z_out)
             total += int(iters)
             if code == 0:

@@ -16,6 +16,7 @@ import numpy as np
 
 from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem, lmi_blocks, real_array
+from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
 from camt_mpc.online.solvers.ipm.structure import assemble_block
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -85,8 +86,40 @@ def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarr
     return Verification(True, min_eigs, worst_name, worst, scales=scales)
 
 
+@jit
+def _gain_kernel(z, n, m, out):
+    """``out = Y Q^-1`` (m x n) through the Cholesky factor of Q (the layout of
+    :meth:`OnlineProblem.unpack`); False, ``out`` untouched, if Q is not positive definite."""
+    Q = np.empty((n, n))
+    k = 0
+    for i in range(n):
+        for j in range(i, n):
+            Q[i, j] = z[k]
+            Q[j, i] = z[k]
+            k += 1
+    L = np.empty((n, n))
+    if not chol(Q, L, n):
+        return False
+    y = np.empty(n)
+    for r in range(m):
+        for j in range(n):
+            y[j] = z[k + r * n + j]
+        cholsolve(L, y, n)     # Q f = y  <=>  f^T = y^T Q^-1 (Q symmetric)
+        for j in range(n):
+            out[r, j] = y[j]
+    return True
+
+
 def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
-    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert)."""
+    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert).
+
+    A positive definite Q (every verified point) goes through one compiled Cholesky solve;
+    any other Q through ``numpy.linalg.solve`` (which raises when Q is singular).
+    """
+    z = real_array("z", z, 1)
+    out = np.empty((prob.m, prob.n))
+    if z.shape == (prob.n_vars,) and _gain_kernel(np.ascontiguousarray(z), prob.n, prob.m, out):
+        return out
     Q, Y, _, _, _ = prob.unpack(z)
     return np.linalg.solve(Q, Y.T).T
 

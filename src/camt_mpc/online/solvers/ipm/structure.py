@@ -212,13 +212,26 @@ def assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
             out[er[q], ec[q]] += zi * ev[q]
 
 
+@jit
+def _place_vertex_images(H0_base, V, rows, cols, out):
+    """``out = H0_base`` with the flat vertex images ``V`` at ``rows`` and at ``cols``."""
+    for i in range(H0_base.shape[0]):
+        out[i] = H0_base[i]
+    for k in range(V.shape[0]):
+        out[rows[k]] = V[k]
+        out[cols[k]] = V[k]
+    return out
+
+
 class DataSlots:
     """Where the per-sample data enter the flat F0 buffer of :func:`sparse_structure`.
 
     Only the vertex images ``v_l = (Ab_l + Bb F(k-1)) x(k)`` of (17) change between samples;
     ``v_l`` fills row 0 and column 0 of block ``(17)_l`` at positions ``1 + nw ... nw + n``.
     :meth:`fill` writes them into a copy of the constant buffer (used by the IPM, the
-    verification and the tie-break, so the placement is defined once).
+    verification and the tie-break, so the placement is defined once); the images come from
+    :meth:`OnlineProblem.vertex_images`, which keeps those of the last data, so the three users
+    of one sample compute them once.
 
     Parameters
     ----------
@@ -239,8 +252,5 @@ class DataSlots:
     def fill(self, H0_base: np.ndarray, xs: np.ndarray, Fs_prev: np.ndarray) -> np.ndarray:
         """A copy of ``H0_base`` with the vertex images of ``(xs, Fs_prev)`` in place."""
         V = self.prob.vertex_images(xs, Fs_prev).ravel()
-        H0 = H0_base.copy()
-        H0[self.rows] = V
-        H0[self.cols] = V
-        return H0
+        return _place_vertex_images(H0_base, V, self.rows, self.cols, np.empty_like(H0_base))
 
