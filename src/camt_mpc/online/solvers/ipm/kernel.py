@@ -26,6 +26,7 @@ from camt_mpc.online.solvers.ipm.scaling import initial_scaling, scaling_update,
 from camt_mpc.online.solvers.ipm.stages import (
     predictor_corrector,
     residuals,
+    scaled_data,
     schur_complement,
     start_point,
     tau_column,
@@ -124,6 +125,7 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
             resz0, have_best, best_meas, have_rel, rel_meas)
         if code != RUNNING:
             break
+        scaled_data(st, ws, H0)
         if not schur_complement(st, ws):
             code = SINGULAR_SCHUR
             break

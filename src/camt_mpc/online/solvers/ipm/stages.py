@@ -29,8 +29,8 @@ from camt_mpc.online.solvers.ipm.linalg import (
 )
 
 __all__ = ["cold_start", "complementarity_rhs", "newton_direction", "predictor_corrector",
-           "residuals", "scale_block", "schur_complement", "start_point", "step_length",
-           "tau_column"]
+           "residuals", "scale_block", "scaled_data", "schur_complement", "start_point",
+           "step_length", "tau_column"]
 
 
 # =====================================================================================
@@ -120,7 +120,7 @@ def scale_block(st, ws, b, B1, Hb):
     Rti = ws.Rti
     Rtib = m(Rti, a2, s)
     B2 = m(ws.W, st.smax * st.smax, s)
-    gemm(B1, Rtib, B2)
+    gemm(B1, Rtib, B2)                     # B1 may be rzt_b itself: read before written
     gemm(Rtib.T, B2, m(ws.rzt, a2, s))
     gemm(Hb, Rtib, B2)
     gemm(Rtib.T, B2, m(ws.Ht, a2, s))
@@ -148,7 +148,8 @@ def scale_block(st, ws, b, B1, Hb):
 @jit_inline
 def residuals(st, ws, H0, tau):
     """Unscaled residuals rho_x = c tau - [<F_i, z>] (``ws.rx``; [<F_i, z>] in ``ws.hrx``) and
-    rho_z = s - sum x_i F_i - tau H0, and the scaled data of every block (:func:`scale_block`).
+    rho_z = s - sum x_i F_i - tau H0 (in ``ws.rzt``, scaled in place by :func:`scaled_data`
+    once the termination test has decided to go on).
 
     Returns ``(cx, hz, ||hrx||, ||rho_x||, ||s - sum x_i F_i||, ||rho_z||)`` with cx = c'x and
     hz = <H0, z>.
@@ -194,7 +195,7 @@ def residuals(st, ws, H0, tau):
         Sb = m(ws.Sm, a2, s)
         Zb = m(ws.Zm, a2, s)
         Hb = m(H0, a2, s)
-        B1 = m(ws.W, 0, s)
+        B1 = m(ws.rzt, a2, s)
         for i in range(s):
             for j in range(s):
                 B1[i, j] = Sb[i, j]
@@ -209,10 +210,19 @@ def residuals(st, ws, H0, tau):
                 t = B1[i, j] - tau * Hb[i, j]
                 B1[i, j] = t
                 nrz += t * t
-        scale_block(st, ws, b, B1, Hb)
     nhrz = math.sqrt(nhrz)
     nrz = math.sqrt(nrz)
     return cx, hz, nhrx, nrx, nhrz, nrz
+
+
+@jit_inline
+def scaled_data(st, ws, H0):
+    """The scaled data of every block (:func:`scale_block`): rho_z~ (from the unscaled rho_z
+    that :func:`residuals` left in ``ws.rzt``, in place), h~ and the F~_i."""
+    for b in range(st.nb):
+        s = st.bsz[b]
+        a2 = st.o2[b]
+        scale_block(st, ws, b, m(ws.rzt, a2, s), m(H0, a2, s))
 
 
 # =====================================================================================
