@@ -1,11 +1,12 @@
 """Legacy single-function IPM kernel against the staged kernel, interleaved per problem.
 
-Replays one sequence of online problems through the legacy kernel (``legacy_kernel.py``: the kernel
-before it was split into stages, verbatim) and through
-:class:`camt_mpc.online.solvers.ipm.InteriorPointSolver`, both warm-started as the controller
-uses them, alternating which of the two solves a problem first. Reports the solve-time
-quantiles, the iterations and the time per iteration of each, and asserts that both produce
-identical iterates (status, iterations, every bit of z, the final S and Z, the info vector).
+Replays one sequence of online problems through the legacy kernel (``legacy_kernel.py``: the
+kernel before it was split into stages, verbatim) and through
+:class:`camt_mpc.online.solvers.ipm.InteriorPointSolver`, both warm-started with the legacy
+kernel's fixed blend and kappa = 1 (``adaptive_warm=False``, ``warm_centred_kappa=False``),
+alternating which of the two solves a problem first. Reports the solve-time quantiles, the
+iterations and the time per iteration of each, and asserts that both produce identical
+iterates (status, iterations, every bit of z, the final S and Z, the info vector).
 Not part of the test suite. Examples::
 
     python benchmarks/bench_ipm_kernels.py                       # recorded closed loops (~1100)
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +33,7 @@ from legacy_kernel import load_legacy  # noqa: E402
 LegacySolver = load_legacy().InteriorPointSolver
 
 from camt_mpc.online.solvers.ipm import InteriorPointSolver  # noqa: E402
+from camt_mpc.settings import DEFAULT_TOLERANCES  # noqa: E402
 
 
 def load_problems(args):
@@ -94,7 +97,11 @@ def main() -> None:
                     help="load the recorded problems from FILE (record and save when absent)")
     args = ap.parse_args()
     prob, problems, source = load_problems(args)
-    solvers = {"legacy": LegacySolver(prob), "staged": InteriorPointSolver(prob)}
+    # like for like: the legacy kernel's warm start (fixed blend, kappa = 1)
+    tol = replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm,
+                                                  warm_centred_kappa=False))
+    solvers = {"legacy": LegacySolver(prob),
+               "staged": InteriorPointSolver(prob, tol, adaptive_warm=False)}
     first = {k: s.warmup() for k, s in solvers.items()}
     times = {k: [] for k in solvers}
     iters = {k: [] for k in solvers}

@@ -1,13 +1,15 @@
 """Per-sample cost of the online MPC in the closed loop, and where it goes.
 
 Runs scenario 1 and scenario 2 with the proposed controller (ipm, solving at every sample, the
-tie-break on) under two accuracy policies, alternating them on the same setup:
+tie-break on) under three policies, alternating them on the same setup:
 
-* ``current``  -- the defaults: gamma* to ``Tolerances.gamma_star_rel_tol`` (1e-5) and the
-  tie-break's Newton method to ``Tolerances.newton_tol`` (1e-7);
-* ``tight``    -- gamma* to the solver's own tolerances (``gamma_star_rel_tol = 1e-6``, no
-  change) and Newton to 1e-9: the accuracy before these two settings existed (everything else,
-  e.g. the Newton starts and the certificate reuse, is today's in both).
+* ``current`` -- the defaults: gamma* to ``Tolerances.gamma_star_rel_tol`` (1e-5), the
+  tie-break's Newton method to ``Tolerances.newton_tol`` (1e-7), the warm start's blend chosen
+  per solve with a centred kappa (``IPMSettings.warm_adaptive``, ``warm_centred_kappa``);
+* ``fixed``   -- the same with the fixed blend ``warm_weight`` and kappa = 1 (the warm start
+  before the per-solve choice);
+* ``tight``   -- gamma* to the solver's own tolerances (``gamma_star_rel_tol = 1e-6``, no
+  change) and Newton to 1e-9: the accuracy before these two settings existed.
 
 For each it prints the median / p90 / p99 of the per-sample controller time (the whole call:
 solve, tie-break, verification and bookkeeping, ``compute_time_ms`` of metrics.json), the mean
@@ -36,6 +38,8 @@ from camt_mpc.sim.config import load_scenario
 
 POLICIES = {
     "current": DEFAULT_TOLERANCES,
+    "fixed": replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm, warm_adaptive=False,
+                                                     warm_centred_kappa=False)),
     "tight": replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-6, newton_tol=1e-9),
 }
 
@@ -112,11 +116,16 @@ def main() -> None:
         split = [r["split_mean_ms"] for r in runs["current"]]
         sc["current"]["split_mean_ms"] = {k: statistics.median(s[k] for s in split)
                                           for k in split[0]}
-        Fa, Fb = runs["current"][0]["F"], runs["tight"][0]["F"]
-        rel = np.linalg.norm(Fa - Fb, axis=1) / np.maximum(np.linalg.norm(Fb, axis=1), 1e-300)
-        sc["max_rel_gain_difference"] = float(rel.max())
-        sc["ratio_median_tight_over_current"] = (sc["tight"]["compute_median_ms"]
-                                                 / sc["current"]["compute_median_ms"])
+        Fa = runs["current"][0]["F"]
+        for p in POLICIES:
+            if p == "current":
+                continue
+            Fb = runs[p][0]["F"]
+            rel = np.linalg.norm(Fa - Fb, axis=1) / np.maximum(np.linalg.norm(Fb, axis=1),
+                                                               1e-300)
+            sc[p]["max_rel_gain_difference"] = float(rel.max())
+            sc[p]["ratio_median_over_current"] = (sc[p]["compute_median_ms"]
+                                                  / sc["current"]["compute_median_ms"])
         out["scenarios"][name] = sc
     if args.json:
         print(json.dumps(out))
@@ -133,8 +142,11 @@ def main() -> None:
         s = sc["current"]["split_mean_ms"]
         print(f"{'':10} current split (mean ms): " + ", ".join(f"{k} {v:.3f}"
                                                               for k, v in s.items()))
-        print(f"{'':10} tight/current median ratio {sc['ratio_median_tight_over_current']:.2f}; "
-              f"max relative gain difference {sc['max_rel_gain_difference']:.1e}")
+        for p in POLICIES:
+            if p != "current":
+                d = sc[p]
+                print(f"{'':10} {p}/current median ratio {d['ratio_median_over_current']:.2f}; "
+                      f"max relative gain difference {d['max_rel_gain_difference']:.1e}")
 
 
 if __name__ == "__main__":

@@ -121,8 +121,10 @@ def main() -> None:
             probs[pname] = build_problem(pname)
         prob = probs[pname]
         # the kernel's iterates: no certificate reuse (it skips the kernel on repeated
-        # infeasible problems)
-        extra = {} if args.legacy else {"reuse_certificates": False}
+        # infeasible problems) and the fixed standard blend (the per-solve choice of the blend
+        # is the front end's policy, tested on its own; fixed, an iteration count that rounds
+        # differently elsewhere cannot change the next start)
+        extra = {} if args.legacy else {"reuse_certificates": False, "adaptive_warm": False}
         warm = run_sequence(InteriorPointSolver(prob, **extra), problems)
         cold = run_sequence(InteriorPointSolver(prob, warm_start=False, **extra), problems)
         out["sets"][key] = {

@@ -15,6 +15,7 @@ from camt_mpc.online.solvers.clarabel import ClarabelDirectSolver, svec_upper
 from camt_mpc.online.solvers.ipm import InteriorPointSolver, warmup
 from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
 from camt_mpc.online.verify import verify
+from camt_mpc.settings import DEFAULT_TOLERANCES
 
 X0 = np.array([-49.37, -5.0, -0.00812])
 GAMMA_RTOL = 1e-5
@@ -303,3 +304,68 @@ def test_infeasibility_certificate(scenario_prob):
     r = solver.solve(np.asarray(xs), np.asarray(Fs)[None, :])
     assert r.status == "infeasible"
     assert solver.last_info["pinfres"] <= 1e-7
+
+
+def test_warm_start_policy(prob):
+    """warm_weight_for: the light blend after a quick solve on nearly the same data, the jump
+    blend after a data jump, the standard blend after a slow solve or with adaptive_warm off;
+    the counters follow, and every answer is the reference's."""
+    tol = dataclasses.replace(DEFAULT_TOLERANCES, ipm=dataclasses.replace(
+        DEFAULT_TOLERANCES.ipm, warm_light_max_iter=8))   # a warm solve takes 7 here
+    ipm = InteriorPointSolver(prob, tol)
+    xs = 0.3 * prob.scaling.x_to_scaled(X0)
+    Fs = np.array([[-0.4, -1.7, 0.0]])
+    ref = CvxpyClarabelSolver(prob)
+    _check_against_reference(prob, ipm, xs, Fs, ref)                      # cold: slow
+    H0 = ipm._h0(1.001 * xs, Fs)
+    assert ipm.warm_weight_for(H0) == (ipm.warm_weight, "standard")
+    _check_against_reference(prob, ipm, 1.0005 * xs, Fs, ref)             # standard: quick
+    assert ipm.n_warm_starts == {"standard": 1, "light": 0, "jump": 0}
+    assert ipm.warm_weight_for(H0) == (ipm.tol.ipm.warm_weight_light, "light")
+    assert ipm.warm_weight_for(ipm._h0(3.0 * xs, Fs))[1] == "jump"
+    r, _ = _check_against_reference(prob, ipm, 1.001 * xs, Fs, ref)
+    assert ipm.n_warm_starts["light"] == 1 and ipm.last_info["warm_weight"] > 0.999999
+    assert r.iterations <= ipm.tol.ipm.warm_light_max_iter
+    ipm._prev = (*ipm._prev[:4], ipm.tol.ipm.warm_light_max_iter + 1)     # as after a slow solve
+    assert ipm.warm_weight_for(H0) == (ipm.warm_weight, "standard")
+    _check_against_reference(prob, ipm, 3.0 * xs, Fs, ref)
+    assert ipm.n_warm_starts["jump"] == 1
+    fixed = InteriorPointSolver(prob, adaptive_warm=False)
+    fixed.solve(xs, Fs)
+    assert fixed.warm_weight_for(H0) == (fixed.warm_weight, "standard")
+
+
+def test_warm_iteration_limit_then_cold(prob):
+    """A warm start that has not converged within warm_max_iter is given up and the solve
+    repeated cold (counted); the answer is still the verified optimum."""
+    tol = dataclasses.replace(DEFAULT_TOLERANCES, ipm=dataclasses.replace(
+        DEFAULT_TOLERANCES.ipm, warm_max_iter=1))
+    ipm = InteriorPointSolver(prob, tol)
+    xs = 0.3 * prob.scaling.x_to_scaled(X0)
+    Fs = np.array([[-0.4, -1.7, 0.0]])
+    ipm.solve(xs, Fs)
+    r, _ = _check_against_reference(prob, ipm, 0.5 * xs, Fs)
+    assert ipm.n_cold_retries == 1 and r.iterations > 2
+
+
+@pytest.mark.parametrize("field, value", [("warm_weight_light", 1.0), ("warm_weight_jump", -0.1),
+                                          ("warm_jump_rel", 0.0), ("warm_light_max_iter", -1),
+                                          ("warm_light_max_iter", True), ("warm_max_iter", 0)])
+def test_warm_settings_are_checked(field, value):
+    from camt_mpc.settings import IPMSettings
+    with pytest.raises(ValueError, match=field):
+        IPMSettings(**{field: value})
+
+
+def test_light_warm_starts_in_the_closed_loop():
+    """Scenario 1 with the tailored solver: most samples start light and take two
+    iterations; no warm start is repeated cold."""
+    from camt_mpc.sim.closed_loop import build, simulate
+    from camt_mpc.sim.config import load_scenario
+    setup = build(load_scenario("scenario1"))
+    ctrl = setup.make_controller("proposed", "ipm")
+    simulate(setup, ctrl)
+    solver = ctrl._attempts[0].solver
+    its = [r.iterations for r in ctrl.records if r.branch == "solved"]
+    assert solver.n_warm_starts["light"] > 0.6 * len(its)
+    assert np.median(its) <= 3 and solver.n_cold_retries == 0

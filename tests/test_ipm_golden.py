@@ -2,7 +2,8 @@
 
 The golden file (``benchmarks/make_ipm_golden.py``) holds the exact outputs (float.hex) of the
 kernel on the recorded post-step problems and on a synthetic closed-loop sequence of the paper
-problem, warm-started in sequence and cold, and the fingerprint of the machine that made it.
+problem, warm-started in sequence (the fixed standard blend, ``adaptive_warm=False``) and cold,
+and the fingerprint of the machine that made it.
 
 * On a machine with the same fingerprint (CPU, numpy, numba) the outputs must be bit-identical:
   a restructuring of the kernel that keeps the order of the floating-point operations
@@ -63,7 +64,7 @@ def test_iterates_match_the_golden_file(golden, problems, probs, key, mode):
     if pname not in probs:
         probs[pname] = build_problem(pname)
     solver = InteriorPointSolver(probs[pname], warm_start=(mode == "warm"),
-                                 reuse_certificates=False)
+                                 reuse_certificates=False, adaptive_warm=False)
     got = run_sequence(solver, seq)
     want = golden["sets"][key][mode]
     assert len(got) == len(want)

@@ -76,7 +76,29 @@ class IPMSettings:
     subopt_tol : float
         ... or with ``pres <= reduced_tol`` and a relative suboptimality bound <= this.
     warm_weight : float
-        Warm start blend ``warm_weight * previous + (1 - warm_weight) * cold start``, in [0, 1).
+        Warm start blend ``warm_weight * previous + (1 - warm_weight) * cold start``, in [0, 1):
+        the standard blend (docs/solver.md section 2, "warm start").
+    warm_adaptive : bool
+        Choose the blend per solve from the data change and the previous solve's iterations
+        (the three weights below; default True); False: always ``warm_weight``.
+    warm_weight_light : float
+        The blend after a quick solve (at most ``warm_light_max_iter`` iterations) when the data
+        moved little: nearly the previous point (kappa centred), in [0, 1).
+    warm_weight_jump : float
+        The blend after a data jump (relative change of the LMI data >= ``warm_jump_rel``): a
+        re-centring blend, in [0, 1).
+    warm_jump_rel : float
+        Relative change ``||F0 - F0_prev|| / max(1, ||F0||)`` of the data since the previous
+        solution from which on the jump blend is used (> 0; ``inf``: never).
+    warm_light_max_iter : int
+        The light blend follows a solve of at most this many iterations (>= 0; 0: never).
+    warm_max_iter : int
+        Iteration limit of a warm-started solve (>= 1; at most ``max_iter``): a warm start
+        that has not converged by then is given up and the solve repeated cold, so a poor
+        warm start costs at most this many iterations before the cold solve.
+    warm_centred_kappa : bool
+        Start a warm solve with kappa = <s, z> / nu instead of 1 (default True; False gives
+        the kernel's iterates before this choice, e.g. for the legacy-kernel comparison).
     relaxed_dfeas_tol, relaxed_gap_tol : float
         Last-resort acceptance (status ``optimal_inaccurate``, the analogue of Clarabel's
         ``AlmostSolved``): an iterate with ``pres <= feas_tol``, ``dres <=
@@ -105,14 +127,31 @@ class IPMSettings:
     reduced_tol: float = 1e-6
     subopt_tol: float = 1e-5
     warm_weight: float = 0.9999
+    warm_adaptive: bool = True
+    warm_weight_light: float = 1.0 - 1e-7
+    warm_weight_jump: float = 0.9
+    warm_jump_rel: float = 0.045
+    warm_light_max_iter: int = 6
+    warm_max_iter: int = 50
+    warm_centred_kappa: bool = True
     relaxed_dfeas_tol: float = 1e-4
     relaxed_gap_tol: float = 5e-5
     plain_radius: float = 1e8
     strengthen_certificates: bool = True
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.warm_weight < 1.0:
-            raise ValueError(f"IPMSettings.warm_weight must be in [0, 1), got {self.warm_weight}")
+        for name in ("warm_weight", "warm_weight_light", "warm_weight_jump"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ValueError(f"IPMSettings.{name} must be in [0, 1), got "
+                                 f"{getattr(self, name)}")
+        if not self.warm_jump_rel > 0.0:
+            raise ValueError(f"IPMSettings.warm_jump_rel must be > 0, got {self.warm_jump_rel}")
+        if self.warm_max_iter < 1:
+            raise ValueError(f"IPMSettings.warm_max_iter must be >= 1, got {self.warm_max_iter}")
+        if isinstance(self.warm_light_max_iter, bool) or not (
+                isinstance(self.warm_light_max_iter, int) and self.warm_light_max_iter >= 0):
+            raise ValueError("IPMSettings.warm_light_max_iter must be an integer >= 0, got "
+                             f"{self.warm_light_max_iter!r}")
         if not 0.0 < self.step < 1.0:
             raise ValueError(f"IPMSettings.step must be in (0, 1), got {self.step}")
         if self.max_iter < 1:

@@ -22,7 +22,12 @@ from camt_mpc.online.solvers.ipm.codes import (
     WORK_TOO_SMALL,
 )
 from camt_mpc.online.solvers.ipm.linalg import jit
-from camt_mpc.online.solvers.ipm.scaling import initial_scaling, scaling_update, unscale
+from camt_mpc.online.solvers.ipm.scaling import (
+    centred_kappa,
+    initial_scaling,
+    scaling_update,
+    unscale,
+)
 from camt_mpc.online.solvers.ipm.stages import (
     predictor_corrector,
     residuals,
@@ -71,7 +76,8 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
         F0 of every block (flat, block-major).
     omega : float
         Warm-start weight in [0, 1) of the previous solution (x_prev, S_prev, Z_prev); 0 =
-        cold start.
+        cold start (tau = kappa = 1); a warm start has tau = 1 and (``cfg.centred_kappa``)
+        the centred kappa of :func:`~.scaling.centred_kappa`.
     deadline : float
         ``time.perf_counter()`` limit, checked before every iteration (<= 0: none).
     work : ndarray
@@ -101,7 +107,7 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
     if not initial_scaling(st, ws, omega, shift, x_prev, S_prev, Z_prev):
         return SCALING_FAILED, xs, 0, info, S_out, Z_out
     tau = 1.0
-    kappa = 1.0
+    kappa = centred_kappa(st, ws) if omega > 0.0 and cfg.centred_kappa else 1.0
     resx0, resz0 = residual_scales(st, H0)
 
     code = MAX_ITER

@@ -22,7 +22,7 @@ from camt_mpc.online.solvers.ipm.linalg import (
     vv,
 )
 
-__all__ = ["initial_scaling", "nt_update", "scaling_update", "unscale"]
+__all__ = ["centred_kappa", "initial_scaling", "nt_update", "scaling_update", "unscale"]
 
 
 @jit
@@ -118,6 +118,21 @@ def initial_scaling(st, ws, omega, shift, x_prev, S_prev, Z_prev):
                          ws.te, ws.tv):
             return False
     return True
+
+
+@jit_inline
+def centred_kappa(st, ws):
+    """kappa of a warm start (tau = 1): the mean complementarity ``<s, z> / nu = |lambda|^2 /
+    nu`` of the blended cone point, so that tau kappa is as centred as the cone blocks.
+
+    CVXOPT's kappa = 1 suits a cold start, whose complementarity is of order one; next to a
+    near-optimal warm point (<s, z> / nu ~ 1e-9 for the light blend) it is far off the central
+    path, and the first steps of such a start were cut short (docs/solver.md section 2).
+    """
+    g = 0.0
+    for i in range(st.n1):
+        g += ws.lam[i] * ws.lam[i]
+    return max(g / st.nu, 1e-300)
 
 
 @jit_inline

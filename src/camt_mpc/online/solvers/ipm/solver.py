@@ -23,10 +23,12 @@ Infeasibility verdicts carry a Farkas certificate recomputed in numpy
 feasible set contains that of every state) is solved once: when it is infeasible with a plain
 certificate, every solve returns that certificate at once.
 
-Warm start: the starting point is a blend ``warm_weight * previous solution + (1 -
-warm_weight) * cold start of the base data`` (Skajaa, Andersen & Ye 2013; the cold partner is
-computed once at construction); a warm-started solve that does not end optimal or infeasible
-is repeated cold.
+Warm start: the starting point is a blend ``omega * previous solution + (1 - omega) * cold
+start of the base data`` (Skajaa, Andersen & Ye 2013; the cold partner is computed once at
+construction) with tau = 1 and a centred kappa; omega is chosen per solve from how far the data
+moved and how quickly the previous solve converged (:meth:`InteriorPointSolver.warm_weight_for`,
+``docs/solver.md`` section 2). A warm-started solve that does not end optimal or infeasible is
+repeated cold.
 
 Everything numeric runs in numba ``@njit(cache=True)`` code without LAPACK: the kernel
 (:mod:`.kernel`) calls the stages of :mod:`.stages`, :mod:`.scaling` and :mod:`.termination`,
@@ -99,7 +101,10 @@ class InteriorPointSolver:
     warm_start : bool
         Start from a blend of the previous optimal point (default True).
     warm_weight : float or None
-        Blend weight in [0, 1) of the previous point (None: ``tol.ipm.warm_weight``).
+        Standard blend weight in [0, 1) of the previous point (None: ``tol.ipm.warm_weight``).
+    adaptive_warm : bool or None
+        Choose the blend per solve (:meth:`warm_weight_for`); False: always ``warm_weight``
+        (None: ``tol.ipm.warm_adaptive``, default True).
     reuse_certificates : bool
         Try the previous sample's infeasibility certificate before iterating (a numpy
         re-check; default True). Off, every solve runs the kernel (the golden-file test of the
@@ -110,7 +115,8 @@ class InteriorPointSolver:
 
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES,
                  time_budget_s: float | None = None, *, warm_start: bool = True,
-                 warm_weight: float | None = None, reuse_certificates: bool = True) -> None:
+                 warm_weight: float | None = None, reuse_certificates: bool = True,
+                 adaptive_warm: bool | None = None) -> None:
         if time_budget_s is not None and not time_budget_s > 0:
             raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s!r}")
         if warm_weight is None:
@@ -125,6 +131,11 @@ class InteriorPointSolver:
         #: warm start from the previous optimal point (blend weight ``warm_weight``)
         self.warm_start = bool(warm_start)
         self.warm_weight = float(warm_weight)
+        #: choose the blend per solve (:meth:`warm_weight_for`)
+        self.adaptive_warm = bool(tol.ipm.warm_adaptive if adaptive_warm is None
+                                  else adaptive_warm)
+        #: warm starts by kind: standard, light (after a quick solve), jump (after a data jump)
+        self.n_warm_starts = {"standard": 0, "light": 0, "jump": 0}
         #: number of warm-started solves that had to be repeated cold
         self.n_cold_retries = 0
         #: number of cold solves restarted with another centring exponent after a stall
@@ -164,6 +175,7 @@ class InteriorPointSolver:
         self._zero_x = np.zeros(N)
         self._zero_S = np.zeros_like(H0)
         self._prev = None
+        self._omega = 0.0
         # constant cold start of the base data (xs = 0), blended into warm starts
         x0c = np.linalg.solve(M0, -np.array([sum(float(np.sum(Db[i] * (0.5 * (f + f.T))))
                                                 for Db, f in zip(dense, F0, strict=True))
@@ -182,6 +194,7 @@ class InteriorPointSolver:
         self._cfg = kernel_settings(tol, self.verbose)
         self._st_fields = tuple(self._st)
         self._cfg_fields = tuple(self._cfg)
+        self._cfg_warm_fields = self._warm_fields()
         self._work = np.empty(int(work_len(self._st)))
         self._xs_out = np.zeros(N)
         self._S_out = np.zeros(self._st.T2n)
@@ -222,6 +235,33 @@ class InteriorPointSolver:
         """Forget the previous solution and certificate (the next solve starts cold)."""
         self._prev = None
         self._last_cert = None
+
+    def warm_weight_for(self, H0: np.ndarray) -> tuple[float, str]:
+        """The blend weight omega of a warm start for the data ``H0``, and its kind.
+
+        With ``d = ||H0 - H0_prev|| / max(1, ||H0||)`` the relative change of the LMI data
+        since the previous solution (tol.ipm's settings):
+
+        * ``d >= warm_jump_rel``: ``warm_weight_jump`` ("jump"), a re-centring blend: the
+          previous point is far from the new solution and a near-pure warm start would take
+          short steps from near the boundary;
+        * else, when the previous solve took at most ``warm_light_max_iter`` iterations:
+          ``warm_weight_light`` ("light"), nearly the previous point (two iterations at rest);
+        * else ``warm_weight`` ("standard"): after a slow solve (a transient, a near-infeasible
+          problem), where the light start was measured to cost more than it saves.
+
+        ``adaptive_warm = False``: always ``warm_weight``. Needs a previous solution.
+        """
+        ipm = self.tol.ipm
+        if not self.adaptive_warm:
+            return self.warm_weight, "standard"
+        H_prev, iters_prev = self._prev[3], self._prev[4]
+        change = float(np.linalg.norm(H0 - H_prev)) / max(1.0, float(np.linalg.norm(H0)))
+        if not change < ipm.warm_jump_rel:
+            return float(ipm.warm_weight_jump), "jump"
+        if iters_prev <= ipm.warm_light_max_iter:
+            return float(ipm.warm_weight_light), "light"
+        return self.warm_weight, "standard"
 
     def _reuse_certificate(self, xs: np.ndarray, Fs_prev: np.ndarray,
                            t0: float) -> Solution | None:
@@ -304,12 +344,21 @@ class InteriorPointSolver:
                     code = codes.STALL    # rejected by the numpy check
             weak = (infeas is not None and self.tol.ipm.strengthen_certificates
                     and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS)
-            if warm and (code not in _FINAL or weak):
-                # a give-up, or a warm certificate with a small radius: repeat cold
+            # a warm start that ends only at the relaxed acceptance is repeated cold too (a
+            # near-infeasible problem, where the cold start reaches the full tolerances); its
+            # point is kept if the cold solve returns none
+            inaccurate = None
+            if warm and code == codes.OPTIMAL_INACCURATE:
+                inaccurate = (code, z.copy(), info.copy(), S_out.copy(), Z_out.copy())
+            if warm and (code not in _FINAL or weak or inaccurate is not None):
+                # a give-up, a warm certificate with a small radius or an inaccurate warm
+                # point: repeat cold
                 self.n_cold_retries += 1
                 code, z, iters, info, S_out, Z_out = self._run(H0, False, deadline)
                 total += int(iters)
-                if code == codes.INFEASIBLE:
+                if inaccurate is not None and code not in _POINT:
+                    code, z, info, S_out, Z_out = inaccurate
+                elif code == codes.INFEASIBLE:
                     cold = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                     if cold is not None and (infeas is None or cold.radius > infeas.radius):
                         infeas = cold
@@ -334,6 +383,7 @@ class InteriorPointSolver:
         dt = time.perf_counter() - t0
         self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
+        self.last_info["warm_weight"] = self._omega if warm else 0.0
         self._last_cert = None
         if code == codes.INFEASIBLE:
             if infeas is not None:
@@ -345,7 +395,7 @@ class InteriorPointSolver:
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
                             "infeasibility certificate rejected by the numpy check")
         if code in _POINT:
-            self._prev = (z.copy(), S_out.copy(), Z_out.copy())
+            self._prev = (z.copy(), S_out.copy(), Z_out.copy(), H0, total)
         status, detail = STATUS_OF_CODE.get(int(code),
                                             (SolverStatus.NUMERICAL_ERROR, f"code {code}"))
         if code in _POINT and self.time_budget_s is not None and dt > self.time_budget_s:
@@ -354,18 +404,26 @@ class InteriorPointSolver:
 
     def _run(self, H0: np.ndarray, warm: bool, deadline: float, expon: int | None = None):
         if warm:
-            omega = float(self.warm_weight)
-            xp, Sp, Zp = self._prev
+            omega, kind = self.warm_weight_for(H0)   # kappa: cfg.centred_kappa
+            self.n_warm_starts[kind] += 1
+            self._omega = omega
+            xp, Sp, Zp = self._prev[:3]
         else:
             omega, xp, Sp, Zp = 0.0, self._zero_x, self._zero_S, self._zero_S
         if self._cfg.verbose != self.verbose:
             self._cfg = self._cfg._replace(verbose=int(self.verbose))
             self._cfg_fields = tuple(self._cfg)
-        cfg = self._cfg_fields
+            self._cfg_warm_fields = self._warm_fields()
+        cfg = self._cfg_warm_fields if warm else self._cfg_fields
         if expon is not None:
             cfg = tuple(self._cfg._replace(expon=int(expon)))
         return ipm_kernel(self._st_fields, cfg, H0, omega, xp, Sp, Zp, float(deadline),
                           self._work, self._xs_out, self._S_out, self._Z_out, self._info)
+
+    def _warm_fields(self) -> tuple:
+        """The kernel settings of a warm-started solve (iteration limit ``warm_max_iter``)."""
+        return tuple(self._cfg._replace(max_iter=min(self._cfg.max_iter,
+                                                     int(self.tol.ipm.warm_max_iter))))
 
     def warmup(self) -> float:
         """Trigger compilation (or cache load) with one solve; returns its wall time in ms."""

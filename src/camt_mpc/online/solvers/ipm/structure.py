@@ -41,10 +41,11 @@ Structure = namedtuple("Structure", [
     "c", "L0", "Z0c", "x0c", "S0c"])
 
 #: Tolerances and limits of the kernel (:func:`kernel_settings`). vtol is the acceptance
-#: tolerance ``verify_safety * verify_rel_tol``; verbose prints the iteration log.
+#: tolerance ``verify_safety * verify_rel_tol``; verbose prints the iteration log;
+#: centred_kappa starts warm solves with the centred kappa of :func:`~.scaling.centred_kappa`.
 KernelSettings = namedtuple("KernelSettings", [
     "feastol", "dfeastol", "abstol", "reltol", "redtol", "subtol", "vtol", "max_iter", "step",
-    "expon", "verbose", "rdfeastol", "rgaptol"])
+    "expon", "verbose", "rdfeastol", "rgaptol", "centred_kappa"])
 
 #: Work arrays (views into the flat work buffer, plus the output arrays xs, S, Z, info).
 #: Flat s^2-buffers: R, Rti (NT scaling and its inverse transpose), Ht, rzt (scaled h and
@@ -122,7 +123,8 @@ def kernel_settings(tol: Tolerances, verbose: int = 0) -> KernelSettings:
         reltol=float(s.gap_tol), redtol=float(s.reduced_tol), subtol=float(s.subopt_tol),
         vtol=float(s.verify_safety * tol.verify_rel_tol), max_iter=int(s.max_iter),
         step=float(s.step), expon=int(s.expon), verbose=int(verbose),
-        rdfeastol=float(s.relaxed_dfeas_tol), rgaptol=float(s.relaxed_gap_tol))
+        rdfeastol=float(s.relaxed_dfeas_tol), rgaptol=float(s.relaxed_gap_tol),
+        centred_kappa=bool(s.warm_centred_kappa))
 
 
 @jit
