@@ -344,21 +344,12 @@ class InteriorPointSolver:
                     code = codes.STALL    # rejected by the numpy check
             weak = (infeas is not None and self.tol.ipm.strengthen_certificates
                     and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS)
-            # a warm start that ends only at the relaxed acceptance is repeated cold too (a
-            # near-infeasible problem, where the cold start reaches the full tolerances); its
-            # point is kept if the cold solve returns none
-            inaccurate = None
-            if warm and code == codes.OPTIMAL_INACCURATE:
-                inaccurate = (code, z.copy(), info.copy(), S_out.copy(), Z_out.copy())
-            if warm and (code not in _FINAL or weak or inaccurate is not None):
-                # a give-up, a warm certificate with a small radius or an inaccurate warm
-                # point: repeat cold
+            if warm and (code not in _FINAL or weak):
+                # a give-up, or a warm certificate with a small radius: repeat cold
                 self.n_cold_retries += 1
                 code, z, iters, info, S_out, Z_out = self._run(H0, False, deadline)
                 total += int(iters)
-                if inaccurate is not None and code not in _POINT:
-                    code, z, info, S_out, Z_out = inaccurate
-                elif code == codes.INFEASIBLE:
+                if code == codes.INFEASIBLE:
                     cold = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                     if cold is not None and (infeas is None or cold.radius > infeas.radius):
                         infeas = cold
