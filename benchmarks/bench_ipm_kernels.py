@@ -72,7 +72,8 @@ def _scenario_problem():
 def _outputs(solver, r) -> tuple:
     """Everything that must be bit-identical between the two kernels."""
     z = None if r.z is None else r.z.tobytes()
-    info = np.array([solver.last_info[k] for k in sorted(solver.last_info)]).tobytes()
+    keys = sorted(k for k in solver.last_info if k != "warm_weight")   # not in the legacy
+    info = np.array([solver.last_info[k] for k in keys]).tobytes()
     return (str(r.status), r.detail, int(r.iterations), z, solver._S_out.tobytes(),
             solver._Z_out.tobytes(), info)
 
