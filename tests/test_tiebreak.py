@@ -219,9 +219,10 @@ def test_newton_stops_on_the_self_concordance_bound(paper_model):
     star = InteriorPointSolver(prob).solve(xs, Fs)
     centre = AnalyticCentre(prob, 0.01, warm_start=True)
     first = centre.solve(xs, Fs, star.z)
-    assert first.solved and centre.last_lambda <= centre.newton_tol
+    assert first.solved and centre.last_stop == "bound"
+    assert centre.last_lambda <= centre.newton_tol
     again = centre.solve(xs, Fs, star.z)      # warm from the returned centre
-    assert again.solved and again.iterations == 1
+    assert again.solved and again.iterations == 1 and centre.last_stop == "decrement"
     assert centre.last_lambda <= centre.newton_tol
     assert np.max(np.abs(again.z - first.z)) <= 1e-9 * np.max(np.abs(first.z))
 

@@ -324,7 +324,9 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
                    z_out):
     """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
 
-    code 0 converged, 1 iteration limit, 2 singular Newton system, 3 no admissible step.
+    code 0 converged (the decrement measured <= tol), 4 converged (the self-concordance bound
+    of the last full step <= tol; lambda is that bound), 1 iteration limit, 2 singular Newton
+    system, 3 no admissible step.
     """
     nb = bsz.shape[0]
     smax = 1
@@ -373,7 +375,7 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
             # (self-concordance), below tol; no further system is needed to confirm it
             for i in range(N):
                 z[i] += dz[i]
-            return 0, it + 1, bound
+            return 4, it + 1, bound
         # damped Newton (self-concordance) once feasible; backtracking keeps S positive definite
         t = 1.0 / (1.0 + lam) if feasible and lam > 0.25 else 1.0
         ok = False
@@ -440,6 +442,9 @@ class AnalyticCentre:
         self.home: np.ndarray | None = None
         self._z_out = np.zeros(N)
         self.last_lambda = math.nan
+        #: how the last solve stopped: "decrement" (measured <= newton_tol), "bound" (the
+        #: self-concordance bound of the last full step <= newton_tol), "" (not converged)
+        self.last_stop = ""
 
     def _h0(self, xs: np.ndarray, Fs_prev: np.ndarray, gamma_max: float) -> np.ndarray:
         H0 = self._slots.fill(self._H0_base, xs, Fs_prev)
@@ -487,11 +492,12 @@ class AnalyticCentre:
                 self._ec, self._ev, self._dense, H0, np.ascontiguousarray(z0, dtype=float), cap,
                 self.newton_tol, self._z_out)
             total += int(iters)
-            if code == 0:
+            if code in (0, 4):
                 break
         self.last_lambda = float(lam)
+        self.last_stop = {0: "decrement", 4: "bound"}.get(int(code), "")
         dt = time.perf_counter() - t0
-        if code != 0:
+        if code not in (0, 4):
             self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total, dt,
                             f"analytic centre: Newton code {code}, lambda {lam:.2e}")

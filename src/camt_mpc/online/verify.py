@@ -87,9 +87,9 @@ def verify(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarr
 
 
 @jit
-def _gain_kernel(z, n, m, out):
-    """``out = Y Q^-1`` (m x n) through the Cholesky factor of Q (the layout of
-    :meth:`OnlineProblem.unpack`); False, ``out`` untouched, if Q is not positive definite."""
+def _unpack_Q(z, n):
+    """Q (n x n) from the upper triangle, row by row, in the first n(n+1)/2 entries of z (the
+    layout of :meth:`OnlineProblem.unpack`)."""
     Q = np.empty((n, n))
     k = 0
     for i in range(n):
@@ -97,6 +97,15 @@ def _gain_kernel(z, n, m, out):
             Q[i, j] = z[k]
             Q[j, i] = z[k]
             k += 1
+    return Q
+
+
+@jit
+def _gain_kernel(z, n, m, out):
+    """``out = Y Q^-1`` (m x n) through the Cholesky factor of Q (the layout of
+    :meth:`OnlineProblem.unpack`); False, ``out`` untouched, if Q is not positive definite."""
+    Q = _unpack_Q(z, n)
+    k = n * (n + 1) // 2
     L = np.empty((n, n))
     if not chol(Q, L, n):
         return False
@@ -161,14 +170,7 @@ def _check_kernel(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, n, min_eig, scal
         rel[b] = max(0.0, -min_eig[b]) / scale[b]
         if rel[b] > rel[worst]:
             worst = b
-    Q = np.empty((n, n))
-    k = 0
-    for i in range(n):
-        for j in range(i, n):
-            Q[i, j] = z[k]
-            Q[j, i] = z[k]
-            k += 1
-    return True, worst, np.linalg.eigvalsh(Q)[0]
+    return True, worst, np.linalg.eigvalsh(_unpack_Q(z, n))[0]
 
 
 class Verifier:
