@@ -3,7 +3,8 @@
 Replays one sequence of online problems through the legacy kernel (``legacy_kernel.py``: the
 kernel before it was split into stages, verbatim) and through
 :class:`camt_mpc.online.solvers.ipm.InteriorPointSolver`, both warm-started with the legacy
-kernel's fixed blend and kappa = 1 (``adaptive_warm=False``, ``warm_centred_kappa=False``),
+kernel's fixed blend, kappa = 1 and no warm iteration cap (``adaptive_warm=False``,
+``warm_centred_kappa=False``, ``warm_max_iter = max_iter``),
 alternating which of the two solves a problem first. Reports the solve-time quantiles, the
 iterations and the time per iteration of each, and asserts that both produce identical
 iterates (status, iterations, every bit of z, the final S and Z, the info vector).
@@ -98,9 +99,10 @@ def main() -> None:
                     help="load the recorded problems from FILE (record and save when absent)")
     args = ap.parse_args()
     prob, problems, source = load_problems(args)
-    # like for like: the legacy kernel's warm start (fixed blend, kappa = 1)
-    tol = replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm,
-                                                  warm_centred_kappa=False))
+    # like for like: the legacy kernel's warm start (fixed blend, kappa = 1, no warm cap)
+    tol = replace(DEFAULT_TOLERANCES, ipm=replace(
+        DEFAULT_TOLERANCES.ipm, warm_centred_kappa=False,
+        warm_max_iter=DEFAULT_TOLERANCES.ipm.max_iter))
     solvers = {"legacy": LegacySolver(prob),
                "staged": InteriorPointSolver(prob, tol, adaptive_warm=False)}
     first = {k: s.warmup() for k, s in solvers.items()}

@@ -355,7 +355,8 @@ def test_warm_iteration_limit_then_cold(prob):
 
 @pytest.mark.parametrize("field, value", [("warm_weight_light", 1.0), ("warm_weight_jump", -0.1),
                                           ("warm_jump_rel", 0.0), ("warm_light_max_iter", -1),
-                                          ("warm_light_max_iter", True), ("warm_max_iter", 0)])
+                                          ("warm_light_max_iter", True), ("warm_max_iter", 0),
+                                          ("warm_max_iter", 2.5), ("warm_max_iter", True)])
 def test_warm_settings_are_checked(field, value):
     from camt_mpc.settings import IPMSettings
     with pytest.raises(ValueError, match=field):

@@ -191,22 +191,77 @@ def test_minimum_before_the_tie_break_is_accurate_enough(paper_problem):
 
 def test_dense_and_sparse_newton_routes_agree(paper_model):
     """Every block by the dense route, every block by the sparse one, and the default mix:
-    the same centre (rounding only), also from the infeasible-start phase (a far start)."""
+    the same centre (rounding only), from the minimum-gamma point and from a start above the
+    level (the infeasible-start phase, M = W + W r W)."""
     prob = OnlineProblem.from_model(paper_model, online_settings())
     xs = 0.4 * prob.scaling.x_to_scaled(X0_ERR)
     Fs = prob.scaling.F_to_scaled(np.array([[-0.1, -16.0, 5.0]]))
     star = InteriorPointSolver(prob).solve(xs, Fs)
+    far = star.z.copy()
+    far[-2] *= 1.02       # above the level (1 + delta) gamma*: Newton starts infeasible
     out = []
     for route in ("default", "dense", "sparse"):
-        centre = AnalyticCentre(prob, 0.01, warm_start=False)
-        if route != "default":
-            centre._dense[:] = route == "dense"
-        sol = centre.solve(xs, Fs, star.z)
-        assert sol.solved, route
-        out.append(sol.z)
+        for hint in (None, far):      # the start: the minimum-gamma point, or the hint
+            centre = AnalyticCentre(prob, 0.01, warm_start=hint is not None)
+            if route != "default":
+                centre._dense[:] = route == "dense"
+            sol = centre.solve(xs, Fs, star.z, hint=hint)
+            assert sol.solved, route
+            out.append(sol.z)
     assert AnalyticCentre(prob, 0.01)._dense.any() and not AnalyticCentre(prob, 0.01)._dense.all()
     for z in out[1:]:
         assert np.max(np.abs(z - out[0])) <= 1e-9 * np.max(np.abs(out[0]))
+
+
+def test_tie_break_on_a_larger_generic_problem():
+    """n = 5, m = 2, nw = 2 (blocks up to 19 x 19, smaller blocks on the BLAS path of the
+    infeasible-start phase): the routes agree from a start above the level, the controller
+    builds and every sample's applied centre verifies."""
+    from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+    from camt_mpc.online.problem import OnlineProblemSettings
+    rng = np.random.default_rng(1)
+    n, m, nw = 5, 2, 2
+    A0 = -2.0 * np.eye(n) + 0.1 * rng.normal(size=(n, n))
+    model = PolytopicErrorModel.from_affine(A0, 0.2 * rng.normal(size=(1, n, n)),
+                                            rng.normal(size=(n, m)), rng.normal(size=(n, nw)),
+                                            np.eye(n)[:1], ParameterBox([-1.0], [1.0]))
+    st = OnlineProblemSettings(T=0.01, u_max=[50.0, 50.0], w_max=[0.01, 0.01],
+                               L_weight=np.eye(n), R_weight=np.eye(m), eps=None,
+                               state_scale=[1.0] * n, alpha=0.01)
+    prob = OnlineProblem.from_model(model, st)
+    xs, Fs = 0.05 * rng.normal(size=n), np.zeros((m, n))
+    star = InteriorPointSolver(prob).solve(xs, Fs)
+    assert star.solved
+    far = star.z.copy()
+    far[-2] *= 1.02
+    zs = []
+    for route in ("dense", "sparse"):
+        centre = AnalyticCentre(prob, 0.01)
+        centre._dense[:] = route == "dense"
+        sol = centre.solve(xs, Fs, star.z, hint=far)       # starts infeasible
+        assert sol.solved and verify(prob, xs, Fs, sol.z).ok, (route, sol.detail)
+        zs.append(sol.z)
+    assert np.max(np.abs(zs[0] - zs[1])) <= 1e-9 * np.max(np.abs(zs[0]))
+    ctrl = LPVMPCController(model, st, solver="ipm")
+    for k in range(1, 6):
+        ctrl.step(k, 0.01 * k, 0.05 * rng.normal(size=n))
+    assert all(r.branch == Branch.SOLVED and r.tie_break == "centre" for r in ctrl.records)
+
+
+def test_centre_failure_is_reported_not_raised(paper_model, monkeypatch):
+    """An exception inside the Newton kernel is a NUMERICAL_ERROR answer (no point), so the
+    controller keeps the minimum-gamma point and counts the failed tie-break."""
+    import camt_mpc.online.tiebreak as tb
+    prob = OnlineProblem.from_model(paper_model, online_settings())
+    xs = 0.4 * prob.scaling.x_to_scaled(X0_ERR)
+    star = InteriorPointSolver(prob).solve(xs, np.zeros((1, 3)))
+
+    def broken(*args):
+        raise ValueError("incompatible array sizes")
+
+    monkeypatch.setattr(tb, "_centre_kernel", broken)
+    sol = AnalyticCentre(prob, 0.01).solve(xs, np.zeros((1, 3)), star.z)
+    assert sol.status == "numerical_error" and sol.z is None and "ValueError" in sol.detail
 
 
 def test_newton_stops_on_the_self_concordance_bound(paper_model):
@@ -230,11 +285,14 @@ def test_newton_stops_on_the_self_concordance_bound(paper_model):
 def test_compiled_gain_matches_numpy_solve(paper_problem):
     """gain_from_solution (Cholesky, compiled) against numpy's solve on a solved point; a Q that
     is not positive definite goes the numpy way (and a singular one raises)."""
+    from camt_mpc.online.verify import _gain_kernel
     prob = paper_problem
     z = InteriorPointSolver(prob).solve(np.full(3, 0.2), np.zeros((1, 3))).z
     Q, Y, _, _, _ = prob.unpack(z)
-    assert np.allclose(gain_from_solution(prob, z), np.linalg.solve(Q, Y.T).T,
-                       rtol=1e-12, atol=0.0)
+    out = np.empty((1, 3))
+    assert _gain_kernel(z, 3, 1, out)                   # the compiled path is the one taken
+    assert np.allclose(out, np.linalg.solve(Q, Y.T).T, rtol=1e-12, atol=0.0)
+    assert np.array_equal(gain_from_solution(prob, z), out)
     zi = z.copy()
     zi[0] = -abs(zi[0]) - 1.0       # Q indefinite, still invertible
     Q, Y, _, _, _ = prob.unpack(zi)

@@ -146,8 +146,10 @@ class IPMSettings:
                                  f"{getattr(self, name)}")
         if not self.warm_jump_rel > 0.0:
             raise ValueError(f"IPMSettings.warm_jump_rel must be > 0, got {self.warm_jump_rel}")
-        if self.warm_max_iter < 1:
-            raise ValueError(f"IPMSettings.warm_max_iter must be >= 1, got {self.warm_max_iter}")
+        if isinstance(self.warm_max_iter, bool) or not (
+                isinstance(self.warm_max_iter, int) and self.warm_max_iter >= 1):
+            raise ValueError("IPMSettings.warm_max_iter must be an integer >= 1, got "
+                             f"{self.warm_max_iter!r}")
         if isinstance(self.warm_light_max_iter, bool) or not (
                 isinstance(self.warm_light_max_iter, int) and self.warm_light_max_iter >= 0):
             raise ValueError("IPMSettings.warm_light_max_iter must be an integer >= 0, got "

@@ -55,7 +55,10 @@ DEFAULT_REL_GAP = TIE_BREAK_REL_GAP
 
 SPARSE_COST = 4.0
 """Cost of one gather-multiply of the sparse Newton-system route, in multiply-adds of the dense
-route's matrix products (:func:`dense_blocks`)."""
+route's matrix products (:func:`dense_blocks`). Set by timing the tie-break in the scenario 1
+and 2 loops with every block dense, every block sparse and the mixes of several values (a
+development measurement, not a benchmark of the repository; any value gives the same centres
+to rounding)."""
 
 MAX_NEWTON = 80
 """Newton iteration limit of one start."""
@@ -173,17 +176,19 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
         if feasible:
             continue
         W = m(Wall, a2, s)
+        Rb = m(R, 0, s)             # s x s views of the smax x smax buffers (gemm reads the
+        T1b = m(T1, 0, s)           # shapes of its arguments)
         assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, A)
         for i in range(s):
             for j in range(s):
-                R[i, j] = S[a2 + i * s + j] - A[i, j]
-        gemm(W, R, T1)              # M += W R W
+                Rb[i, j] = S[a2 + i * s + j] - A[i, j]
+        gemm(W, Rb, T1b)            # M += W R W
         Mb = m(Mall, a2, s)
         for i in range(s):
             for j in range(s):
                 acc = 0.0
                 for q in range(s):
-                    acc += T1[i, q] * W[q, j]
+                    acc += T1b[i, q] * W[q, j]
                 Mb[i, j] += acc
     return True
 
@@ -277,10 +282,20 @@ def dense_blocks(bsz: np.ndarray, kptr: np.ndarray, eptr: np.ndarray) -> np.ndar
 
     The sparse route costs one gather-multiply per pair of nonzeros of two variables of the
     block (``sum_{i <= j} nnz_i nnz_j``), the dense one ``kb s^3 + kb^2 s^2`` multiply-adds in
-    two matrix products (kb variables, order s); a gather-multiply costs about
-    :data:`SPARSE_COST` multiply-adds of the products (measured with
-    ``benchmarks/bench_per_sample.py``; the choice changes only the time, not the result
-    beyond rounding).
+    two matrix products (kb variables, order s); a gather-multiply is taken to cost
+    :data:`SPARSE_COST` multiply-adds of the products. The choice changes only the time, not
+    the result beyond rounding.
+
+    Parameters
+    ----------
+    bsz, kptr, eptr : ndarray of int
+        Block orders, per-block variable pointers and per-pair nonzero pointers of
+        :func:`~camt_mpc.online.solvers.ipm.structure.sparse_structure`.
+
+    Returns
+    -------
+    ndarray of bool
+        ``True`` for the blocks of the dense route.
     """
     out = np.zeros(len(bsz), dtype=np.bool_)
     for b, s in enumerate(bsz):
@@ -470,7 +485,8 @@ class AnalyticCentre:
         neither.
 
         Returns ``OPTIMAL`` with the centre, or ``NUMERICAL_ERROR`` (no point) when Newton did
-        not converge; the caller then keeps the minimum-gamma point.
+        not converge or raised; the caller then keeps the minimum-gamma point (counted as a
+        failed tie-break). A complex ``xs`` or ``Fs_prev`` is a :class:`ValueError`.
         """
         t0 = time.perf_counter()
         xs, Fs_prev = real_array("xs", xs, 1), real_array("Fs_prev", Fs_prev, 2)
@@ -484,16 +500,23 @@ class AnalyticCentre:
             starts = [("warm", WARM_NEWTON), ("blend", MAX_NEWTON), *starts]
         total = 0
         code, lam = -1, math.nan
-        for kind, cap in starts:
-            z0 = (warm if kind == "warm" else z_star if kind == "star"
-                  else BLEND * warm + (1.0 - BLEND) * z_star)
-            code, iters, lam = _centre_kernel(
-                self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
-                self._ec, self._ev, self._dense, H0, np.ascontiguousarray(z0, dtype=float), cap,
-                self.newton_tol, self._z_out)
-            total += int(iters)
-            if code in (0, 4):
-                break
+        try:
+            for kind, cap in starts:
+                z0 = (warm if kind == "warm" else z_star if kind == "star"
+                      else BLEND * warm + (1.0 - BLEND) * z_star)
+                code, iters, lam = _centre_kernel(
+                    self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
+                    self._ec, self._ev, self._dense, H0, np.ascontiguousarray(z0, dtype=float),
+                    cap, self.newton_tol, self._z_out)
+                total += int(iters)
+                if code in (0, 4):
+                    break
+        except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
+            self._prev = None
+            self.last_lambda, self.last_stop = math.nan, ""
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, total,
+                            time.perf_counter() - t0,
+                            f"analytic centre: {type(err).__name__}: {err}")
         self.last_lambda = float(lam)
         self.last_stop = {0: "decrement", 4: "bound"}.get(int(code), "")
         dt = time.perf_counter() - t0

@@ -120,10 +120,21 @@ def _gain_kernel(z, n, m, out):
 
 
 def gain_from_solution(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
-    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert).
+    """Scaled gain ``Fs = Ys Qs^-1`` of a solution (solve, not invert), u = +F x.
 
     A positive definite Q (every verified point) goes through one compiled Cholesky solve;
     any other Q through ``numpy.linalg.solve`` (which raises when Q is singular).
+
+    Parameters
+    ----------
+    prob : OnlineProblem
+    z : ndarray (n_vars,)
+        Decision vector (layout of :meth:`OnlineProblem.unpack`), scaled.
+
+    Returns
+    -------
+    ndarray (m, n)
+        The scaled gain (:meth:`Scaling.F_to_physical` gives N m per state unit).
     """
     z = real_array("z", z, 1)
     out = np.empty((prob.m, prob.n))
@@ -196,6 +207,8 @@ class Verifier:
         self._slots = DataSlots(prob, o2)
         nb = len(bsz)
         self._min, self._scale, self._rel = np.empty(nb), np.empty(nb), np.empty(nb)
+        # compile (or load) the compiled gain now, not at the loop's first solved sample
+        _gain_kernel(np.zeros(prob.n_vars), prob.n, prob.m, np.empty((prob.m, prob.n)))
 
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""

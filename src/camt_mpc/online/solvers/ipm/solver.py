@@ -27,8 +27,8 @@ Warm start: the starting point is a blend ``omega * previous solution + (1 - ome
 start of the base data`` (Skajaa, Andersen & Ye 2013; the cold partner is computed once at
 construction) with tau = 1 and a centred kappa; omega is chosen per solve from how far the data
 moved and how quickly the previous solve converged (:meth:`InteriorPointSolver.warm_weight_for`,
-``docs/solver.md`` section 2). A warm-started solve that does not end optimal or infeasible is
-repeated cold.
+``docs/solver.md`` section 2). A warm-started solve that gives up (no point at full or relaxed
+accuracy, no infeasibility verdict, no time limit) is repeated cold.
 
 Everything numeric runs in numba ``@njit(cache=True)`` code without LAPACK: the kernel
 (:mod:`.kernel`) calls the stages of :mod:`.stages`, :mod:`.scaling` and :mod:`.termination`,
@@ -101,7 +101,8 @@ class InteriorPointSolver:
     warm_start : bool
         Start from a blend of the previous optimal point (default True).
     warm_weight : float or None
-        Standard blend weight in [0, 1) of the previous point (None: ``tol.ipm.warm_weight``).
+        Standard blend weight in [0, 1) of the previous point (None: ``tol.ipm.warm_weight``);
+        the light and jump blends (``tol.ipm``) still apply unless ``adaptive_warm`` is False.
     adaptive_warm : bool or None
         Choose the blend per solve (:meth:`warm_weight_for`); False: always ``warm_weight``
         (None: ``tol.ipm.warm_adaptive``, default True).
@@ -251,6 +252,18 @@ class InteriorPointSolver:
           problem), where the light start was measured to cost more than it saves.
 
         ``adaptive_warm = False``: always ``warm_weight``. Needs a previous solution.
+
+        Parameters
+        ----------
+        H0 : ndarray
+            The flat F0 data of the solve (:meth:`_h0`).
+
+        Returns
+        -------
+        omega : float
+            The weight of the previous solution in the blend, in [0, 1).
+        kind : str
+            ``"jump"``, ``"light"`` or ``"standard"`` (counted in :attr:`n_warm_starts`).
         """
         ipm = self.tol.ipm
         if not self.adaptive_warm:
