@@ -126,7 +126,7 @@ def centred_kappa(st, ws):
     nu`` of the blended cone point, so that tau kappa is as centred as the cone blocks.
 
     CVXOPT's kappa = 1 suits a cold start, whose complementarity is of order one; next to a
-    near-optimal warm point (<s, z> / nu ~ 1e-9 for the light blend) it is far off the central
+    near-optimal warm point (<s, z> / nu ~ 1e-4 for the light blend) it is far off the central
     path, and the first steps of such a start were cut short (docs/solver.md section 2).
     """
     g = 0.0
