@@ -45,8 +45,13 @@ import numpy as np
 from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
-from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve, gemm, m, mv, vv
-from camt_mpc.online.solvers.ipm.structure import DataSlots, assemble_block, sparse_structure
+from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve, gemm, m, mv
+from camt_mpc.online.solvers.ipm.structure import (
+    DataSlots,
+    assemble_block,
+    congruence_stack,
+    sparse_structure,
+)
 from camt_mpc.paper import TIE_BREAK_REL_GAP
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -196,25 +201,11 @@ def _inverse_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, feasible, W
 @jit
 def _hessian_block_dense(b, s, bsz, o2, kptr, kvar, eptr, er, ec, ev, Uall, P, Ft, Hb, H):
     """H += sum over the variables of block b of <Ut^T F_i Ut, Ut^T F_j Ut> (= tr(W F_i W F_j)):
-    the scaled F_i stacked by one product ``[F_1 Ut | ... ]^T Ut`` (the sparse F_i scattered
-    into P first), then their Gram matrix; the dense route of large blocks."""
-    a2 = o2[b]
+    the scaled F_i stacked by :func:`~.structure.congruence_stack` (as the interior-point
+    kernel forms its F~_i), then their Gram matrix; the dense route of large blocks."""
     k0 = kptr[b]
     kb = kptr[b + 1] - k0
-    Ut = m(Uall, a2, s)
-    ws_ = kb * s
-    Pw = mv(P, 0, s, ws_)
-    for i in range(s * ws_):
-        P[i] = 0.0
-    for kk in range(kb):
-        k = k0 + kk
-        for q in range(eptr[k], eptr[k + 1]):
-            val = ev[q]
-            prow = vv(P, er[q] * ws_ + kk * s, s)
-            urow = vv(Uall, a2 + ec[q] * s, s)
-            for j in range(s):
-                prow[j] += val * urow[j]
-    gemm(Pw.T, Ut, mv(Ft, 0, ws_, s))
+    congruence_stack(k0, kb, s, eptr, er, ec, ev, Uall, o2[b], P, 0, Ft, 0)
     F2 = mv(Ft, 0, kb, s * s)
     Hv = mv(Hb, 0, kb, kb)
     gemm(F2, F2.T, Hv)

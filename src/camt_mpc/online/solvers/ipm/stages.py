@@ -27,6 +27,7 @@ from camt_mpc.online.solvers.ipm.linalg import (
     tridiag,
     vv,
 )
+from camt_mpc.online.solvers.ipm.structure import congruence_stack
 
 __all__ = ["cold_start", "complementarity_rhs", "newton_direction", "predictor_corrector",
            "residuals", "scale_block", "scaled_data", "schur_complement", "start_point",
@@ -112,11 +113,6 @@ def scale_block(st, ws, b, B1, Hb):
     s = st.bsz[b]
     a2 = st.o2[b]
     fo = st.fo
-    eptr = st.eptr
-    er = st.er
-    ec = st.ec
-    ev = st.ev
-    Tt = ws.Tt
     Rti = ws.Rti
     Rtib = m(Rti, a2, s)
     B2 = m(ws.W, st.smax * st.smax, s)
@@ -125,24 +121,10 @@ def scale_block(st, ws, b, B1, Hb):
     gemm(Hb, Rtib, B2)
     gemm(Rtib.T, B2, m(ws.Ht, a2, s))
     k0 = st.kptr[b]
-    k1 = st.kptr[b + 1]
-    kb = k1 - k0
-    if kb > 0:
-        # Pw = [F_1 Rti | ... | F_kb Rti] (s x kb s, contiguous scatter), so that the
-        # stacked [Rti^T F_i] = Pw^T and Ft = Pw^T Rti
-        ws_ = kb * s
-        Pw = mv(Tt, fo[k0], s, ws_)
-        for i in range(kb * s * s):
-            Tt[fo[k0] + i] = 0.0
-        for kk in range(kb):
-            k = k0 + kk
-            for q in range(eptr[k], eptr[k + 1]):
-                val = ev[q]
-                prow = vv(Tt, fo[k0] + er[q] * ws_ + kk * s, s)
-                rrow = vv(Rti, a2 + ec[q] * s, s)
-                for j in range(s):
-                    prow[j] += val * rrow[j]
-        gemm(Pw.T, Rtib, mv(ws.Ft, fo[k0], kb * s, s))
+    kb = st.kptr[b + 1] - k0
+    if kb > 0:      # the F~_i, scattered through Tt
+        congruence_stack(k0, kb, s, st.eptr, st.er, st.ec, st.ev, Rti, a2, ws.Tt, fo[k0],
+                         ws.Ft, fo[k0])
 
 
 @jit_inline

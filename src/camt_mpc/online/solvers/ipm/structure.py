@@ -21,10 +21,11 @@ from collections import namedtuple
 
 import numpy as np
 
-from camt_mpc.online.solvers.ipm.linalg import jit, jit_inline, m, vv
+from camt_mpc.online.solvers.ipm.linalg import gemm, jit, jit_inline, m, mv, vv
 from camt_mpc.settings import IPMSettings, Tolerances
 
-__all__ = ["KernelSettings", "Structure", "Workspace", "build_structure", "kernel_settings",
+__all__ = ["KernelSettings", "Structure", "Workspace", "build_structure", "congruence_stack",
+           "kernel_settings",
            "structure_views", "work_len", "workspace"]
 
 #: Constant problem data. Scalars: N variables, n_state (order of Q, whose upper triangle
@@ -212,6 +213,31 @@ def assemble_block(H0, o2, s, b, kptr, kvar, eptr, er, ec, ev, z, out):
         zi = z[kvar[k]]
         for q in range(eptr[k], eptr[k + 1]):
             out[er[q], ec[q]] += zi * ev[q]
+
+
+@jit_inline
+def congruence_stack(k0, kb, s, eptr, er, ec, ev, R, a2, P, p0, Ft, f0):
+    """The congruences ``R^T F_i R`` of the kb variables ``k0 .. k0 + kb - 1`` of one block of
+    order s, stacked (kb s x s, row-major) at ``Ft[f0:]``; R is the s x s matrix at ``R[a2:]``.
+
+    The sparse F_i (entries of both triangles, :func:`sparse_structure`) are scattered into
+    ``P[p0:]`` as ``[F_1 R | ... | F_kb R]`` (s x kb s, contiguous rows), whose transpose is the
+    stacked ``R^T F_i`` (F_i symmetric), then one product ``P^T R``. Used by the interior-point
+    kernel (R = Rti, its scaled F~_i) and by the tie-break's dense Newton route (R = L^-T).
+    """
+    ws_ = kb * s
+    Pw = mv(P, p0, s, ws_)
+    for i in range(kb * s * s):
+        P[p0 + i] = 0.0
+    for kk in range(kb):
+        k = k0 + kk
+        for q in range(eptr[k], eptr[k + 1]):
+            val = ev[q]
+            prow = vv(P, p0 + er[q] * ws_ + kk * s, s)
+            rrow = vv(R, a2 + ec[q] * s, s)
+            for j in range(s):
+                prow[j] += val * rrow[j]
+    gemm(Pw.T, m(R, a2, s), mv(Ft, f0, ws_, s))
 
 
 @jit
