@@ -231,16 +231,12 @@ def _compare_parser(sub, kw: dict) -> None:
 
 
 def _controllers(text: str) -> tuple[str, ...]:
-    from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
+    from camt_mpc.sim.registry import check_controller_names
 
     kinds = tuple(k.strip() for k in text.split(",") if k.strip())
     if not kinds:
         raise ConfigError("--controllers", text, "at least one controller")
-    for k in kinds:
-        if k not in CONTROLLER_KINDS:
-            raise ConfigError("--controllers", k, f"one of {', '.join(CONTROLLER_KINDS)}",
-                              choices=CONTROLLER_KINDS)
-    return kinds
+    return tuple(check_controller_names(kinds))
 
 
 def _bars(args: argparse.Namespace):

@@ -30,18 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
-from camt_mpc.control.baseline import StateFeedbackBaseline
-from camt_mpc.control.mpc import LPVMPCController
 from camt_mpc.control.observer import LPVObserver
-from camt_mpc.control.offset_free import OffsetFreeMPC
-from camt_mpc.control.peers import (
-    LinearMPC,
-    NonlinearMPC,
-    ObserverLQR,
-    SpeedPI,
-    default_covariances,
-    default_decay_rate,
-)
 from camt_mpc.errors import CamtMpcError, ConfigError, check_interrupt
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, SteadyState
 from camt_mpc.model.plant import CAMTPlant, rhs_with_conditions
@@ -59,12 +48,15 @@ from camt_mpc.sim.engine import (
     observer_of,
 )
 from camt_mpc.sim.engine import warmup as warmup_engine
+from camt_mpc.sim.registry import get_controller
 from camt_mpc.sim.results import SimulationResult
 from camt_mpc.sim.stepcheck import check_integration_step
 
 ProgressFn = Callable[[float], None]
 
 CONTROLLER_KINDS = ("proposed", "proposed-of", "baseline", "lqr", "pi", "linear-mpc", "nmpc")
+"""The package's own controllers (every registered name:
+:func:`camt_mpc.sim.registry.controller_names`)."""
 
 ENGINES = ("compiled", "python")
 """Closed-loop integrators of :func:`simulate`."""
@@ -140,39 +132,11 @@ class ClosedLoopSetup:
 
     def make_controller(self, kind: str, solver: str | None = None,
                         tol: Tolerances = DEFAULT_TOLERANCES) -> Controller:
-        """``"proposed"`` (the LPV-MPC), ``"proposed-of"`` (the same MPC on the
-        disturbance-augmented observer, offset-free, :mod:`camt_mpc.control.offset_free`),
-        ``"baseline"`` ([4]) or a peer (``"lqr"``, ``"pi"``, ``"linear-mpc"``, ``"nmpc"``, see
-        :mod:`camt_mpc.control.peers`)."""
-        c = self.config.controller
-        if kind in ("proposed", "proposed-of"):
-            budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
-            mpc = LPVMPCController(self.model, self.online_settings(), solver or c.solver,
-                                   alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
-                                   time_budget_s=budget, tol=tol, tie_break=c.tie_break)
-            if kind == "proposed":
-                return mpc
-            return OffsetFreeMPC(mpc, self.config.vehicle.k_a(self.config.road.nominal),
-                                 tol=tol)
-        if kind == "baseline":
-            b = self.config.baseline
-            return StateFeedbackBaseline(b.K, b.u_max if b.u_max is not None else c.u_max,
-                                         b.period_s)
-        if kind in ("lqr", "linear-mpc", "nmpc"):
-            st, cfg = self.online_settings(), self.config
-            sigma = default_decay_rate(cfg.vehicle, c.u_max, c.state_scale[1])
-            if kind == "lqr":
-                return ObserverLQR(self.model, st.L_weight, st.R_weight, c.T, c.u_max, sigma)
-            if kind == "linear-mpc":
-                return LinearMPC(self.model, self.observer, cfg.reference, st.L_weight,
-                                 st.R_weight, c.T, c.u_max, c.state_scale, sigma)
-            return NonlinearMPC(
-                cfg.vehicle, cfg.road.nominal, self.model, cfg.reference, st.L_weight,
-                st.R_weight, c.T, c.u_max, c.state_scale, sigma, np.array(cfg.initial.estimate),
-                ekf_covariances=default_covariances(c.T, cfg.simulation.noise_std))
-        if kind == "pi":
-            return SpeedPI(self.config.vehicle, c.T, c.u_max)
-        raise ConfigError("controller", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
+        """The registered controller ``kind`` built for this scenario
+        (:mod:`camt_mpc.sim.registry`; the package's own: ``"proposed"``, ``"proposed-of"``,
+        ``"baseline"``, ``"lqr"``, ``"pi"``, ``"linear-mpc"``, ``"nmpc"``). An unknown name is
+        a :class:`~camt_mpc.errors.ConfigError` listing the registered ones."""
+        return get_controller(kind).factory(self, solver, tol)
 
 
 def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> ClosedLoopSetup:

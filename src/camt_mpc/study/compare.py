@@ -36,6 +36,7 @@ from camt_mpc.outputs import check_output_dir, output_folder
 from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
+from camt_mpc.sim.registry import check_controller_names
 from camt_mpc.sim.results import SimulationResult
 
 DEFAULT_COMPARE_DIR = Path("results") / "compare"
@@ -264,10 +265,7 @@ def compare(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
     kinds = tuple(controllers)
     if not kinds:
         raise ConfigError("--controllers", "", "at least one controller")
-    for k in kinds:
-        if k not in CONTROLLER_KINDS:
-            raise ConfigError("--controllers", k, f"one of {', '.join(CONTROLLER_KINDS)}",
-                              choices=CONTROLLER_KINDS)
+    check_controller_names(kinds)
     if isinstance(campaign_runs, bool) or not isinstance(campaign_runs, int) or campaign_runs < 0:
         raise ConfigError("--campaign-runs", campaign_runs, "an integer >= 0")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:

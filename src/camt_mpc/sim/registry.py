@@ -1,0 +1,184 @@
+"""The controller registry: every controller the simulator can build by name.
+
+A controller is registered with a *factory*, a callable ``factory(setup, solver, tol)`` that
+returns an object implementing :class:`camt_mpc.sim.closed_loop.Controller` for a built
+scenario (``setup``, a :class:`~camt_mpc.sim.closed_loop.ClosedLoopSetup`), the online solver
+the caller asked for (``None``: the scenario's) and the numerical tolerances. The package
+registers its own controllers here (:mod:`camt_mpc.sim.builtin_controllers`); a user's module
+registers more the same way, and ``simulate``, ``compare``, campaigns and the command line
+(``--plugin MODULE``, or the entry-point group ``camt_mpc.controllers``) then accept the name.
+
+Example
+-------
+>>> import numpy as np
+>>> from camt_mpc.sim.registry import register_controller
+>>> @register_controller("zero-torque", "applies no correction torque (u = 0 N m)")
+... def zero_torque(setup, solver=None, tol=None):
+...     ...  # return an object with name, period_s, u_max, estimator, control, reset, ...
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import metadata
+
+from camt_mpc.errors import ConfigError
+
+ControllerFactory = Callable[..., object]
+"""``factory(setup, solver=None, tol=DEFAULT_TOLERANCES) -> Controller``."""
+
+ENTRY_POINT_GROUP = "camt_mpc.controllers"
+"""Entry-point group whose modules are imported (and so register) on the first look-up."""
+
+
+@dataclass(frozen=True)
+class RegisteredController:
+    """One registry entry.
+
+    Attributes
+    ----------
+    name : str
+        The name ``simulate``, ``compare``, campaigns and ``--controllers`` accept.
+    factory : callable
+        ``factory(setup, solver=None, tol=DEFAULT_TOLERANCES)`` returning the controller.
+    description : str
+        One line, shown by ``camt-mpc controllers``.
+    module : str
+        Module that registered it (``camt_mpc...`` for the built-in controllers).
+    """
+
+    name: str
+    factory: ControllerFactory
+    description: str
+    module: str
+
+
+_REGISTRY: dict[str, RegisteredController] = {}
+_entry_points_loaded = False
+
+
+def _check_name(name: object) -> str:
+    if not isinstance(name, str) or not name or name != name.strip() or "," in name:
+        raise ConfigError("controller name", name,
+                          "a non-empty string without commas or surrounding spaces")
+    return name
+
+
+def register_controller(name: str, factory: ControllerFactory | None = None,
+                        description: str = "", *, replace: bool = False):
+    """Register a controller factory under ``name`` (also usable as a decorator).
+
+    Parameters
+    ----------
+    name : str
+        Registry name (no commas: ``--controllers`` is comma-separated).
+    factory : callable, optional
+        ``factory(setup, solver=None, tol=DEFAULT_TOLERANCES) -> Controller``. Omitted: the
+        call returns a decorator that registers the function it decorates.
+    description : str
+        One line for ``camt-mpc controllers``; default: the first line of the factory's
+        docstring.
+    replace : bool
+        Allow replacing an existing entry of the same name (otherwise a :class:`ConfigError`).
+
+    Returns
+    -------
+    callable
+        The factory (or the decorator).
+    """
+    _check_name(name)
+
+    def _register(fn: ControllerFactory) -> ControllerFactory:
+        if not callable(fn):
+            raise ConfigError(f"factory of controller {name!r}", fn, "a callable")
+        if name in _REGISTRY and not replace and _REGISTRY[name].factory is not fn:
+            raise ConfigError("controller name", name,
+                              "a name not yet registered (pass replace=True to replace it)")
+        doc = description or (fn.__doc__ or "").strip().split("\n")[0]
+        _REGISTRY[name] = RegisteredController(name, fn, doc,
+                                               getattr(fn, "__module__", "") or "")
+        return fn
+
+    return _register if factory is None else _register(factory)
+
+
+def unregister_controller(name: str) -> None:
+    """Remove ``name`` from the registry (a :class:`ConfigError` if it is not registered)."""
+    get_controller(name)
+    del _REGISTRY[name]
+
+
+def _load_builtins_and_plugins() -> None:
+    global _entry_points_loaded
+    importlib.import_module("camt_mpc.sim.builtin_controllers")
+    if _entry_points_loaded:
+        return
+    _entry_points_loaded = True
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        load_plugin(ep.module)
+
+
+def load_plugin(module: str) -> None:
+    """Import ``module`` so that the controllers it registers become available.
+
+    Raises
+    ------
+    ConfigError
+        The module cannot be imported (the message names it and the import error).
+    """
+    if not isinstance(module, str) or not module:
+        raise ConfigError("--plugin", module, "an importable Python module name")
+    try:
+        importlib.import_module(module)
+    except ImportError as err:
+        raise ConfigError("--plugin", module, f"an importable Python module ({err})") from None
+
+
+def controller_names() -> tuple[str, ...]:
+    """Names of the registered controllers, built-in ones first, in registration order."""
+    _load_builtins_and_plugins()
+    return tuple(_REGISTRY)
+
+
+def registered_controllers() -> tuple[RegisteredController, ...]:
+    """Every registry entry (built-in controllers first)."""
+    _load_builtins_and_plugins()
+    return tuple(_REGISTRY.values())
+
+
+def get_controller(name: str) -> RegisteredController:
+    """The entry of ``name``; an unknown name is a :class:`ConfigError` that lists the
+    registered names and suggests the closest one."""
+    _load_builtins_and_plugins()
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        names = tuple(_REGISTRY)
+        raise ConfigError("controller", name, f"one of {', '.join(names)}",
+                          choices=names) from None
+
+
+def check_controller_names(names, field: str = "--controllers") -> list[str]:
+    """Validate a list of controller names against the registry (did-you-mean error)."""
+    valid = controller_names()
+    out = []
+    for k in names:
+        if k not in valid:
+            raise ConfigError(field, k, f"one of {', '.join(valid)}", choices=valid)
+        out.append(k)
+    return out
+
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "RegisteredController",
+    "check_controller_names",
+    "controller_names",
+    "get_controller",
+    "load_plugin",
+    "register_controller",
+    "registered_controllers",
+    "unregister_controller",
+]
