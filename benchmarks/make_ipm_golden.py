@@ -48,12 +48,12 @@ def digest(a: np.ndarray) -> str:
 
 
 def fingerprint() -> dict:
-    """What bit identity depends on besides the kernel's code: the CPU (BLAS kernels, FMA),
-    numpy (its BLAS) and numba (code generation)."""
-    from camt_mpc.serialize import versions
+    """What bit identity depends on besides the kernel's code
+    (:func:`camt_mpc.fingerprint.arithmetic_fingerprint`): the BLAS/LAPACK libraries and the
+    kernel each chose, the CPU target numba compiles for, and the versions."""
+    from camt_mpc.fingerprint import arithmetic_fingerprint
 
-    v = versions(machine=True)
-    return {k: v.get(k) for k in ("cpu", "processor", "numpy", "numba", "scipy")}
+    return arithmetic_fingerprint()
 
 
 def build_problem(name: str):
