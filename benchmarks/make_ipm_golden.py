@@ -10,7 +10,9 @@ vector, iteration counts, statuses, the final normalised S and Z, the info vecto
 
 each as a warm-started sequence (as the controller uses the solver) and as a cold-start pass.
 ``tests/test_ipm_golden.py`` replays the stored problems and asserts equality of the hex
-strings, so any change of the order of floating-point operations in the kernel shows up.
+strings where the arithmetic fingerprint (``machine``, :mod:`camt_mpc.fingerprint`) is this
+file's, so any change of the order of floating-point operations in the kernel shows up; on
+other machines it checks what rounding cannot change (``docs/solver.md`` section 3b).
 Regenerate only deliberately (an intended change of the iterates)::
 
     python benchmarks/make_ipm_golden.py                 # the package's kernel
@@ -69,11 +71,16 @@ def build_problem(name: str):
 
 
 def run_sequence(solver, problems) -> list[dict]:
-    """Solve ``problems`` in order with ``solver``; one record of exact outputs per solve."""
+    """Solve ``problems`` in order with ``solver``; one record of exact outputs per solve.
+
+    ``reduced`` is the kernel's ``last_info["reduced"]``: which test ended the solve (0 the
+    full tolerances, 1 the reduced-accuracy fallback, 2 the relaxed acceptance; None without a
+    kernel run), read by the portable comparison of ``tests/test_ipm_golden.py``."""
     rows = []
     for xs, Fs in problems:
         r = solver.solve(xs, Fs)
         rows.append({"status": str(r.status), "detail": r.detail, "iterations": int(r.iterations),
+                     "reduced": solver.last_info.get("reduced"),
                      "z": None if r.z is None else hexlist(r.z),
                      "S": digest(solver._S_out), "Z": digest(solver._Z_out),
                      "info": hexlist([solver.last_info[k] for k in sorted(solver.last_info)])})

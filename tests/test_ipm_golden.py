@@ -16,11 +16,21 @@ each chose, the CPU target numba compiles for, the versions).
   Another BLAS kernel rounds differently, so only these must hold: the same status, except that
   ``optimal`` and ``optimal_inaccurate`` are one outcome when the point of each passes the a
   posteriori verification (:func:`~camt_mpc.online.verify.verify`; the controller treats them
-  alike, :func:`test_the_controller_treats_optimal_inaccurate_as_optimal`, and which of the two
-  a near-infeasible problem gets is decided by a bound at its rounding floor, docs/solver.md
-  section 3b), gamma to 1e-6 relative, the cold-started points to 1e-5 (the minimiser of min
-  gamma is not unique, so a warm-started sequence may drift along the optimal face), and the
-  iteration counts within 1 (cold) or 3 (warm).
+  alike, :func:`test_the_controller_treats_optimal_inaccurate_as_optimal`; which of the two a
+  near-infeasible problem gets is decided by a bound at its rounding floor, docs/solver.md
+  section 3b); gamma to 1e-6 relative; the cold-started points to 1e-5 of max |z| (the
+  minimiser of min gamma is not unique, so a warm-started sequence may drift along the optimal
+  face); the iteration counts within 1 (cold) or 3 (warm).
+  Rounding may also change *which test ends a solve* (``reduced``: the full tolerances, the
+  reduced-accuracy fallback or the relaxed acceptance) when an iterate sits at a tolerance
+  edge, and then the solve returns another iterate: gamma is then compared to the accuracy
+  that the less accurate of the two endings certifies (``subopt_tol`` = 1e-5 after the
+  reduced-accuracy fallback, ``relaxed_gap_tol`` = 5e-5 after the relaxed acceptance, instead
+  of 1e-6), and the iteration counts are not compared (a fallback's count includes the
+  iterations after its best iterate, up to the stop on lost accuracy). Measured with
+  ``benchmarks/ipm_status_edge.py --mode cold``: under OpenBLAS's Sandybridge kernel the cold
+  recorded problem 6 ends at the reduced-accuracy fallback (31 iterations, gamma 1.7e-6 from the
+  SkylakeX kernel's full-accuracy answer at 30).
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ import pytest
 from camt_mpc.fingerprint import same_arithmetic
 from camt_mpc.online.solvers.ipm import InteriorPointSolver
 from camt_mpc.online.verify import verify
+from camt_mpc.settings import DEFAULT_TOLERANCES
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "data" / "ipm_golden.json"
@@ -50,13 +61,17 @@ from make_ipm_golden import (  # noqa: E402
 
 #: statuses that come with a point; one outcome when both points verify
 POINT_STATUSES = ("optimal", "optimal_inaccurate")
-#: relative tolerance of gamma (z[-2]) in the portable comparison
+#: relative tolerance of gamma (z[-2]) in the portable comparison (both at full accuracy)
 GAMMA_REL = 1e-6
+#: relative accuracy of gamma certified by the test that ended a solve (``reduced``: 0 full
+#: tolerances, 1 reduced-accuracy fallback, 2 relaxed acceptance), IPMSettings' tolerances
+ACCURACY = {0.0: GAMMA_REL, 1.0: DEFAULT_TOLERANCES.ipm.subopt_tol,
+            2.0: DEFAULT_TOLERANCES.ipm.relaxed_gap_tol}
 #: tolerance of the cold-started points, relative to max |z|
 COLD_POINT_REL = 1e-5
 #: allowed difference of the iteration counts (warm, cold)
 ITER_SLACK = {"warm": 3, "cold": 1}
-EXACT_FIELDS = ("status", "detail", "iterations", "z", "S", "Z", "info")
+EXACT_FIELDS = ("status", "detail", "iterations", "reduced", "z", "S", "Z", "info")
 
 
 def exact_mismatches(got: list[dict], want: list[dict]) -> list[tuple]:
@@ -91,14 +106,17 @@ def portable_mismatches(got: list[dict], want: list[dict], prob, seq, mode: str)
                                         for r in (g, w))):
                 bad.append((k, "status", g["status"], w["status"]))
                 continue
-        if abs(g["iterations"] - w["iterations"]) > ITER_SLACK[mode]:
+        same_end = g.get("reduced") == w.get("reduced")
+        if same_end and abs(g["iterations"] - w["iterations"]) > ITER_SLACK[mode]:
             bad.append((k, "iterations", g["iterations"], w["iterations"]))
         if (g["z"] is None) != (w["z"] is None):
             bad.append((k, "point"))
         if g["z"] is None or w["z"] is None:
             continue
         zg, zw = fromhex(g["z"]), fromhex(w["z"])
-        if not abs(zg[-2] - zw[-2]) <= GAMMA_REL * abs(zw[-2]):
+        gtol = max(ACCURACY.get(g.get("reduced"), GAMMA_REL),
+                   ACCURACY.get(w.get("reduced"), GAMMA_REL))
+        if not abs(zg[-2] - zw[-2]) <= gtol * abs(zw[-2]):
             bad.append((k, "gamma", zg[-2], zw[-2]))
         if mode == "cold" and not np.max(np.abs(zg - zw)) <= COLD_POINT_REL * np.max(np.abs(zw)):
             bad.append((k, "cold point", float(np.max(np.abs(zg - zw)))))
@@ -178,13 +196,15 @@ def test_the_kernel_is_deterministic_on_this_machine(golden, problems, probs, ru
 
 def test_the_comparisons_can_fail(golden, problems, probs):
     """Each comparison rejects what it must: one ulp (exact); another status, gamma off by
-    2e-6, a cold point off by 2e-5, an unverified point relabelled (portable); and accepts
-    gamma off by 5e-7 and optimal relabelled optimal_inaccurate with both points verified."""
+    2e-6, a cold point off by 2e-5, an unverified point relabelled, 2 more cold iterations
+    (portable); and accepts gamma off by 5e-7, optimal relabelled optimal_inaccurate with both
+    points verified, and, where the other solve ended at the reduced-accuracy fallback, gamma
+    off by 5e-6 (not 2e-5) and 2 more iterations."""
     import copy
     pname, seq = problems["recorded"]
     prob = _prob(probs, pname)
     want = golden["sets"]["recorded"]["cold"]
-    k = next(i for i, r in enumerate(want) if r["status"] == "optimal")
+    k = next(i for i, r in enumerate(want) if r["status"] == "optimal" and r["reduced"] == 0.0)
     kinf = next(i for i, r in enumerate(want) if r["status"] == "infeasible")
 
     def edited(mode, i, **kw):
@@ -192,10 +212,13 @@ def test_the_comparisons_can_fail(golden, problems, probs):
         rows[i].update(kw)
         return rows
 
-    def scaled(i, factor, entry=-2, mode="cold"):
+    def scaled(i, factor, entry=-2, mode="cold", **kw):
         z = fromhex(want[i]["z"])
         z[entry] *= factor
-        return edited(mode, i, z=hexlist(z))
+        return edited(mode, i, z=hexlist(z), **kw)
+
+    def found(rows):
+        return [b[:2] for b in portable_mismatches(rows, want, prob, seq, "cold")]
 
     z = fromhex(want[k]["z"])
     assert exact_mismatches(scaled(k, 1.0 + 2.0 ** -52), want) == [(k, "z")]
@@ -216,6 +239,12 @@ def test_the_comparisons_can_fail(golden, problems, probs):
     unverified = edited("cold", k, status="optimal_inaccurate", z=hexlist(zbad))
     assert (k, "status", "optimal_inaccurate", "optimal") in portable_mismatches(
         unverified, want, prob, seq, "cold")
+    # iterations: within 1 (cold) where both solves ended by the same test
+    assert found(edited("cold", k, iterations=want[k]["iterations"] + 2)) == [(k, "iterations")]
+    # another ending (the reduced-accuracy fallback): gamma to its accuracy, no count check
+    fallback = {"reduced": 1.0, "iterations": want[k]["iterations"] + 2}
+    assert found(scaled(k, 1 + 5e-6, **fallback)) == []
+    assert found(scaled(k, 1 + 2e-5, **fallback)) == [(k, "gamma")]
     # any other pair of statuses
     swapped = edited("cold", kinf, status="max_iter")
     assert portable_mismatches(swapped, want, prob, seq, "cold") == [
