@@ -12,7 +12,8 @@ underneath is the same:
 * the versions of numpy, scipy, numba, llvmlite, Python and the C library (libm).
 
 The BLAS part is read from ``threadpoolctl`` (the ``[test]`` extra), which reports the loaded
-libraries with their kernel ("architecture"); without it the kernel is ``None`` (unknown) and
+libraries with their kernel ("architecture"), in a fresh interpreter that loads only numpy and
+scipy (:func:`blas_libraries`); without threadpoolctl the kernel is ``None`` (unknown) and
 :func:`same_arithmetic` never calls two fingerprints equal. The CPU model name is kept for
 information; two machines of one model name may still choose different kernels (AMD EPYC of
 Zen 3 and Zen 4), which is why the kernel itself is part of the fingerprint.
@@ -20,9 +21,13 @@ Zen 3 and Zen 4), which is why the kernel itself is part of the fingerprint.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata as md
+import json
 import platform
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -31,25 +36,48 @@ __all__ = ["arithmetic_fingerprint", "blas_libraries", "numba_target", "same_ari
 _PACKAGES = ("numpy", "scipy", "numba", "llvmlite")
 
 
+#: run in a fresh interpreter: the BLAS libraries that numpy and scipy alone load
+_PROBE = """
+import json
+import numpy
+import scipy.linalg
+try:
+    import threadpoolctl
+except ImportError:
+    print("null")
+else:
+    print(json.dumps(threadpoolctl.threadpool_info()))
+"""
+
+
+@functools.lru_cache(maxsize=1)
 def blas_libraries() -> list[dict[str, Any]] | None:
     """The BLAS/LAPACK libraries loaded by numpy and scipy, with the kernel each chose.
+
+    Read in a fresh interpreter that imports only numpy and ``scipy.linalg`` (same executable,
+    same environment, so the same ``OPENBLAS_CORETYPE``): in this process other packages may
+    have loaded BLAS libraries of their own (scs, imported by cvxpy, brings an OpenBLAS 0.3.15
+    that chooses its own kernel; the solvers of this package never call it), and thread limits
+    set at run time would enter. Cached for the process.
 
     Returns
     -------
     list of dict or None
         One ``{"loaded_by", "api", "library", "version", "kernel", "threads"}`` per library
         (``loaded_by``: the directory of the shared object, e.g. ``numpy.libs``), sorted;
-        ``None`` when ``threadpoolctl`` is not installed (the kernel cannot be read).
+        ``None`` when ``threadpoolctl`` is not installed or the probe fails (the kernel cannot
+        be read).
     """
-    import numpy  # noqa: F401  (loads numpy's BLAS)
-    import scipy.linalg  # noqa: F401  (loads scipy's BLAS/LAPACK, used by numba's np.dot)
-
     try:
-        import threadpoolctl
-    except ImportError:
+        out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                             timeout=120, check=True).stdout
+        infos = json.loads(out.strip().splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+        return None
+    if infos is None:
         return None
     libs = []
-    for info in threadpoolctl.threadpool_info():
+    for info in infos:
         if info.get("user_api") != "blas":
             continue
         where = Path(str(info.get("filepath", ""))).parent.name or None
@@ -87,7 +115,8 @@ def arithmetic_fingerprint() -> dict[str, Any]:
         numpy, scipy, numba and llvmlite. JSON-serialisable.
     """
     out: dict[str, Any] = {"cpu": _cpu_model(), "processor": platform.machine()}
-    out["blas"] = blas_libraries()
+    libs = blas_libraries()
+    out["blas"] = None if libs is None else [dict(d) for d in libs]   # not the cached dicts
     out["numba_target"] = numba_target()
     out["python"] = platform.python_version()
     out["libc"] = "-".join(platform.libc_ver()) or None
