@@ -15,8 +15,9 @@ The BLAS part is read from ``threadpoolctl`` (the ``[test]`` extra), which repor
 libraries with their kernel ("architecture"), in a fresh interpreter that loads only numpy and
 scipy (:func:`blas_libraries`); without threadpoolctl the kernel is ``None`` (unknown) and
 :func:`same_arithmetic` never calls two fingerprints equal. The CPU model name is kept for
-information; two machines of one model name may still choose different kernels (AMD EPYC of
-Zen 3 and Zen 4), which is why the kernel itself is part of the fingerprint.
+information; two machines of one model name may still choose different kernels (an "AMD EPYC"
+with AVX-512 takes ``SkylakeX``, one without takes ``Zen``), which is why the kernel itself is
+part of the fingerprint.
 """
 
 from __future__ import annotations
