@@ -563,6 +563,8 @@ class ScenarioConfig:
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     plant: VehicleParams | None = None
+    transmission: Any = None
+    """A :class:`camt_mpc.sim.transmission.TransmissionConfig` (multi-speed), or None."""
 
     def __post_init__(self) -> None:
         check_name(self.name)
@@ -677,6 +679,8 @@ class ScenarioConfig:
         }
         if self.plant is not None:
             out["plant"] = self.plant.to_dict()
+        if self.transmission is not None:
+            out["transmission"] = self.transmission.to_dict()
         return out
 
 

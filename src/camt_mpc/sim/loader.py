@@ -42,12 +42,14 @@ from camt_mpc.sim.config import (
     ScenarioConfig,
     SimulationConfig,
 )
+from camt_mpc.sim.transmission import split_transmission
 
-SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
+SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
+                     "wltc3b-shift")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
-            "observer", "baseline", "simulation")
+            "observer", "baseline", "simulation", "transmission")
 """Top-level tables of a scenario file."""
 
 _HEAD_KEYS = ("name", "description", "base")
@@ -204,6 +206,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
         raise ConfigError("scenario", data, "a mapping of scenario tables")
     check_nesting(data, "scenario")
     data = _resolve_base(data)
+    data, transmission = split_transmission(data)   # multi-speed (docs/shift.md)
     head = data.get("scenario", {})
     vehicle = VehicleParams.from_dict(data.get("vehicle", {}), "vehicle")
     plant = None
@@ -216,7 +219,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
     return ScenarioConfig(name=head.get("name", "custom"), description=head.get("description", ""),
                           vehicle=vehicle, road=road,
                           reference=_reference(data.get("reference", {}), vehicle.r_w),
-                          plant=plant, **sections)
+                          plant=plant, transmission=transmission, **sections)
 
 
 def _section(cls: type, name: str, d: Mapping[str, Any]) -> Any:

@@ -1,0 +1,94 @@
+"""Phase controllers of the shift loop, registered by name (docs/shift.md, section 7).
+
+``proposed-shift`` (the paper's LPV-MPC per gear + a Theorem-1 MPC of the motor side in
+neutral) and ``conventional-shift`` (PI in gear, open-loop torque ramps, PI synchroniser). Their
+factories take a :class:`~camt_mpc.sim.shift_loop.ShiftSetup`; in a shift scenario ``camt-mpc
+simulate`` runs ``proposed`` as ``proposed-shift`` and ``baseline`` as ``conventional-shift``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from camt_mpc.errors import ConfigError
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.online.problem import OnlineProblemSettings
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+from camt_mpc.sim.registry import register_controller
+
+SHIFT_ALIASES = {"proposed": "proposed-shift", "baseline": "conventional-shift"}
+"""Names of the one-speed loop mapped to their shift-loop counterparts."""
+
+SYNC_W_MAX_NM = 5.0
+"""Disturbance bound (N m) of the neutral-phase model: unmodelled motor loss and torque error."""
+SYNC_U_SHARE = 0.2
+"""Input bound of the synchroniser MPC around its feed-forward, as a share of the motor limit."""
+
+
+def _need_shift(setup) -> None:
+    if not hasattr(setup, "gb"):
+        raise ConfigError("controller", type(setup).__name__,
+                          "a shift scenario ([transmission] or vehicle.gear_ratios)")
+
+
+def gear_settings(setup, gear) -> OnlineProblemSettings:
+    """Online problem settings of one gear (the scenario's, epsilon of that gear)."""
+    c = setup.config.controller
+    R = c.R_weight if c.R_weight is not None else 1.0 / c.u_max**2
+    return OnlineProblemSettings(
+        T=c.T, u_max=[c.u_max], w_max=[c.w_max], L_weight=np.diag(c.L_weight_diag),
+        R_weight=np.array([[R]]), alpha=c.alpha, eps=gear.eps, q_min=c.q_min,
+        state_scale=c.state_scale)
+
+
+def sync_model(gb) -> PolytopicErrorModel:
+    """The neutral-phase motor-side model ``J_n x' = -c_m x + u + d`` (1 state, one vertex
+    repeated: no scheduling parameter)."""
+    A0 = np.array([[-gb.c_m / gb.J_n]])
+    return PolytopicErrorModel.from_affine(A0, np.zeros((1, 1, 1)), np.array([[1.0 / gb.J_n]]),
+                                           np.array([[1.0 / gb.J_n]]), np.array([[1.0]]),
+                                           ParameterBox(0.0, 1.0))
+
+
+def sync_settings(setup) -> OnlineProblemSettings:
+    """Theorem-1 settings of the synchroniser: period ``sync_period_s``, Bryson weights on
+    1 rad/s of motor-speed error and the input bound, no coupling (50): the state is measured."""
+    tr = setup.tr
+    u_max = SYNC_U_SHARE * tr.motor_torque_max_Nm
+    return OnlineProblemSettings(
+        T=tr.sync_period_s, u_max=[u_max], w_max=[SYNC_W_MAX_NM], L_weight=np.diag([1.0]),
+        R_weight=np.array([[1.0 / u_max**2]]), alpha=setup.config.controller.alpha, eps=None,
+        q_min=0.0, state_scale=[10.0])
+
+
+@register_controller("proposed-shift")
+def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
+    """the proposed LPV-MPC per gear in unload/reload, a Theorem-1 MPC synchroniser in neutral"""
+    from camt_mpc.control.mpc import LPVMPCController
+    from camt_mpc.control.shift_control import ProposedShiftController
+
+    _need_shift(setup)
+    c = setup.config.controller
+    budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
+    for g in setup.gears:
+        g.mpc = LPVMPCController(g.model, gear_settings(setup, g), solver or c.solver,
+                                 alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
+                                 time_budget_s=budget, tol=tol, tie_break=c.tie_break)
+    sync = LPVMPCController(sync_model(setup.gb), sync_settings(setup), solver or c.solver,
+                            alpha_retries=c.alpha_retries, tol=tol, tie_break=c.tie_break)
+    return ProposedShiftController(setup.gears, setup.tr, setup.gb, setup.config.road.nominal,
+                                   c.T, sync)
+
+
+@register_controller("conventional-shift")
+def conventional_shift(setup, solver: str | None = None,
+                       tol: Tolerances = DEFAULT_TOLERANCES):
+    """open-loop torque ramps + PI speed synchroniser, PI on the wheel speed in gear"""
+    from camt_mpc.control.shift_control import ConventionalShiftController
+
+    _need_shift(setup)
+    for g in setup.gears:
+        g.mpc = None
+    c = setup.config.controller
+    return ConventionalShiftController(setup.gears, setup.tr, setup.gb,
+                                       setup.config.road.nominal, c.T, c.u_max)

@@ -1,0 +1,367 @@
+"""The shift loop: multi-speed plant, supervisor, map and phase controllers (docs/shift.md).
+
+:func:`build_shift` builds, per gear, the vehicle, the polytopic error model (7), the observer
+(28) (Theorem 2 per gear, or the paper's (51) for the paper's ratio and box) and epsilon;
+:func:`simulate_shift` runs one controller: every integration step (``simulation.dt_s``) the
+supervisor is stepped on the measurements, the phase controller is sampled (``controller.T``
+in gear, ``transmission.sync_period_s`` in neutral; the first sample of a phase is taken at the
+step after the event), and :func:`camt_mpc.sim.shift_kernel.advance` integrates plant and
+observer over the step, locating the disengage and engage events inside it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from camt_mpc.control.observer import LPVObserver
+from camt_mpc.control.shift_control import gear_vehicle
+from camt_mpc.control.shift_map import ShiftMap
+from camt_mpc.control.shift_supervisor import PHASE_CODE, Measurements, Phase, ShiftSupervisor
+from camt_mpc.errors import CamtMpcError, ConfigError, check_interrupt
+from camt_mpc.model.gearbox import EV_DISENGAGE, EV_ENGAGE, GearboxParams
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, steady_state
+from camt_mpc.paper import PAPER_L, THETA_BOX
+from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
+from camt_mpc.sim.design_inputs import design_input_error
+from camt_mpc.sim.shift_kernel import advance
+
+RECORD = ("t", "phase", "mode", "sel", "omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s",
+          "x_ref", "T_m", "T_f", "T_road", "accel", "omega_sync", "d_omega", "omega_w_ref",
+          "T_f_ref", "T_demand", "demand", "xhat1", "xhat2", "xhat3")
+"""Recorded fields per integration step (units in docs/shift.md; phase as
+:data:`~camt_mpc.control.shift_supervisor.PHASE_CODE`)."""
+
+
+@dataclass
+class GearSetup:
+    """One gear: its vehicle (ratio), error model, observer and epsilon."""
+
+    gear: int
+    vehicle: Any
+    model: PolytopicErrorModel
+    observer: LPVObserver
+    eps: float | None
+    mpc: Any = None
+
+
+@dataclass
+class ShiftSetup:
+    """Everything a shift run needs (see :func:`build_shift`)."""
+
+    config: Any
+    tr: Any
+    gb: GearboxParams
+    gb_plant: GearboxParams
+    gears: list[GearSetup]
+    shift_map: ShiftMap | None
+    tol: Tolerances = field(default=DEFAULT_TOLERANCES)
+
+
+def gearbox_params(vehicle, tr) -> GearboxParams:
+    """:class:`GearboxParams` of a vehicle and a transmission table."""
+    return GearboxParams(
+        ratios=tuple(tr.gear_ratios), i_o=vehicle.i_o, J_m=vehicle.J_m, J_in=tr.J_in,
+        J_g=vehicle.J_g, J_v=vehicle.J_v, c_m=vehicle.c_m, c_f=vehicle.c_f, k_f=vehicle.k_f,
+        m_s=tr.sleeve_mass_kg, w_s=tr.servo_bandwidth_rad_s, c_s=tr.sleeve_damping_N_s_m,
+        F_max=tr.servo_force_max_N, s_e=tr.stroke_m, s_c=tr.overlap_m, mu=tr.flank_friction,
+        r_d=tr.dog_radius_m)
+
+
+def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
+    """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``)."""
+    tr = config.transmission
+    if tr is None:
+        raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
+                          "(a shift scenario)")
+    if config.simulation.noise_std != 0:
+        raise ConfigError("simulation.noise_std", config.simulation.noise_std,
+                          "0 in a shift scenario (the shift loop has no noise model yet)")
+    box = ParameterBox(*config.observer.theta_bounds)
+    k_a_nom = config.vehicle.k_a(config.road.nominal)
+    gears = []
+    for g, ratio in enumerate(tr.gear_ratios, start=1):
+        veh = gear_vehicle(config.vehicle, ratio, tr.J_in)
+        model = PolytopicErrorModel.from_vehicle(veh, box)
+        obs = config.observer
+        if obs.gains == "explicit":
+            L = np.array(obs.L)
+        elif (obs.gains == "paper" and veh == replace(config.vehicle, i_g=3.778)
+              and tuple(obs.theta_bounds) == tuple(THETA_BOX) and math.isclose(ratio, 3.778)):
+            L = np.array(PAPER_L)
+        else:
+            from camt_mpc.design import theorem2
+
+            try:
+                L = np.asarray(theorem2(model, tol, refine_gain=obs.refine_gain).L)
+            except CamtMpcError as err:
+                raise design_input_error(config, f"Theorem 2 observer design of gear {g}",
+                                         err) from None
+        eps = config.controller.eps
+        if eps == "design":
+            from camt_mpc.design import design_epsilon
+
+            try:
+                eps = float(design_epsilon(model, L, tol=tol).epsilon)
+            except CamtMpcError as err:
+                raise design_input_error(config, f"epsilon GEVP design of gear {g}",
+                                         err) from None
+        gears.append(GearSetup(g, veh, model, LPVObserver(model, L, k_a_nom), eps))
+    smap = None if tr.map is None else ShiftMap(tr.map, tr.n_gears)
+    return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
+                      gearbox_params(config.true_vehicle, tr), gears, smap, tol)
+
+
+class Driver:
+    """The driver's wheel-speed reference and acceleration (rad/s, rad/s^2).
+
+    With ``transmission.accel_profile`` the reference integrates the acceleration demand from
+    ``reference.omega_w`` and is re-based on the speed reached after a shift (the driver asks
+    for acceleration, not for the speed lost in the gap). Otherwise it is the scenario's
+    reference (steps or cycle) plus an offset that decays to 0 over ``rejoin_time_s``.
+    """
+
+    def __init__(self, config) -> None:
+        self.ref = config.reference
+        self.tr = config.transmission
+        self.r_w = config.vehicle.r_w
+        self.prof = self.tr.accel_profile
+        self.t_base, self.w_base = 0.0, self.ref.at(0.0)
+        self.off0, self.t_off = 0.0, 0.0
+
+    def _integral(self, t0: float, t1: float) -> float:
+        acc = 0.0
+        starts = [p[0] for p in self.prof] + [math.inf]
+        for k, (ts, a) in enumerate(self.prof):
+            lo, hi = max(ts, t0), min(starts[k + 1], t1)
+            if hi > lo:
+                acc += a * (hi - lo)
+        return acc / self.r_w
+
+    def _accel(self, t: float) -> float:
+        a = self.prof[0][1]
+        for ts, ak in self.prof:
+            if t >= ts:
+                a = ak
+        return a / self.r_w
+
+    def at(self, t: float) -> tuple[float, float]:
+        """``(omega_w*, domega_w*/dt)`` at ``t`` (s)."""
+        if self.prof is not None:
+            return self.w_base + self._integral(self.t_base, t), self._accel(t)
+        rj = self.tr.rejoin_time_s
+        frac = max(0.0, 1.0 - (t - self.t_off) / rj) if rj > 0 else 0.0
+        slope = -self.off0 / rj if frac > 0 else 0.0
+        return self.ref.at(t) + self.off0 * frac, self.ref.accel_at(t) + slope
+
+    def rebase(self, t: float, w_now: float) -> None:
+        """Continue from the wheel-speed reference ``w_now`` (rad/s) at ``t`` (s)."""
+        if self.prof is not None:
+            self.t_base, self.w_base = t, w_now
+        else:
+            self.off0, self.t_off = w_now - self.ref.at(t), t
+
+
+def wheel_torque_demand(setup: ShiftSetup, w: float, a: float) -> float:
+    """Wheel torque (N m) the reference ``(w, a)`` asks for: ``k_a w|w| + w* + J_v a``."""
+    v, road = setup.gears[0].vehicle, setup.config.road.nominal
+    return v.k_a(road) * w * abs(w) + v.w_load(road) + v.J_v * a
+
+
+def demand_share(setup: ShiftSetup, T_w: float) -> float:
+    """Signed demand (-): wheel torque over the largest wheel torque of gear 1."""
+    return T_w / (setup.tr.motor_torque_max_Nm * setup.gb.total_ratio(1))
+
+
+@dataclass
+class ShiftRun:
+    """Raw outcome of :func:`simulate_shift` (metrics: :mod:`camt_mpc.sim.shift_metrics`)."""
+
+    setup: ShiftSetup
+    controller: str
+    data: dict[str, np.ndarray]
+    events: list[dict[str, float]]
+    transitions: list[Any]
+    shifts: list[Any]
+    info: dict[str, Any]
+
+
+def _map_gear(setup, sup, cmds, t, gear, v_kmh, d) -> int:
+    """The gear the map or a pending command asks for (reversal logic during a shift)."""
+    if sup.phase is Phase.IN_GEAR:
+        if cmds and cmds[0][0] <= t + 1e-12:
+            return cmds.pop(0)[1]
+        if setup.shift_map is None:
+            return gear
+        return setup.shift_map.target(gear, v_kmh, d, t - sup.t_gear)
+    rec = sup.current
+    if rec is not None and rec.demand_start * d < 0 and abs(d) > 0.02:
+        return rec.gear_from
+    if setup.shift_map is None or not setup.tr.map:
+        return sup.target
+    return setup.shift_map.desired(sup.target, v_kmh, d)
+
+
+def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
+    """Run the shift loop with the phase controller ``ctrl`` (see the module docstring)."""
+    cfg, tr, gb = setup.config, setup.tr, setup.gb_plant
+    sim = cfg.simulation
+    dt = sim.dt_s
+    n_steps = int(round(sim.t_end_s / dt))
+    per_T = int(round(cfg.controller.T / dt))
+    per_s = max(1, int(round(tr.sync_period_s / dt)))
+    P, ratios = gb.kernel_vector()
+    road = setup.config.road
+    vp = cfg.true_vehicle
+    sup = ShiftSupervisor(tr, setup.gb)
+    ctrl.reset()
+    drv = Driver(cfg)
+    cmds = list(tr.shift_commands)
+    z0 = np.asarray(cfg.initial.state, dtype=float)
+    mode = tr.initial_gear
+    s = np.zeros(9)
+    s[:3] = z0
+    s[3] = z0[0] / gb.total_ratio(mode)
+    s[4] = tr.stroke_m
+    sel = mode
+    s[6:9] = np.asarray(cfg.initial.estimate, dtype=float)
+    rec = {k: np.empty(n_steps + 1) for k in RECORD}
+    events: list[dict[str, float]] = []
+    ev = np.zeros(5)
+    u_arr = np.zeros(1)
+    T_m, obs_on, wref = 0.0, True, float(s[1])
+    out = None
+    next_n, k_s = 0, 0
+    phi_est = 0.0
+    fault_t = tr.sensor_fault_at_s if tr.sensor_fault_at_s is not None else math.inf
+    compute: dict[str, list[float]] = {p.value: [] for p in Phase}
+    t0 = time.perf_counter()
+    last_rep = -1.0
+    for n in range(n_steps + 1):
+        t = n * dt
+        sensor_ok = t < fault_t
+        w_o_meas = s[3] if sensor_ok else s[1]
+        w_d, a_d = drv.at(t)
+        T_dem = wheel_torque_demand(setup, w_d, a_d)
+        d = demand_share(setup, T_dem)
+        v_kmh = 3.6 * vp.r_w * s[1]
+        gear_now = mode if mode > 0 else sup.gear
+        mg = _map_gear(setup, sup, cmds, t, gear_now, v_kmh, d)
+        prev_phase = sup.phase
+        m = Measurements(mode, s[4], s[5], s[0], w_o_meas, sensor_ok,
+                         out.shaft_torque_hat if out is not None else math.inf,
+                         out.unload_done if out is not None else False,
+                         out.reload_done if out is not None else False, mg, d)
+        cmd = sup.step(t, m, dt)
+        if prev_phase is not Phase.IN_GEAR and cmd.phase is Phase.IN_GEAR:
+            drv.rebase(t, ctrl.w_ref)
+            w_d, a_d = drv.at(t)
+        if cmd.sel != sel:          # the sleeve crosses neutral: same physical position
+            s[4], s[5], sel = -s[4], -s[5], cmd.sel
+        if n < n_steps and n >= next_n:
+            tc = time.perf_counter()
+            if mode > 0:
+                ph = cmd.phase if cmd.phase not in (Phase.SYNC, Phase.ENGAGE) else Phase.RELOAD
+                out, xh = ctrl.in_gear(n // per_T, t, mode, ph, s[6:9].copy(), w_d, a_d, s[1])
+                s[6:9] = xh
+                T_m, obs_on, wref = out.T_m, True, out.omega_w_ref
+                u_arr[0] = out.u
+                next_n = n + per_T
+            else:
+                T_m = ctrl.neutral(t, cmd.target, s[0], w_o_meas, per_s * dt)
+                obs_on = False
+                k_s += 1
+                next_n = n + per_s
+                phi_est += 0.0
+            compute[cmd.phase.value].append(time.perf_counter() - tc)
+            check_interrupt()
+        _record(rec, n, t, s, mode, sel, cmd, T_m, gb, vp, road.at(t), ctrl, out, T_dem, d)
+        if n == n_steps:
+            break
+        cond = road.at(t + 0.5 * dt)
+        og = setup.gears[(mode if mode > 0 else sup.gear) - 1].observer
+        ok, lo, hi, A0, Ath, B, C, L = og.kernel_args()
+        new_mode = advance(s, dt, mode, sel, T_m, cmd.x_ref, vp.k_a(cond), vp.w_load(cond), P,
+                           ratios, obs_on and mode > 0, u_arr, wref, ok, lo, hi, A0, Ath, B, C,
+                           L, ev)
+        if mode == 0:
+            phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the two speed sensors
+        if ev[0] == EV_DISENGAGE:
+            phi_est = float(s[6 + 2] + ctrl.ss.z[2])
+            events.append(_event(t + ev[1] * dt, "disengage", mode, ev, tr))
+            next_n = n + 1
+        elif ev[0] == EV_ENGAGE:
+            events.append(_event(t + ev[1] * dt, "engage", int(new_mode), ev, tr))
+            s[6:9] = ctrl.enter_gear(int(new_mode), s[:3], phi_est)
+            if hasattr(ctrl, "gears") and ctrl.gears[int(new_mode) - 1].mpc is not None:
+                ctrl.gears[int(new_mode) - 1].mpc.reset()
+            next_n = n + 1
+        mode = int(new_mode)
+        if not np.all(np.isfinite(s)):
+            raise CamtMpcError(f"the shift plant state is not finite at t = {t:.4g} s")
+        if progress is not None and n / n_steps - last_rep >= 0.05:
+            last_rep = n / n_steps
+            progress(last_rep)
+    sup.finish(n_steps * dt)
+    wall = time.perf_counter() - t0
+    info = {"controller": ctrl.name, "wall_time_s": wall, "engine": "shift",
+            "compute_per_phase_ms": {k: (1e3 * float(np.mean(v)) if v else None)
+                                     for k, v in compute.items()},
+            "samples_per_phase": {k: len(v) for k, v in compute.items()},
+            "observer_L": {g.gear: np.asarray(g.observer.L)[:, :, 0].tolist()
+                           for g in setup.gears},
+            "eps": {g.gear: g.eps for g in setup.gears},
+            "mpc_fallbacks": _fallbacks(ctrl)}
+    return ShiftRun(setup, ctrl.name, rec, events, list(sup.log), list(sup.shifts), info)
+
+
+def _fallbacks(ctrl) -> dict[str, int]:
+    out = {}
+    for g in getattr(ctrl, "gears", []):
+        if g.mpc is not None:
+            recs = g.mpc.records
+            out[f"gear{g.gear}"] = sum(r.branch == "fallback" for r in recs)
+    sm = getattr(ctrl, "sync_mpc", None)
+    if sm is not None:
+        out["sync"] = sum(r.branch == "fallback" for r in sm.records)
+    return out
+
+
+def _event(t: float, kind: str, gear: int, ev: np.ndarray, tr) -> dict[str, float]:
+    return {"t": float(t), "kind": kind, "gear": gear, "d_omega_rad_s": float(ev[2]),
+            "impulse_Nms": float(ev[3]), "energy_J": float(ev[4]),
+            "inside_window": bool(kind != "engage" or abs(ev[2]) <= tr.speed_window_rad_s)}
+
+
+def _record(rec, n, t, s, mode, sel, cmd, T_m, gb, vp, cond, ctrl, out, T_dem, d) -> None:
+    i_now = gb.total_ratio(mode) if mode > 0 else None
+    T_f = gb.c_f * ((s[0] / i_now if mode > 0 else s[3]) - s[1]) + gb.k_f * s[2]
+    T_road = vp.k_a(cond) * s[1] * abs(s[1]) + vp.w_load(cond)
+    tgt = cmd.target
+    rec["t"][n] = t
+    rec["phase"][n] = PHASE_CODE[cmd.phase]
+    rec["mode"][n] = mode
+    rec["sel"][n] = sel
+    for j, k in enumerate(("omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s")):
+        rec[k][n] = s[j]
+    rec["x_ref"][n] = cmd.x_ref
+    rec["T_m"][n] = T_m
+    rec["T_f"][n] = T_f
+    rec["T_road"][n] = T_road
+    rec["accel"][n] = vp.r_w * (T_f - T_road) / vp.J_v
+    rec["omega_sync"][n] = gb.total_ratio(tgt) * s[3]
+    rec["d_omega"][n] = s[0] / gb.ratios[tgt - 1] - gb.i_o * s[3]
+    rec["omega_w_ref"][n] = ctrl.w_ref if ctrl.ss is not None else math.nan
+    rec["T_f_ref"][n] = out.T_f_ref if out is not None else math.nan
+    rec["T_demand"][n] = T_dem
+    rec["demand"][n] = d
+    rec["xhat1"][n], rec["xhat2"][n], rec["xhat3"][n] = s[6], s[7], s[8]
+
+
+__all__ = ["Driver", "GearSetup", "RECORD", "ShiftRun", "ShiftSetup", "build_shift",
+           "demand_share", "gearbox_params", "simulate_shift", "steady_state",
+           "wheel_torque_demand"]
