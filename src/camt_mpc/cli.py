@@ -157,7 +157,8 @@ def _parser() -> argparse.ArgumentParser:
                        "and write trajectories, metrics and a comparison figure.",
                        epilog=_EPILOG_OUT, **kw)
     s.add_argument("scenario", metavar="SCENARIO",
-                   help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds")
+                   help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds, upshift, "
+                   "downshift, kickdown-downshift, wltc3b-shift")
     s.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default None: {DEFAULT_SIMULATE_ROOT}/<scenario name>)")
     _solver_opt(s)
@@ -359,6 +360,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from camt_mpc.study.reproduce import simulate_file
 
     cfg = load_scenario(args.scenario)  # validate before anything is written
+    if cfg.transmission is not None:    # a shift scenario: the shift loop (docs/shift.md)
+        from camt_mpc.cli_shift import simulate_cli
+
+        return simulate_cli(args, cfg)
     kinds = _controllers(args.controllers)
     check_scenario_step(cfg, kinds)
     out = args.out or str(DEFAULT_SIMULATE_ROOT / cfg.name)

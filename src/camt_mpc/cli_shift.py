@@ -1,0 +1,26 @@
+"""``camt-mpc simulate`` of a shift scenario (the command-line side; docs/shift.md)."""
+
+from __future__ import annotations
+
+from camt_mpc.outputs import check_output_dir
+from camt_mpc.sim.shift_metrics import run_metrics, summary_line
+from camt_mpc.study.shift import simulate_shift_file
+
+
+def simulate_cli(args, cfg) -> int:
+    """The ``simulate`` command for a shift scenario (called from :mod:`camt_mpc.cli`)."""
+    from camt_mpc.cli import DEFAULT_SIMULATE_ROOT, _bars, _controllers, _wrote
+
+    kinds = _controllers(args.controllers)
+    out = args.out or str(DEFAULT_SIMULATE_ROOT / cfg.name)
+    check_output_dir(out, args.force)
+    bars = _bars(args)
+    try:
+        runs = simulate_shift_file(cfg, out, kinds, args.solver, bars.reporter,
+                                   not args.no_figures, args.force)
+    finally:
+        bars.close()
+    for name, run in runs.items():
+        print(summary_line(name, run_metrics(run)))
+    args.wrote = _wrote(out, len(runs))
+    return 0

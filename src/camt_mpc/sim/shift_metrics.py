@@ -1,0 +1,143 @@
+"""Per-shift metrics and the files of a shift run (docs/shift.md, section 9).
+
+Per shift: ``shift_duration_s`` (request to torque back on the demand), ``torque_gap_s`` (time
+with the wheel torque ``T_f`` below ``gap_share`` of the demand at the shift start, same sign),
+``engagement_speed_diff_rad_s`` (at the sleeve, at the engage event), ``engagement_impact_Nms``
+and ``engagement_energy_J`` (impulse and dissipated energy of the plastic impact),
+``peak_jerk_m_s3`` (largest ``|a(t) - a(t - 10 ms)| / 10 ms`` from the request to 0.2 s after
+the end), ``speed_lost_kmh`` (integral of ``a_demand - a`` over the gap) and the time in each
+phase. Written as ``shifts.csv``, ``transitions.csv``, ``events.csv``, ``trajectory.csv``,
+``metrics.json`` and ``config.json`` (atomically, :mod:`camt_mpc.serialize`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from camt_mpc.control.shift_supervisor import PHASES
+from camt_mpc.serialize import atomic_write_json, atomic_write_text, jsonable, versions
+
+JERK_WINDOW_S = 0.01
+"""Window (s) of the jerk difference quotient."""
+
+
+def jerk(data: dict[str, np.ndarray], window_s: float = JERK_WINDOW_S) -> np.ndarray:
+    """``(a(t) - a(t - window)) / window`` (m/s^3) on the record grid (0 for the first rows)."""
+    t, a = data["t"], data["accel"]
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    k = max(1, int(round(window_s / dt)))
+    j = np.zeros_like(a)
+    j[k:] = (a[k:] - a[:-k]) / (k * dt)
+    return j
+
+
+def shift_metrics(run) -> list[dict[str, Any]]:
+    """One dict per shift of ``run`` (:class:`~camt_mpc.sim.shift_loop.ShiftRun`)."""
+    d, tr = run.data, run.setup.tr
+    t = d["t"]
+    dt = t[1] - t[0]
+    jk = jerk(d)
+    rows = []
+    for rec in run.shifts:
+        t1 = rec.t_end if math.isfinite(rec.t_end) else t[-1]
+        sel = (t >= rec.t_start - 1e-12) & (t <= t1 + 1e-12)
+        jsel = (t >= rec.t_start - 1e-12) & (t <= t1 + 0.2)
+        i0 = int(np.searchsorted(t, rec.t_start - 1e-12))
+        T_dem0 = float(d["T_demand"][i0])
+        sgn = 1.0 if T_dem0 >= 0 else -1.0
+        gap = sel & (sgn * d["T_f"] < tr.gap_share * abs(T_dem0))
+        a_dem = float(d["T_demand"][i0] - d["T_road"][i0]) * run.setup.gb.J_v ** -1 \
+            * run.setup.config.vehicle.r_w
+        lost = float(np.sum((a_dem - d["accel"][gap]) * dt)) * 3.6
+        eng = [e for e in run.events if e["kind"] == "engage"
+               and rec.t_start <= e["t"] <= t1 + 1e-9]
+        e_last = eng[-1] if eng else None
+        row = {"shift": rec.index, "t_start_s": rec.t_start, "t_end_s": t1,
+               "gear_from": rec.gear_from, "gear_to": rec.gear_to,
+               "engaged_gear": rec.engaged_gear, "completed": rec.completed,
+               "aborted": rec.aborted, "abort_reasons": "; ".join(rec.abort_reasons),
+               "retracts": rec.retracts, "shift_duration_s": t1 - rec.t_start,
+               "torque_gap_s": float(np.sum(gap) * dt),
+               "demand_wheel_torque_Nm": T_dem0,
+               "engagement_speed_diff_rad_s": (abs(e_last["d_omega_rad_s"]) if e_last
+                                               else math.nan),
+               "engagement_impact_Nms": abs(e_last["impulse_Nms"]) if e_last else math.nan,
+               "engagement_energy_J": e_last["energy_J"] if e_last else math.nan,
+               "engagement_inside_window": all(e["inside_window"] for e in eng),
+               "peak_jerk_m_s3": float(np.max(np.abs(jk[jsel]))) if np.any(jsel) else math.nan,
+               "speed_lost_kmh": lost}
+        for p in PHASES:
+            row[f"time_{p.value}_s"] = rec.phase_times.get(p.value, 0.0)
+        rows.append(row)
+    return rows
+
+
+def run_metrics(run) -> dict[str, Any]:
+    """Run-level metrics (``metrics.json``) with the per-shift list."""
+    rows = shift_metrics(run)
+    eng = [e for e in run.events if e["kind"] == "engage"]
+    tr = run.setup.tr
+    return {
+        "controller": run.controller,
+        "shifts_completed": sum(r["completed"] for r in rows),
+        "shifts_aborted": sum(r["aborted"] for r in rows),
+        "shifts_started": len(rows),
+        "engagements": len(eng),
+        "engagements_outside_window": sum(not e["inside_window"] for e in eng),
+        "speed_window_rad_s": tr.speed_window_rad_s,
+        "gap_share": tr.gap_share,
+        "max_engagement_speed_diff_rad_s": max((abs(e["d_omega_rad_s"]) for e in eng),
+                                               default=math.nan),
+        "final_gear": int(run.data["mode"][-1]),
+        "peak_jerk_run_m_s3": float(np.max(np.abs(jerk(run.data)))),
+        "wall_time_s": run.info["wall_time_s"],
+        "compute_per_phase_ms": run.info["compute_per_phase_ms"],
+        "mpc_fallbacks": run.info["mpc_fallbacks"],
+        "shifts": rows,
+    }
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    import pandas as pd
+
+    return pd.DataFrame(rows).to_csv(index=False, float_format="%.9g")
+
+
+def save_shift_run(run, directory: str | Path, decimate: int = 1) -> Path:
+    """Write the files of a shift run into ``directory`` (see the module docstring)."""
+    import pandas as pd
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    m = run_metrics(run)
+    df = pd.DataFrame(run.data).set_index("t")
+    if decimate > 1:
+        df = df.iloc[::decimate]
+    atomic_write_text(out / "trajectory.csv", df.to_csv(float_format="%.9g"))
+    atomic_write_text(out / "shifts.csv", _csv(m["shifts"]) if m["shifts"] else "shift\n")
+    atomic_write_text(out / "transitions.csv", _csv([vars(x) for x in run.transitions])
+                      if run.transitions else "t\n")
+    atomic_write_text(out / "events.csv", _csv(run.events) if run.events else "t\n")
+    atomic_write_json(out / "metrics.json", jsonable(m))
+    cfg = {"scenario": run.setup.config.to_dict(), "controller": run.controller,
+           "info": jsonable(run.info), "versions": versions(), "trajectory_decimation": decimate}
+    atomic_write_json(out / "config.json", jsonable(cfg))
+    return out
+
+
+def summary_line(kind: str, m: dict[str, Any]) -> str:
+    """One line per controller for the command line."""
+    sh = m["shifts"]
+    worst = (lambda k: max((r[k] for r in sh), default=math.nan))
+    return (f"{kind:18} shifts={m['shifts_completed']}/{m['shifts_started']} "
+            f"aborted={m['shifts_aborted']}  outside window={m['engagements_outside_window']}  "
+            f"max duration={worst('shift_duration_s'):.3g} s  max gap={worst('torque_gap_s'):.3g}"
+            f" s  max |d_omega|={m['max_engagement_speed_diff_rad_s']:.3g} rad/s  "
+            f"max jerk={worst('peak_jerk_m_s3'):.3g} m/s^3")
+
+
+__all__ = ["jerk", "run_metrics", "save_shift_run", "shift_metrics", "summary_line"]
