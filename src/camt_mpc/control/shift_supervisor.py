@@ -260,16 +260,18 @@ class ShiftSupervisor:
         self._dw_prev = dw
         win = tr.speed_window_rad_s
         if self.phase is Phase.SYNC:
-            if elapsed > tr.timeout_sync_s:
+            origin = rec.gear_from if rec is not None else self.target
+            if elapsed > tr.timeout_sync_s and self.target != origin:
+                # the way back to the original gear keeps trying (it never engages outside
+                # the window, so neutral is held until it can)
                 self._sync_timeouts += 1
-                origin = rec.gear_from if rec is not None else self.target
                 self._abort(t, f"sync timeout ({tr.timeout_sync_s:g} s)")
-                self.target = origin if self.target != origin else self.target
+                self.target = origin
                 self._go(t, Phase.SYNC, f"abort: sync timeout, synchronise to gear {self.target}")
                 return
             pred = dw + self._dw_rate * self.t_contact
             if (abs(dw) <= tr.engage_fraction * win and abs(pred) <= tr.engage_fraction * win
-                    and m.x_s < tr.overlap_m and m.sensor_ok | (not m.sensor_ok)):
+                    and m.x_s < tr.overlap_m):
                 self.x_ref = tr.stroke_m
                 self._go(t, Phase.ENGAGE, f"|d_omega| = {abs(dw):.3g} rad/s inside "
                          f"{tr.engage_fraction:g} x window")

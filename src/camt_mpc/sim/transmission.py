@@ -3,8 +3,9 @@
 A scenario with ``[vehicle] gear_ratios = [i_1, i_2, ...]`` (or a ``[transmission]`` table) is a
 *shift scenario*: :func:`camt_mpc.sim.shift_loop.simulate_shift` runs it. Without either, nothing
 changes: the scalar ``i_g`` is the one-speed case of the paper and the scenario is exactly what
-it was. ``vehicle.i_g`` becomes the ratio of ``transmission.initial_gear`` (given, it must equal
-it), so every one-speed tool sees the gear the run starts in.
+it was. ``vehicle.i_g`` becomes the ratio of ``transmission.initial_gear`` (given, it
+must be one of the ratios, e.g. inherited from a base), so every one-speed tool sees the gear the
+run starts in.
 
 Every field is validated here and a bad one is a :class:`~camt_mpc.errors.ConfigError` naming the
 key (``vehicle.gear_ratios[1]``, ``transmission.map.downshift_kmh[0][1]``, ...).
@@ -261,7 +262,7 @@ def split_transmission(data: Mapping[str, Any]) -> tuple[dict[str, Any], Any]:
     """The scenario mapping without ``vehicle.gear_ratios`` and ``[transmission]``, and the
     :class:`TransmissionConfig` they describe (``None`` for a one-speed scenario).
 
-    ``vehicle.i_g`` is set to the initial gear's ratio (when given, it must equal it).
+    ``vehicle.i_g`` is set to the initial gear's ratio (when given, it must be one of them).
     """
     data = dict(data)
     veh = dict(data.get("vehicle", {})) if isinstance(data.get("vehicle", {}), Mapping) else None
@@ -274,9 +275,9 @@ def split_transmission(data: Mapping[str, Any]) -> tuple[dict[str, Any], Any]:
         kw["gear_ratios"] = _tuples(veh.pop("gear_ratios"))
     cfg = TransmissionConfig(**kw)
     i_first = cfg.gear_ratios[cfg.initial_gear - 1]
-    if "i_g" in veh and check_real("vehicle.i_g", veh["i_g"]) != i_first:
-        raise ConfigError("vehicle.i_g", veh["i_g"], f"absent or the ratio of the initial gear "
-                          f"(gear_ratios[{cfg.initial_gear - 1}] = {i_first:g})")
+    if "i_g" in veh and check_real("vehicle.i_g", veh["i_g"]) not in cfg.gear_ratios:
+        raise ConfigError("vehicle.i_g", veh["i_g"], "absent or one of vehicle.gear_ratios "
+                          f"{list(cfg.gear_ratios)} (it becomes the initial gear's)")
     veh["i_g"] = i_first
     data["vehicle"] = veh
     return data, cfg
