@@ -157,8 +157,8 @@ def _parser() -> argparse.ArgumentParser:
                        "and write trajectories, metrics and a comparison figure.",
                        epilog=_EPILOG_OUT, **kw)
     s.add_argument("scenario", metavar="SCENARIO",
-                   help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds, upshift, "
-                   "downshift, kickdown-downshift, wltc3b-shift")
+                   help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds, "
+                   "upshift, downshift, kickdown-downshift, wltc3b-shift")
     s.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default None: {DEFAULT_SIMULATE_ROOT}/<scenario name>)")
     _solver_opt(s)

@@ -132,7 +132,8 @@ def save_shift_run(run, directory: str | Path, decimate: int = 1) -> Path:
 def summary_line(kind: str, m: dict[str, Any]) -> str:
     """One line per controller for the command line."""
     sh = m["shifts"]
-    worst = (lambda k: max((r[k] for r in sh), default=math.nan))
+    def worst(k):
+        return (max((r[k] for r in sh), default=math.nan))
     return (f"{kind:18} shifts={m['shifts_completed']}/{m['shifts_started']} "
             f"aborted={m['shifts_aborted']}  outside window={m['engagements_outside_window']}  "
             f"max duration={worst('shift_duration_s'):.3g} s  max gap={worst('torque_gap_s'):.3g}"

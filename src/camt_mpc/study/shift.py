@@ -11,7 +11,7 @@ from camt_mpc.outputs import check_output_dir
 from camt_mpc.sim.registry import get_controller
 from camt_mpc.sim.shift_controllers import SHIFT_ALIASES
 from camt_mpc.sim.shift_loop import ShiftRun, build_shift, simulate_shift
-from camt_mpc.sim.shift_metrics import run_metrics, save_shift_run
+from camt_mpc.sim.shift_metrics import save_shift_run
 
 Reporter = Callable[[str, float], None]
 
