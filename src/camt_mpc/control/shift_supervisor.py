@@ -189,6 +189,7 @@ class ShiftSupervisor:
                 self.target = m.map_gear
                 self.shifts.append(ShiftRecord(len(self.shifts), t, self.gear, self.target,
                                                m.demand))
+                self.t_phase = t    # the time in gear before the request is not the shift's
                 self._go(t, Phase.UNLOAD, f"shift {self.gear}->{self.target} requested")
         elif ph is Phase.UNLOAD:
             if not m.sensor_ok:
