@@ -151,4 +151,45 @@ def advance(s, dt, mode, sel, T_m, x_ref, ka, wl, P, ratios, obs_on, u, wref, ok
 
 
 
-__all__ = ["advance"]
+PLANT_FIELDS = ("omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s", "T_f", "T_road", "accel",
+                "omega_sync", "d_omega", "xhat1", "xhat2", "xhat3")
+"""Rows of the record array :func:`record_point` writes (the plant-derived fields)."""
+
+
+@jit
+def record_point(rec, n, s, mode, tgt, P, ratios, ka, wl, r_w):
+    """Write the :data:`PLANT_FIELDS` of state ``s`` at grid point ``n`` into ``rec``."""
+    for j in range(6):
+        rec[j, n] = s[j]
+    if mode > 0:
+        rate = s[0] / (ratios[mode - 1] * P[_IO]) - s[1]
+    else:
+        rate = s[3] - s[1]
+    T_f = P[4] * rate + P[5] * s[2]
+    T_road = ka * s[1] * abs(s[1]) + wl
+    rec[6, n] = T_f
+    rec[7, n] = T_road
+    rec[8, n] = r_w * (T_f - T_road) / P[2]
+    rec[9, n] = ratios[tgt - 1] * P[_IO] * s[3]
+    rec[10, n] = s[0] / ratios[tgt - 1] - P[_IO] * s[3]
+    rec[11, n] = s[6]
+    rec[12, n] = s[7]
+    rec[13, n] = s[8]
+
+
+@jit
+def run_batch(n_a, n_b, dt, s, mode, sel, tgt, T_m, x_ref, road, P, ratios, obs_on, u, wref, ok,
+              lo, hi, A0, Ath, B, C, L, r_w, rec, ev):
+    """Record and advance the steps ``n_a .. n_b - 1`` with every input held; stops after the
+    first step with an event. ``road`` holds ``k_a, w_load`` at mid-step and at the grid point
+    (4 rows). Returns ``(next step, mode)``."""
+    for n in range(n_a, n_b):
+        record_point(rec, n, s, mode, tgt, P, ratios, road[2, n], road[3, n], r_w)
+        mode = advance(s, dt, mode, sel, T_m, x_ref, road[0, n], road[1, n], P, ratios,
+                       obs_on and mode > 0, u, wref, ok, lo, hi, A0, Ath, B, C, L, ev)
+        if ev[0] != EV_NONE:
+            return n + 1, mode
+    return n_b, mode
+
+
+__all__ = ["PLANT_FIELDS", "advance", "record_point", "run_batch"]

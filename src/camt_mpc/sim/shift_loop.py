@@ -28,7 +28,7 @@ from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, steady_state
 from camt_mpc.paper import PAPER_L, THETA_BOX
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
-from camt_mpc.sim.shift_kernel import advance
+from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
 
 RECORD = ("t", "phase", "mode", "sel", "omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s",
           "x_ref", "T_m", "T_f", "T_road", "accel", "omega_sync", "d_omega", "omega_w_ref",
@@ -206,109 +206,136 @@ def _map_gear(setup, sup, cmds, t, gear, v_kmh, d) -> int:
     return setup.shift_map.desired(sup.target, v_kmh, d)
 
 
+def _road_tables(config, n_steps: int, dt: float) -> np.ndarray:
+    """``k_a, w_load`` of the true plant at mid-step and at the grid point (4, n_steps + 1)."""
+    vp, road = config.true_vehicle, config.road
+    starts = np.array([t for t, _ in road.segments])
+    ka = np.array([vp.k_a(c) for _, c in road.segments])
+    wl = np.array([vp.w_load(c) for _, c in road.segments])
+    t = np.arange(n_steps + 1) * dt
+    i_mid = np.searchsorted(starts, t + 0.5 * dt, side="right") - 1
+    i_rec = np.searchsorted(starts, t, side="right") - 1
+    return np.ascontiguousarray(np.vstack([ka[i_mid], wl[i_mid], ka[i_rec], wl[i_rec]]))
+
+
+@dataclass
+class _Loop:
+    """Mutable state of one run of :func:`simulate_shift`."""
+
+    s: np.ndarray
+    mode: int
+    sel: int
+    T_m: float = 0.0
+    obs_on: bool = True
+    wref: float = 0.0
+    out: Any = None
+    next_n: int = 0
+    phi_est: float = 0.0
+
+
 def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
-    """Run the shift loop with the phase controller ``ctrl`` (see the module docstring)."""
+    """Run the shift loop with the phase controller ``ctrl`` (see the module docstring).
+
+    While a gear is engaged and no shift is under way, the steps between two controller
+    samples are integrated by one compiled call (:func:`camt_mpc.sim.shift_kernel.run_batch`;
+    the map is evaluated at the samples); during a shift the supervisor is stepped at every
+    integration step.
+    """
     cfg, tr, gb = setup.config, setup.tr, setup.gb_plant
-    sim = cfg.simulation
-    dt = sim.dt_s
-    n_steps = int(round(sim.t_end_s / dt))
+    dt = cfg.simulation.dt_s
+    n_steps = int(round(cfg.simulation.t_end_s / dt))
     per_T = int(round(cfg.controller.T / dt))
     per_s = max(1, int(round(tr.sync_period_s / dt)))
     P, ratios = gb.kernel_vector()
-    road = setup.config.road
-    vp = cfg.true_vehicle
+    road = _road_tables(cfg, n_steps, dt)
+    r_w = cfg.true_vehicle.r_w
     sup = ShiftSupervisor(tr, setup.gb)
     ctrl.reset()
     drv = Driver(cfg)
     cmds = list(tr.shift_commands)
     z0 = np.asarray(cfg.initial.state, dtype=float)
-    mode = tr.initial_gear
-    s = np.zeros(9)
-    s[:3] = z0
-    s[3] = z0[0] / gb.total_ratio(mode)
-    s[4] = tr.stroke_m
-    sel = mode
-    s[6:9] = np.asarray(cfg.initial.estimate, dtype=float)
-    rec = {k: np.empty(n_steps + 1) for k in RECORD}
+    lp = _Loop(np.zeros(9), tr.initial_gear, tr.initial_gear)
+    lp.s[:3] = z0
+    lp.s[3] = z0[0] / gb.total_ratio(lp.mode)
+    lp.s[4] = tr.stroke_m
+    lp.s[6:9] = np.asarray(cfg.initial.estimate, dtype=float)
+    lp.wref = float(z0[1])
+    rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
+    rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
+    rec["t"] = np.arange(n_steps + 1) * dt
     events: list[dict[str, float]] = []
     ev = np.zeros(5)
     u_arr = np.zeros(1)
-    T_m, obs_on, wref = 0.0, True, float(s[1])
-    out = None
-    next_n, k_s = 0, 0
-    phi_est = 0.0
     fault_t = tr.sensor_fault_at_s if tr.sensor_fault_at_s is not None else math.inf
     compute: dict[str, list[float]] = {p.value: [] for p in Phase}
     t0 = time.perf_counter()
     last_rep = -1.0
-    for n in range(n_steps + 1):
+    n = 0
+    while True:
         t = n * dt
+        s = lp.s
         sensor_ok = t < fault_t
         w_o_meas = s[3] if sensor_ok else s[1]
         w_d, a_d = drv.at(t)
         T_dem = wheel_torque_demand(setup, w_d, a_d)
         d = demand_share(setup, T_dem)
-        v_kmh = 3.6 * vp.r_w * s[1]
-        gear_now = mode if mode > 0 else sup.gear
-        mg = _map_gear(setup, sup, cmds, t, gear_now, v_kmh, d)
+        gear_now = lp.mode if lp.mode > 0 else sup.gear
+        mg = _map_gear(setup, sup, cmds, t, gear_now, 3.6 * r_w * s[1], d)
         prev_phase = sup.phase
-        m = Measurements(mode, s[4], s[5], s[0], w_o_meas, sensor_ok,
-                         out.shaft_torque_hat if out is not None else math.inf,
-                         out.unload_done if out is not None else False,
-                         out.reload_done if out is not None else False, mg, d)
+        o = lp.out
+        m = Measurements(lp.mode, s[4], s[5], s[0], w_o_meas, sensor_ok,
+                         o.shaft_torque_hat if o is not None else math.inf,
+                         o.unload_done if o is not None else False,
+                         o.reload_done if o is not None else False, mg, d)
         cmd = sup.step(t, m, dt)
         if prev_phase is not Phase.IN_GEAR and cmd.phase is Phase.IN_GEAR:
             drv.rebase(t, ctrl.w_ref)
             w_d, a_d = drv.at(t)
-        if cmd.sel != sel:          # the sleeve crosses neutral: same physical position
-            s[4], s[5], sel = -s[4], -s[5], cmd.sel
-        if n < n_steps and n >= next_n:
-            tc = time.perf_counter()
-            if mode > 0:
-                ph = cmd.phase if cmd.phase not in (Phase.SYNC, Phase.ENGAGE) else Phase.RELOAD
-                out, xh = ctrl.in_gear(n // per_T, t, mode, ph, s[6:9].copy(), w_d, a_d, s[1])
-                s[6:9] = xh
-                T_m, obs_on, wref = out.T_m, True, out.omega_w_ref
-                u_arr[0] = out.u
-                next_n = n + per_T
-            else:
-                T_m = ctrl.neutral(t, cmd.target, s[0], w_o_meas, per_s * dt)
-                obs_on = False
-                k_s += 1
-                next_n = n + per_s
-                phi_est += 0.0
-            compute[cmd.phase.value].append(time.perf_counter() - tc)
-            check_interrupt()
-        _record(rec, n, t, s, mode, sel, cmd, T_m, gb, vp, road.at(t), ctrl, out, T_dem, d)
+        if cmd.sel != lp.sel:       # the sleeve crosses neutral: same physical position
+            s[4], s[5], lp.sel = -s[4], -s[5], cmd.sel
+        if n < n_steps and n >= lp.next_n:
+            _sample(lp, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr, compute)
+        batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0
+        n_b = min(max(lp.next_n, n + 1), n_steps) if batch else min(n + 1, n_steps)
+        for k, v in (("phase", PHASE_CODE[cmd.phase]), ("mode", lp.mode), ("sel", lp.sel),
+                     ("x_ref", cmd.x_ref), ("T_m", lp.T_m), ("T_demand", T_dem), ("demand", d),
+                     ("omega_w_ref", ctrl.w_ref if ctrl.ss is not None else math.nan),
+                     ("T_f_ref", o.T_f_ref if o is not None else math.nan)):
+            rec[k][n:max(n_b, n + 1)] = v
         if n == n_steps:
+            record_point(rec_p, n, s, lp.mode, cmd.target, P, ratios, road[2, n], road[3, n],
+                         r_w)
             break
-        cond = road.at(t + 0.5 * dt)
-        og = setup.gears[(mode if mode > 0 else sup.gear) - 1].observer
-        ok, lo, hi, A0, Ath, B, C, L = og.kernel_args()
-        new_mode = advance(s, dt, mode, sel, T_m, cmd.x_ref, vp.k_a(cond), vp.w_load(cond), P,
-                           ratios, obs_on and mode > 0, u_arr, wref, ok, lo, hi, A0, Ath, B, C,
-                           L, ev)
-        if mode == 0:
-            phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the two speed sensors
+        og = setup.gears[gear_now - 1].observer
+        mode0 = lp.mode
+        n_new, new_mode = run_batch(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
+                                    cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
+                                    *og.kernel_args(), r_w, rec_p, ev)
+        if mode0 == 0:
+            lp.phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the speed sensors
+        t_ev = (n_new - 1 + ev[1]) * dt
         if ev[0] == EV_DISENGAGE:
-            phi_est = float(s[6 + 2] + ctrl.ss.z[2])
-            events.append(_event(t + ev[1] * dt, "disengage", mode, ev, tr))
-            next_n = n + 1
+            lp.phi_est = float(s[8] + ctrl.ss.z[2])
+            events.append(_event(t_ev, "disengage", mode0, ev, tr))
+            lp.next_n = n_new
         elif ev[0] == EV_ENGAGE:
-            events.append(_event(t + ev[1] * dt, "engage", int(new_mode), ev, tr))
-            s[6:9] = ctrl.enter_gear(int(new_mode), s[:3], phi_est)
-            if hasattr(ctrl, "gears") and ctrl.gears[int(new_mode) - 1].mpc is not None:
-                ctrl.gears[int(new_mode) - 1].mpc.reset()
-            next_n = n + 1
-        mode = int(new_mode)
+            events.append(_event(t_ev, "engage", int(new_mode), ev, tr))
+            s[6:9] = ctrl.enter_gear(int(new_mode), s[:3], lp.phi_est)
+            mpc = setup.gears[int(new_mode) - 1].mpc
+            if mpc is not None:
+                mpc.reset()
+            lp.next_n = n_new
+        lp.mode = int(new_mode)
         if not np.all(np.isfinite(s)):
             raise CamtMpcError(f"the shift plant state is not finite at t = {t:.4g} s")
+        n = n_new
         if progress is not None and n / n_steps - last_rep >= 0.05:
             last_rep = n / n_steps
             progress(last_rep)
     sup.finish(n_steps * dt)
-    wall = time.perf_counter() - t0
-    info = {"controller": ctrl.name, "wall_time_s": wall, "engine": "shift",
+    rec.update(zip(PLANT_FIELDS, rec_p, strict=True))
+    data = {k: rec[k] for k in RECORD}
+    info = {"controller": ctrl.name, "wall_time_s": time.perf_counter() - t0, "engine": "shift",
             "compute_per_phase_ms": {k: (1e3 * float(np.mean(v)) if v else None)
                                      for k, v in compute.items()},
             "samples_per_phase": {k: len(v) for k, v in compute.items()},
@@ -316,7 +343,27 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                            for g in setup.gears},
             "eps": {g.gear: g.eps for g in setup.gears},
             "mpc_fallbacks": _fallbacks(ctrl)}
-    return ShiftRun(setup, ctrl.name, rec, events, list(sup.log), list(sup.shifts), info)
+    return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
+
+
+def _sample(lp: _Loop, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr,
+            compute) -> None:
+    """One controller sample: the in-gear law (mode > 0) or the synchroniser (neutral)."""
+    tc = time.perf_counter()
+    s = lp.s
+    if lp.mode > 0:
+        ph = cmd.phase if cmd.phase not in (Phase.SYNC, Phase.ENGAGE) else Phase.RELOAD
+        lp.out, xh = ctrl.in_gear(n // per_T, t, lp.mode, ph, s[6:9].copy(), w_d, a_d, s[1])
+        s[6:9] = xh
+        lp.T_m, lp.obs_on, lp.wref = lp.out.T_m, True, lp.out.omega_w_ref
+        u_arr[0] = lp.out.u
+        lp.next_n = n + per_T
+    else:
+        lp.T_m = ctrl.neutral(t, cmd.target, s[0], w_o_meas, per_s * dt)
+        lp.obs_on = False
+        lp.next_n = n + per_s
+    compute[cmd.phase.value].append(time.perf_counter() - tc)
+    check_interrupt()
 
 
 def _fallbacks(ctrl) -> dict[str, int]:
@@ -335,31 +382,6 @@ def _event(t: float, kind: str, gear: int, ev: np.ndarray, tr) -> dict[str, floa
     return {"t": float(t), "kind": kind, "gear": gear, "d_omega_rad_s": float(ev[2]),
             "impulse_Nms": float(ev[3]), "energy_J": float(ev[4]),
             "inside_window": bool(kind != "engage" or abs(ev[2]) <= tr.speed_window_rad_s)}
-
-
-def _record(rec, n, t, s, mode, sel, cmd, T_m, gb, vp, cond, ctrl, out, T_dem, d) -> None:
-    i_now = gb.total_ratio(mode) if mode > 0 else None
-    T_f = gb.c_f * ((s[0] / i_now if mode > 0 else s[3]) - s[1]) + gb.k_f * s[2]
-    T_road = vp.k_a(cond) * s[1] * abs(s[1]) + vp.w_load(cond)
-    tgt = cmd.target
-    rec["t"][n] = t
-    rec["phase"][n] = PHASE_CODE[cmd.phase]
-    rec["mode"][n] = mode
-    rec["sel"][n] = sel
-    for j, k in enumerate(("omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s")):
-        rec[k][n] = s[j]
-    rec["x_ref"][n] = cmd.x_ref
-    rec["T_m"][n] = T_m
-    rec["T_f"][n] = T_f
-    rec["T_road"][n] = T_road
-    rec["accel"][n] = vp.r_w * (T_f - T_road) / vp.J_v
-    rec["omega_sync"][n] = gb.total_ratio(tgt) * s[3]
-    rec["d_omega"][n] = s[0] / gb.ratios[tgt - 1] - gb.i_o * s[3]
-    rec["omega_w_ref"][n] = ctrl.w_ref if ctrl.ss is not None else math.nan
-    rec["T_f_ref"][n] = out.T_f_ref if out is not None else math.nan
-    rec["T_demand"][n] = T_dem
-    rec["demand"][n] = d
-    rec["xhat1"][n], rec["xhat2"][n], rec["xhat3"][n] = s[6], s[7], s[8]
 
 
 __all__ = ["Driver", "GearSetup", "RECORD", "ShiftRun", "ShiftSetup", "build_shift",

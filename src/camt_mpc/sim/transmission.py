@@ -140,7 +140,8 @@ class TransmissionConfig:
     accel_profile : tuple of (float, float) or None
         Driver acceleration demand ``(t_start_s, a_m_s2)`` (piecewise constant, first at 0): the
         wheel-speed reference integrates it from ``reference.omega_w`` (and is re-based on the
-        actual speed after a shift). ``None``: the scenario's reference (steps or cycle).
+        actual speed after a shift). ``None`` (``[]`` in a file, e.g. to drop a base's
+        profile): the scenario's reference (steps or cycle).
     sensor_fault_at_s : float or None
         Time of a speed-sensor fault (the output-shaft speed reads 0 from then on).
     map : ShiftMapConfig or None
@@ -205,6 +206,8 @@ class TransmissionConfig:
                 raise ConfigError(f"{_S}.shift_commands[{k}][1]", g, f"a gear in [1, {n}]")
             cmds.append((t, g))
         set_(self, "shift_commands", tuple(sorted(cmds)))
+        if self.accel_profile is not None and len(self.accel_profile) == 0:
+            set_(self, "accel_profile", None)   # [] in a file: the scenario's reference
         if self.accel_profile is not None:
             prof = []
             for k, c in enumerate(self.accel_profile):
