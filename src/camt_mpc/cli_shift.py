@@ -17,7 +17,7 @@ def simulate_cli(args, cfg) -> int:
     bars = _bars(args)
     try:
         runs = simulate_shift_file(cfg, out, kinds, args.solver, bars.reporter,
-                                   not args.no_figures, args.force)
+                                   not args.no_figures, args.force, args.full_rate)
     finally:
         bars.close()
     for name, run in runs.items():

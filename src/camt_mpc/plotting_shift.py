@@ -33,7 +33,7 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     ax[2].set_ylabel("mm")
     ax[3].plot(ts, d["d_omega"][sel], label="speed difference at the sleeve")
     w = run.setup.tr.speed_window_rad_s
-    ax[3].axhspan(-w, w, color="0.9", label="window")
+    ax[3].axhspan(-w, w, color="0.6", alpha=0.35, zorder=3, label="window")
     ax[3].set_ylim(-5 * w, 5 * w)
     ax[3].set_ylabel("rad/s")
     ax[3].set_xlabel("t (s)")

@@ -25,6 +25,10 @@ class Phase(enum.StrEnum):
     RELOAD = "reload"
 
 
+RAMP_TIMEOUT_FACTOR = 1.25
+"""The unload and reload timeouts are at least this many times the jerk-limited ramp time of
+the demand (a timeout shorter than the physics allows would abort every high-demand shift)."""
+
 PHASES = tuple(Phase)
 PHASE_CODE = {p: k for k, p in enumerate(PHASES)}
 """Integer code of each phase (recorded per step)."""
@@ -67,6 +71,9 @@ class Measurements:
         The gear the map (or a command) asks for now.
     demand : float
         Signed driver demand (-, docs/shift.md section 6).
+    ramp_time_s : float
+        Time the jerk limit needs to take the wheel torque from the demand to zero (s): the
+        unload and reload timeouts are at least 1.25 times it.
     """
 
     mode: int
@@ -80,6 +87,7 @@ class Measurements:
     reload_done: bool
     map_gear: int
     demand: float
+    ramp_time_s: float = 0.0
 
 
 @dataclass
@@ -196,8 +204,8 @@ class ShiftSupervisor:
                 self._back_to_gear(t, "speed-sensor fault during unload")
             elif m.map_gear == self.gear:
                 self._back_to_gear(t, "demand reversal during unload")
-            elif elapsed > tr.timeout_unload_s:
-                self._back_to_gear(t, f"unload timeout ({tr.timeout_unload_s:g} s)")
+            elif elapsed > max(tr.timeout_unload_s, RAMP_TIMEOUT_FACTOR * m.ramp_time_s):
+                self._back_to_gear(t, f"unload timeout ({elapsed:.3g} s)")
             elif m.unload_done and abs(m.shaft_torque_hat) <= tr.release_torque_Nm:
                 self.x_ref = 0.0
                 self._go(t, Phase.DISENGAGE, f"shaft torque {m.shaft_torque_hat:.3g} N m <= "
@@ -217,10 +225,11 @@ class ShiftSupervisor:
         elif ph in (Phase.SYNC, Phase.ENGAGE):
             self._neutral(t, m, dt, elapsed)
         elif ph is Phase.RELOAD:
-            if m.reload_done or elapsed > tr.timeout_reload_s:
+            late = elapsed > max(tr.timeout_reload_s, RAMP_TIMEOUT_FACTOR * m.ramp_time_s)
+            if m.reload_done or late:
                 rec = self.current
                 self._go(t, Phase.IN_GEAR, "torque back on the demand" if m.reload_done
-                         else f"reload timeout ({tr.timeout_reload_s:g} s)")
+                         else f"reload timeout ({elapsed:.3g} s)")
                 if rec is not None:
                     rec.t_end = t
                     rec.completed = rec.engaged_gear == rec.gear_to and not rec.aborted

@@ -249,6 +249,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     P, ratios = gb.kernel_vector()
     road = _road_tables(cfg, n_steps, dt)
     r_w = cfg.true_vehicle.r_w
+    torque_rate = tr.jerk_margin * tr.jerk_limit_m_s3 * setup.gb.J_v / cfg.vehicle.r_w
     sup = ShiftSupervisor(tr, setup.gb)
     ctrl.reset()
     drv = Driver(cfg)
@@ -286,7 +287,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         m = Measurements(lp.mode, s[4], s[5], s[0], w_o_meas, sensor_ok,
                          o.shaft_torque_hat if o is not None else math.inf,
                          o.unload_done if o is not None else False,
-                         o.reload_done if o is not None else False, mg, d)
+                         o.reload_done if o is not None else False, mg, d,
+                         abs(T_dem) / torque_rate)
         cmd = sup.step(t, m, dt)
         if prev_phase is not Phase.IN_GEAR and cmd.phase is Phase.IN_GEAR:
             drv.rebase(t, ctrl.w_ref)

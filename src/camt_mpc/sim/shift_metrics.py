@@ -107,16 +107,39 @@ def _csv(rows: list[dict[str, Any]]) -> str:
     return pd.DataFrame(rows).to_csv(index=False, float_format="%.9g")
 
 
-def save_shift_run(run, directory: str | Path, decimate: int = 1) -> Path:
-    """Write the files of a shift run into ``directory`` (see the module docstring)."""
+FULL_RATE_MAX_S = 30.0
+"""Runs up to this long (s) are saved at the full integration rate."""
+SHIFT_MARGIN_S = 0.5
+"""Around every shift the trajectory is kept at the full rate (s before and after)."""
+
+
+def kept_rows(run, full_rate: bool = False) -> np.ndarray:
+    """Rows of the trajectory :func:`save_shift_run` writes: all for a run up to
+    :data:`FULL_RATE_MAX_S` (or ``full_rate``), else one per controller period plus every row
+    within :data:`SHIFT_MARGIN_S` of a shift (metrics always use every row)."""
+    t = run.data["t"]
+    if full_rate or t[-1] <= FULL_RATE_MAX_S:
+        return np.ones(t.size, dtype=bool)
+    cfg = run.setup.config
+    step = max(1, int(round(cfg.controller.T / cfg.simulation.dt_s)))
+    keep = np.zeros(t.size, dtype=bool)
+    keep[::step] = True
+    keep[-1] = True
+    for rec in run.shifts:
+        t1 = rec.t_end if math.isfinite(rec.t_end) else t[-1]
+        keep |= (t >= rec.t_start - SHIFT_MARGIN_S) & (t <= t1 + SHIFT_MARGIN_S)
+    return keep
+
+
+def save_shift_run(run, directory: str | Path, full_rate: bool = False) -> Path:
+    """Write the files of a shift run into ``directory`` (see the module docstring; the
+    trajectory rows: :func:`kept_rows`)."""
     import pandas as pd
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     m = run_metrics(run)
-    df = pd.DataFrame(run.data).set_index("t")
-    if decimate > 1:
-        df = df.iloc[::decimate]
+    df = pd.DataFrame(run.data)[kept_rows(run, full_rate)].set_index("t")
     atomic_write_text(out / "trajectory.csv", df.to_csv(float_format="%.9g"))
     atomic_write_text(out / "shifts.csv", _csv(m["shifts"]) if m["shifts"] else "shift\n")
     atomic_write_text(out / "transitions.csv", _csv([vars(x) for x in run.transitions])
@@ -124,7 +147,9 @@ def save_shift_run(run, directory: str | Path, decimate: int = 1) -> Path:
     atomic_write_text(out / "events.csv", _csv(run.events) if run.events else "t\n")
     atomic_write_json(out / "metrics.json", jsonable(m))
     cfg = {"scenario": run.setup.config.to_dict(), "controller": run.controller,
-           "info": jsonable(run.info), "versions": versions(), "trajectory_decimation": decimate}
+           "info": jsonable(run.info), "versions": versions(),
+           "trajectory_rows": "full rate" if full_rate or run.data["t"][-1] <= FULL_RATE_MAX_S
+           else "one per controller.T, full rate within 0.5 s of every shift"}
     atomic_write_json(out / "config.json", jsonable(cfg))
     return out
 
@@ -141,4 +166,5 @@ def summary_line(kind: str, m: dict[str, Any]) -> str:
             f"max jerk={worst('peak_jerk_m_s3'):.3g} m/s^3")
 
 
-__all__ = ["jerk", "run_metrics", "save_shift_run", "shift_metrics", "summary_line"]
+__all__ = ["jerk", "kept_rows", "run_metrics", "save_shift_run", "shift_metrics",
+           "summary_line"]

@@ -33,7 +33,8 @@ def run_shift_scenario(cfg, kinds: Sequence[str] = ("proposed", "baseline"),
 
 def simulate_shift_file(cfg, out_dir: str | Path | None, kinds: Sequence[str],
                         solver: str | None = None, report: Reporter | None = None,
-                        figures: bool = True, force: bool = False) -> dict[str, ShiftRun]:
+                        figures: bool = True, force: bool = False, full_rate: bool = False
+                        ) -> dict[str, ShiftRun]:
     """Run and (``out_dir`` not None) write a shift scenario, replacing ``out_dir`` as a whole."""
     from camt_mpc.study.reproduce import staged
 
@@ -43,7 +44,7 @@ def simulate_shift_file(cfg, out_dir: str | Path | None, kinds: Sequence[str],
     if out_dir is not None:
         with staged(Path(out_dir), force, extra={"runs": len(runs)}) as stage:
             for name, run in runs.items():
-                folder = save_shift_run(run, stage / name)
+                folder = save_shift_run(run, stage / name, full_rate)
                 if figures:
                     from camt_mpc.plotting import save_figure
                     from camt_mpc.plotting_shift import shift_figure
