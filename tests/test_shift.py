@@ -253,3 +253,24 @@ def test_shipped_shift_scenarios_load():
         cfg = load_scenario(name)
         tr = cfg.transmission
         assert tr is not None and cfg.vehicle.i_g == tr.gear_ratios[tr.initial_gear - 1]
+
+
+def test_sensor_fault_in_neutral_returns_to_the_original_gear_inside_the_window():
+    run = _run(_short(((0.0, 1.0),), sensor_fault_at_s=0.27))   # just after the disengage
+    m = run_metrics(run)
+    assert m["shifts_aborted"] == 1 and m["final_gear"] == 1
+    assert m["engagements"] == 1 and m["engagements_outside_window"] == 0
+    assert any("sensor" in tr.reason and tr.source == "sync" for tr in run.transitions)
+
+
+def test_engage_retracts_when_the_speed_difference_leaves_the_window():
+    cfg = load_scenario("upshift")
+    tr, gb = cfg.transmission, gearbox_params(cfg.vehicle, cfg.transmission)
+    sup = ShiftSupervisor(tr, gb)
+    sup.phase, sup.target, sup.sel, sup.gear, sup.x_ref = Phase.ENGAGE, 2, 2, 1, tr.stroke_m
+    wo = 40.0
+    dw = 1.01 * tr.retract_fraction * tr.speed_window_rad_s
+    cmd = sup.step(0.01, _meas(omega_m=(dw + gb.i_o * wo) * gb.ratios[1], omega_o=wo,
+                               x_s=0.5 * tr.overlap_m), 1e-3)
+    assert cmd.phase is Phase.SYNC and cmd.x_ref == 0.0
+    assert "retract" in sup.log[-1].reason

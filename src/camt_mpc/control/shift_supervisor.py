@@ -60,7 +60,8 @@ class Measurements:
     omega_m : float
         Motor speed (rad/s, resolver).
     omega_o : float
-        Output-node speed (rad/s, output-shaft sensor; the wheel speed after a sensor fault).
+        Output-node speed (rad/s, output-shaft sensor; after a sensor fault ``omega_m / i`` in
+        gear and, in neutral, the shaft model ``J_g omega_o' = -T_f`` driven by the wheel speed).
     sensor_ok : bool
         Whether the output-shaft speed sensor is healthy.
     shaft_torque_hat : float
@@ -249,6 +250,13 @@ class ShiftSupervisor:
     def _neutral(self, t: float, m: Measurements, dt: float, elapsed: float) -> None:
         tr = self.tr
         rec = self.current
+        if m.mode > 0:      # the teeth locked (engage event): that gear is engaged, whatever
+            if rec is not None:     # was decided since
+                rec.engaged_gear = m.mode
+            self.gear = self.target = self.sel = m.mode
+            self.x_ref = tr.stroke_m
+            self._go(t, Phase.RELOAD, f"engaged gear {m.mode} (engage event)")
+            return
         if not m.sensor_ok and rec is not None and self.target != rec.gear_from \
                 and "sensor" not in " ".join(rec.abort_reasons):
             self._abort(t, "speed-sensor fault in neutral")
@@ -286,12 +294,7 @@ class ShiftSupervisor:
                 self._go(t, Phase.ENGAGE, f"|d_omega| = {abs(dw):.3g} rad/s inside "
                          f"{tr.engage_fraction:g} x window")
         else:   # ENGAGE
-            if m.mode == self.target:
-                if rec is not None:
-                    rec.engaged_gear = self.target
-                self.gear = self.target
-                self._go(t, Phase.RELOAD, f"engaged gear {self.target} (engage event)")
-            elif m.x_s < tr.overlap_m and (abs(dw) > tr.retract_fraction * win
+            if m.x_s < tr.overlap_m and (abs(dw) > tr.retract_fraction * win
                                            or elapsed > tr.timeout_engage_s):
                 self.x_ref = 0.0
                 if rec is not None:

@@ -231,6 +231,7 @@ class _Loop:
     out: Any = None
     next_n: int = 0
     phi_est: float = 0.0
+    w_o_hat: float = 0.0
 
 
 def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
@@ -276,7 +277,11 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         t = n * dt
         s = lp.s
         sensor_ok = t < fault_t
-        w_o_meas = s[3] if sensor_ok else s[1]
+        if sensor_ok:
+            lp.w_o_hat = s[3]
+        elif lp.mode > 0:           # in gear the output node turns with the motor
+            lp.w_o_hat = s[0] / gb.total_ratio(lp.mode)
+        w_o_meas = lp.w_o_hat
         w_d, a_d = drv.at(t)
         T_dem = wheel_torque_demand(setup, w_d, a_d)
         d = demand_share(setup, T_dem)
@@ -313,8 +318,12 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         n_new, new_mode = run_batch(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
-        if mode0 == 0:
+        if mode0 == 0 and sensor_ok:
             lp.phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the speed sensors
+        elif mode0 == 0:            # sensor fault: the shaft model driven by the wheel speed
+            T_hat = setup.gb.c_f * (lp.w_o_hat - s[1]) + setup.gb.k_f * lp.phi_est
+            lp.w_o_hat -= T_hat / setup.gb.J_g * dt
+            lp.phi_est += (lp.w_o_hat - s[1]) * dt
         t_ev = (n_new - 1 + ev[1]) * dt
         if ev[0] == EV_DISENGAGE:
             lp.phi_est = float(s[8] + ctrl.ss.z[2])
