@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+
+from camt_mpc.errors import EXIT_DEGRADED
 from camt_mpc.outputs import check_output_dir
 from camt_mpc.sim.shift_metrics import run_metrics, summary_line
 from camt_mpc.study.shift import simulate_shift_file
@@ -20,7 +23,18 @@ def simulate_cli(args, cfg) -> int:
                                    not args.no_figures, args.force, args.full_rate)
     finally:
         bars.close()
+    code = 0
+    limit = cfg.controller.max_fallback_fraction
     for name, run in runs.items():
-        print(summary_line(name, run_metrics(run)))
+        m = run_metrics(run)
+        print(summary_line(name, m))
+        share = m["mpc_fallback_fraction"]
+        if share is not None and share > limit:
+            sys.stderr.write(f"camt-mpc: warning: {name}: the MPC kept F(k-1) at {share:.1%} "
+                             f"of its samples (> controller.max_fallback_fraction = {limit:g})\n")
+            code = EXIT_DEGRADED
+        if m["engagements_outside_window"]:
+            sys.stderr.write(f"camt-mpc: warning: {name}: {m['engagements_outside_window']} "
+                             "engagement(s) outside the speed window\n")
     args.wrote = _wrote(out, len(runs))
-    return 0
+    return code

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -87,33 +87,41 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
     for g, ratio in enumerate(tr.gear_ratios, start=1):
         veh = gear_vehicle(config.vehicle, ratio, tr.J_in)
         model = PolytopicErrorModel.from_vehicle(veh, box)
-        obs = config.observer
-        if obs.gains == "explicit":
-            L = np.array(obs.L)
-        elif (obs.gains == "paper" and veh == replace(config.vehicle, i_g=3.778)
-              and tuple(obs.theta_bounds) == tuple(THETA_BOX) and math.isclose(ratio, 3.778)):
-            L = np.array(PAPER_L)
-        else:
-            from camt_mpc.design import theorem2
-
-            try:
-                L = np.asarray(theorem2(model, tol, refine_gain=obs.refine_gain).L)
-            except CamtMpcError as err:
-                raise design_input_error(config, f"Theorem 2 observer design of gear {g}",
-                                         err) from None
-        eps = config.controller.eps
-        if eps == "design":
-            from camt_mpc.design import design_epsilon
-
-            try:
-                eps = float(design_epsilon(model, L, tol=tol).epsilon)
-            except CamtMpcError as err:
-                raise design_input_error(config, f"epsilon GEVP design of gear {g}",
-                                         err) from None
+        L, eps = gear_design(config, g, veh, model, tol)
         gears.append(GearSetup(g, veh, model, LPVObserver(model, L, k_a_nom), eps))
     smap = None if tr.map is None else ShiftMap(tr.map, tr.n_gears)
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
                       gearbox_params(config.true_vehicle, tr), gears, smap, tol)
+
+
+def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances
+                ) -> tuple[np.ndarray, float | None]:
+    """Observer gains and epsilon of gear ``g`` (the seam for per-gear certified designs):
+    explicit gains, the paper's (51) for the paper's ratio and box, else Theorem 2 on the
+    gear's model; epsilon the scenario's number or, with ``"design"``, the gear's GEVP value."""
+    obs = config.observer
+    if obs.gains == "explicit":
+        L = np.array(obs.L)
+    elif (obs.gains == "paper" and math.isclose(veh.i_g, 3.778)
+          and tuple(obs.theta_bounds) == tuple(THETA_BOX)):
+        L = np.array(PAPER_L)
+    else:
+        from camt_mpc.design import theorem2
+
+        try:
+            L = np.asarray(theorem2(model, tol, refine_gain=obs.refine_gain).L)
+        except CamtMpcError as err:
+            raise design_input_error(config, f"Theorem 2 observer design of gear {g}",
+                                     err) from None
+    eps = config.controller.eps
+    if eps == "design":
+        from camt_mpc.design import design_epsilon
+
+        try:
+            eps = float(design_epsilon(model, L, tol=tol).epsilon)
+        except CamtMpcError as err:
+            raise design_input_error(config, f"epsilon GEVP design of gear {g}", err) from None
+    return L, eps
 
 
 class Driver:
@@ -377,15 +385,14 @@ def _sample(lp: _Loop, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_
     check_interrupt()
 
 
-def _fallbacks(ctrl) -> dict[str, int]:
+def _fallbacks(ctrl) -> dict[str, list[int]]:
+    """``[fallback samples, samples]`` of every online MPC of the controller (per gear, sync)."""
     out = {}
-    for g in getattr(ctrl, "gears", []):
-        if g.mpc is not None:
-            recs = g.mpc.records
-            out[f"gear{g.gear}"] = sum(r.branch == "fallback" for r in recs)
-    sm = getattr(ctrl, "sync_mpc", None)
-    if sm is not None:
-        out["sync"] = sum(r.branch == "fallback" for r in sm.records)
+    mpcs = [(f"gear{g.gear}", g.mpc) for g in getattr(ctrl, "gears", []) if g.mpc is not None]
+    if getattr(ctrl, "sync_mpc", None) is not None:
+        mpcs.append(("sync", ctrl.sync_mpc))
+    for name, mpc in mpcs:
+        out[name] = [sum(r.branch == "fallback" for r in mpc.records), len(mpc.records)]
     return out
 
 
@@ -396,5 +403,5 @@ def _event(t: float, kind: str, gear: int, ev: np.ndarray, tr) -> dict[str, floa
 
 
 __all__ = ["Driver", "GearSetup", "RECORD", "ShiftRun", "ShiftSetup", "build_shift",
-           "demand_share", "gearbox_params", "simulate_shift", "steady_state",
+           "demand_share", "gear_design", "gearbox_params", "simulate_shift", "steady_state",
            "wheel_torque_demand"]

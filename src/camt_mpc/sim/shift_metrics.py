@@ -97,8 +97,15 @@ def run_metrics(run) -> dict[str, Any]:
         "wall_time_s": run.info["wall_time_s"],
         "compute_per_phase_ms": run.info["compute_per_phase_ms"],
         "mpc_fallbacks": run.info["mpc_fallbacks"],
+        "mpc_fallback_fraction": _fallback_fraction(run.info["mpc_fallbacks"]),
         "shifts": rows,
     }
+
+
+def _fallback_fraction(fb: dict[str, list[int]]) -> float | None:
+    """Share of the online-MPC samples that kept F(k-1) (None without an MPC)."""
+    total = sum(v[1] for v in fb.values())
+    return sum(v[0] for v in fb.values()) / total if total else None
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
