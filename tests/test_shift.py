@@ -274,3 +274,70 @@ def test_engage_retracts_when_the_speed_difference_leaves_the_window():
                                x_s=0.5 * tr.overlap_m), 1e-3)
     assert cmd.phase is Phase.SYNC and cmd.x_ref == 0.0
     assert "retract" in sup.log[-1].reason
+
+
+def test_loaded_teeth_hold_the_sleeve_until_the_torque_is_low():
+    gb = _gb()
+    i1 = gb.total_ratio(1)
+    T_rel = gb.release_torque(gb.m_s * gb.w_s**2 * gb.s_e)   # the servo's stall force
+    for T_f, leaves in ((2.0 * T_rel, False), (0.2 * T_rel, True)):
+        s = np.array([500.0, 500.0 / i1, T_f / gb.k_f, 500.0 / i1, gb.s_e, 0.0, 0, 0, 0])
+        mode = 1
+        for _ in range(100):       # 0.1 s of pull-out force, shaft twist held by the state
+            mode, _ = _step(gb, s, mode, 1, 0.0, 0.0)
+            s[2] = T_f / gb.k_f
+            if mode == 0:
+                break
+        assert (mode == 0) is leaves
+
+
+def test_shift_map_thresholds_hysteresis_and_time_in_gear():
+    from camt_mpc.control.shift_map import ShiftMap
+
+    cfg = load_scenario("upshift")
+    smap = ShiftMap(cfg.transmission.map, 2)
+    up, down = smap.thresholds(1, 0.15)
+    assert up == pytest.approx(67.5) and down == pytest.approx(52.5) and up - down >= 5.0
+    assert smap.desired(1, up + 0.1, 0.15) == 2 and smap.desired(1, up - 0.1, 0.15) == 1
+    assert smap.desired(2, down - 0.1, 0.15) == 1 and smap.desired(2, down + 0.1, 0.15) == 2
+    assert smap.target(1, 100.0, 0.15, time_in_gear_s=0.5) == 1      # min time in gear
+    assert smap.target(1, 100.0, 0.15, time_in_gear_s=1.5) == 2
+    assert smap.desired(1, 300.0, 0.15) == 2 and smap.desired(2, 300.0, 0.15) == 2
+
+
+def test_three_speeds_shift_through_every_gear():
+    cfg = _short(((0.0, 1.0),))
+    tr = replace(cfg.transmission, gear_ratios=(3.778, 2.6, 1.889),
+                 shift_commands=((0.1, 2), (0.9, 3)))
+    cfg = replace(cfg, transmission=tr)
+    run = _run(cfg)
+    m = run_metrics(run)
+    assert m["shifts_completed"] == 2 and m["final_gear"] == 3
+    assert m["engagements_outside_window"] == 0
+
+
+def test_three_speed_map_needs_increasing_upshift_rows():
+    d = _data(gear_ratios=[3.778, 2.6, 1.889],
+              map={"upshift_kmh": [[60.0, 75.0, 90.0], [50.0, 95.0, 110.0]],
+                   "downshift_kmh": [[40.0, 65.0, 80.0], [40.0, 80.0, 95.0]]})
+    with pytest.raises(ConfigError) as err:
+        scenario_from_dict(d)
+    assert err.value.field == "transmission.map.upshift_kmh[1][0]"
+
+
+@pytest.mark.slow
+def test_cli_runs_a_shift_scenario(tmp_path):
+    import json
+
+    from camt_mpc.cli import main
+
+    p = tmp_path / "s.toml"
+    p.write_text('[scenario]\nbase = "upshift"\nname = "short-up"\n'
+                 "[transmission]\nshift_commands = [[0.2, 2]]\nmap = false\n"
+                 "[simulation]\nt_end_s = 1.0\n")
+    out = tmp_path / "o"
+    assert main(["simulate", str(p), "--out", str(out), "--no-figures"]) == 0
+    m = json.loads((out / "proposed-shift" / "metrics.json").read_text())
+    assert m["shifts_completed"] == 1 and m["engagements_outside_window"] == 0
+    assert (out / "conventional-shift" / "shifts.csv").is_file()
+    assert (out / "proposed-shift" / "transitions.csv").read_text().count("\n") >= 6

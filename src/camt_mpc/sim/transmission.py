@@ -145,7 +145,8 @@ class TransmissionConfig:
     sensor_fault_at_s : float or None
         Time of a speed-sensor fault (the output-shaft speed reads 0 from then on).
     map : ShiftMapConfig or None
-        Shift map; ``None``: only ``shift_commands`` shift.
+        Shift map; ``None`` (``map = false`` in a file): only ``shift_commands`` shift. While
+        a commanded shift runs, a map that asks for the other gear is a demand reversal.
     """
 
     gear_ratios: tuple[float, ...] = (3.778, 1.889)
@@ -273,7 +274,8 @@ def split_transmission(data: Mapping[str, Any]) -> tuple[dict[str, Any], Any]:
         return data, None
     tr = data.pop(_S, {})
     check_keys(_S, tr, _KEYS)
-    kw = {k: (_map(v) if k == "map" else _tuples(v)) for k, v in tr.items()}
+    kw = {k: ((None if v is False else _map(v)) if k == "map" else _tuples(v))
+          for k, v in tr.items()}
     if "gear_ratios" in veh:
         kw["gear_ratios"] = _tuples(veh.pop("gear_ratios"))
     cfg = TransmissionConfig(**kw)
