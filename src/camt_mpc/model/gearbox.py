@@ -16,7 +16,6 @@ is a plastic impact that conserves the angular momentum (:func:`engagement_impac
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,11 +182,6 @@ def sleeve_speed_difference(p: GearboxParams, gear: int, omega_m: float, omega_o
                             ) -> float:
     """``d_omega = omega_m / i_g - i_o omega_o`` (rad/s at the output shaft) for ``gear``."""
     return omega_m / p.ratios[gear - 1] - p.i_o * omega_o
-
-
-def check_finite_state(s: np.ndarray) -> bool:
-    """Whether every entry of the state is finite."""
-    return bool(np.all(np.isfinite(s))) and not math.isnan(float(np.sum(s)))
 
 
 __all__ = ["EV_DISENGAGE", "EV_ENGAGE", "EV_NONE", "GearboxParams", "NS", "engagement_impact",
