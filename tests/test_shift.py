@@ -341,3 +341,12 @@ def test_cli_runs_a_shift_scenario(tmp_path):
     assert m["shifts_completed"] == 1 and m["engagements_outside_window"] == 0
     assert (out / "conventional-shift" / "shifts.csv").is_file()
     assert (out / "proposed-shift" / "transitions.csv").read_text().count("\n") >= 6
+
+
+def test_a_one_speed_controller_on_a_shift_scenario_is_refused(tmp_path, capsys):
+    from camt_mpc.cli import main
+
+    assert main(["simulate", "upshift", "--controllers", "lqr", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "conventional-shift" in err[0] and "lqr" in err[0]

@@ -19,6 +19,26 @@ from camt_mpc.sim.registry import register_controller
 SHIFT_ALIASES = {"proposed": "proposed-shift", "baseline": "conventional-shift"}
 """Names of the one-speed loop mapped to their shift-loop counterparts."""
 
+SHIFT_FLAG = "shift_loop"
+"""Attribute (True) of a factory that builds a shift-loop controller from a
+:class:`~camt_mpc.sim.shift_loop.ShiftSetup` (a plugin sets it on its own factory)."""
+
+
+def shift_factory(name: str):
+    """The factory of the registered shift controller ``name`` (aliases applied), or a
+    :class:`ConfigError` naming the controller and the shift controllers there are."""
+    from camt_mpc.sim.registry import controller_names, get_controller
+
+    real = SHIFT_ALIASES.get(name, name)
+    entry = get_controller(real)
+    if not getattr(entry.factory, SHIFT_FLAG, False):
+        ok = [n for n in controller_names() if getattr(get_controller(n).factory, SHIFT_FLAG,
+                                                       False)]
+        raise ConfigError("--controllers", name, "a shift controller for a shift scenario: "
+                          f"{', '.join(ok)} (proposed and baseline stand for "
+                          "proposed-shift and conventional-shift)", choices=ok)
+    return entry.factory
+
 SYNC_W_MAX_NM = 5.0
 """Disturbance bound (N m) of the neutral-phase model: unmodelled motor loss and torque error."""
 SYNC_U_SHARE = 0.2
@@ -80,6 +100,9 @@ def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_T
                                    c.T, sync)
 
 
+proposed_shift.shift_loop = True
+
+
 @register_controller("conventional-shift")
 def conventional_shift(setup, solver: str | None = None,
                        tol: Tolerances = DEFAULT_TOLERANCES):
@@ -92,3 +115,6 @@ def conventional_shift(setup, solver: str | None = None,
     c = setup.config.controller
     return ConventionalShiftController(setup.gears, setup.tr, setup.gb,
                                        setup.config.road.nominal, c.T, c.u_max)
+
+
+conventional_shift.shift_loop = True

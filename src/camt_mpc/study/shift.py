@@ -8,8 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from camt_mpc.outputs import check_output_dir
-from camt_mpc.sim.registry import get_controller
-from camt_mpc.sim.shift_controllers import SHIFT_ALIASES
+from camt_mpc.sim.shift_controllers import SHIFT_ALIASES, shift_factory
 from camt_mpc.sim.shift_loop import ShiftRun, build_shift, simulate_shift
 from camt_mpc.sim.shift_metrics import save_shift_run
 
@@ -21,11 +20,11 @@ def run_shift_scenario(cfg, kinds: Sequence[str] = ("proposed", "baseline"),
                        ) -> dict[str, ShiftRun]:
     """Run ``kinds`` (``proposed``/``baseline`` mean their shift counterparts,
     :data:`~camt_mpc.sim.shift_controllers.SHIFT_ALIASES`) on a shift scenario."""
+    factories = {SHIFT_ALIASES.get(k, k): shift_factory(k) for k in kinds}   # names first
     runs = {}
-    for kind in kinds:
-        name = SHIFT_ALIASES.get(kind, kind)
+    for name, factory in factories.items():
         setup = build_shift(cfg)
-        ctrl = get_controller(name).factory(setup, solver)
+        ctrl = factory(setup, solver)
         prog = None if report is None else (lambda f, n=name: report(f"{cfg.name} {n}", f))
         runs[name] = simulate_shift(setup, ctrl, prog)
     return runs
