@@ -45,10 +45,11 @@ SYNC_U_SHARE = 0.2
 """Input bound of the synchroniser MPC around its feed-forward, as a share of the motor limit."""
 
 
-def _need_shift(setup) -> None:
+def _need_shift(setup, name: str) -> None:
     if not hasattr(setup, "gb"):
-        raise ConfigError("controller", type(setup).__name__,
-                          "a shift scenario ([transmission] or vehicle.gear_ratios)")
+        raise ConfigError("--controllers", name, "a controller of the one-speed loop: "
+                          f"{name} needs a shift scenario ([transmission] or "
+                          "vehicle.gear_ratios)")
 
 
 def gear_settings(setup, gear) -> OnlineProblemSettings:
@@ -87,7 +88,7 @@ def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_T
     from camt_mpc.control.mpc import LPVMPCController
     from camt_mpc.control.shift_control import ProposedShiftController
 
-    _need_shift(setup)
+    _need_shift(setup, "proposed-shift")
     c = setup.config.controller
     budget = None if c.time_budget_ms is None else c.time_budget_ms / 1e3
     for g in setup.gears:
@@ -109,7 +110,7 @@ def conventional_shift(setup, solver: str | None = None,
     """open-loop torque ramps + PI speed synchroniser, PI on the wheel speed in gear"""
     from camt_mpc.control.shift_control import ConventionalShiftController
 
-    _need_shift(setup)
+    _need_shift(setup, "conventional-shift")
     for g in setup.gears:
         g.mpc = None
     c = setup.config.controller
