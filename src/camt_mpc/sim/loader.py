@@ -18,7 +18,9 @@ scenario can be a base; a user file cannot be one (no chains of user files).
 
 Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
 ``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
-cycle, an extension; itself based on ``scenario1``).
+cycle, an extension; itself based on ``scenario1``); the two-speed shift scenarios ``upshift``,
+``downshift``, ``kickdown-downshift`` and ``wltc3b-shift`` (``[vehicle] gear_ratios`` and
+``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md).
 """
 
 from __future__ import annotations
@@ -42,12 +44,14 @@ from camt_mpc.sim.config import (
     ScenarioConfig,
     SimulationConfig,
 )
+from camt_mpc.sim.transmission import split_transmission
 
-SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
+SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
+                     "wltc3b-shift")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
-            "observer", "baseline", "simulation")
+            "observer", "baseline", "simulation", "transmission")
 """Top-level tables of a scenario file."""
 
 _HEAD_KEYS = ("name", "description", "base")
@@ -204,6 +208,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
         raise ConfigError("scenario", data, "a mapping of scenario tables")
     check_nesting(data, "scenario")
     data = _resolve_base(data)
+    data, transmission = split_transmission(data)   # multi-speed (docs/shift.md)
     head = data.get("scenario", {})
     vehicle = VehicleParams.from_dict(data.get("vehicle", {}), "vehicle")
     plant = None
@@ -216,7 +221,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
     return ScenarioConfig(name=head.get("name", "custom"), description=head.get("description", ""),
                           vehicle=vehicle, road=road,
                           reference=_reference(data.get("reference", {}), vehicle.r_w),
-                          plant=plant, **sections)
+                          plant=plant, transmission=transmission, **sections)
 
 
 def _section(cls: type, name: str, d: Mapping[str, Any]) -> Any:
