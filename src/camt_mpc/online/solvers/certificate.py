@@ -29,7 +29,7 @@ import numpy as np
 
 from camt_mpc.online.problem import OnlineProblem
 
-__all__ = ["CertificateChecker", "FarkasCertificate"]
+__all__ = ["CertificateChecker", "FarkasCertificate", "RecessionDirection"]
 
 _EPS = float(np.finfo(float).eps)
 
@@ -56,6 +56,24 @@ class FarkasCertificate:
     radius: float
     residual: float
     state_independent: bool
+
+
+@dataclass(frozen=True)
+class RecessionDirection:
+    """A numpy-checked certificate of dual infeasibility: a direction d of the decision vector
+    with ``c'd < 0`` and ``sum_i d_i F_b[i] >= 0`` in every block (up to ``rel_tol`` of the
+    block's norm), along which the objective decreases without bound from any feasible point.
+
+    Attributes
+    ----------
+    d : ndarray
+        The direction, normalised to ``c'd = -1``.
+    min_rel_eig : float
+        The smallest ``lambda_min(sum_i d_i F_b[i]) / max(1, ||.||)`` over the blocks.
+    """
+
+    d: np.ndarray
+    min_rel_eig: float
 
 
 class CertificateChecker:
@@ -153,3 +171,28 @@ class CertificateChecker:
                 B[0, 1:] = 0.0
                 B[1:, 0] = 0.0
         return W
+
+    def check_recession(self, d: np.ndarray, c: np.ndarray,
+                        rel_tol: float = 1e-9) -> RecessionDirection | None:
+        """``d`` as a certificate of dual infeasibility (a recession direction of the primal
+        with a decreasing objective ``c``), or None when it is not one: ``c'd < 0`` and every
+        block of ``sum_i d_i F_i`` has ``lambda_min >= -rel_tol * max(1, ||block||_2)`` after
+        the normalisation ``c'd = -1``. For the online problem none exists (gamma >= 0 is
+        implied by the blocks), so a None here is the expected answer."""
+        d = np.asarray(d, dtype=float)
+        c = np.asarray(c, dtype=float)
+        if d.shape != c.shape or not np.all(np.isfinite(d)):
+            return None
+        cd = float(c @ d)
+        if not cd < 0.0:
+            return None
+        d = d / -cd
+        D = self._G.T @ d
+        worst = np.inf
+        for s, a in zip(self._sizes, self._o2[:-1], strict=True):
+            B = D[a:a + s * s].reshape(s, s)
+            w = np.linalg.eigvalsh(0.5 * (B + B.T))
+            worst = min(worst, float(w[0]) / max(1.0, float(np.max(np.abs(w)))))
+        if not worst >= -rel_tol:
+            return None
+        return RecessionDirection(d, worst)

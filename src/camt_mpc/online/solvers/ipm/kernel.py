@@ -21,7 +21,7 @@ from camt_mpc.online.solvers.ipm.codes import (
     TIME_LIMIT,
     WORK_TOO_SMALL,
 )
-from camt_mpc.online.solvers.ipm.linalg import jit
+from camt_mpc.online.solvers.ipm.linalg import jit, vv
 from camt_mpc.online.solvers.ipm.scaling import (
     centred_kappa,
     initial_scaling,
@@ -40,10 +40,13 @@ from camt_mpc.online.solvers.ipm.structure import (
     KernelSettings,
     Structure,
     structure_views,
+    work_len,
     workspace,
     workspace_fits,
 )
 from camt_mpc.online.solvers.ipm.termination import (
+    candidate_len,
+    certificate_candidates,
     fallback,
     progress,
     residual_scales,
@@ -82,6 +85,9 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
         ``time.perf_counter()`` limit, checked before every iteration (<= 0: none).
     work : ndarray
         Flat work buffer of >= :func:`~.structure.work_len` entries (contents irrelevant).
+        When it is longer by :func:`~.termination.candidate_len`, the tail receives the
+        best infeasibility certificate candidates of the run
+        (:func:`~.termination.certificate_candidates`).
     xs, S_out, Z_out, info : ndarray
         Output arrays (N, T2n, T2n, 9), returned.
 
@@ -97,6 +103,12 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
     if not workspace_fits(st, work, xs, S_out, Z_out, info):
         return WORK_TOO_SMALL, xs, 0, info, S_out, Z_out
     ws = workspace(st, work, xs, S_out, Z_out, info)
+    wl = work_len(st)
+    keep = work.shape[0] >= wl + candidate_len(st)
+    rec = vv(work, wl, candidate_len(st)) if keep else vv(work, 0, 1)
+    if keep:
+        for i in range(st.T2n + st.N, candidate_len(st)):
+            rec[i] = 0.0
     for i in range(st.N):
         xs[i] = 0.0
     for i in range(info.shape[0]):
@@ -129,6 +141,8 @@ def ipm_kernel(st_fields, cfg_fields, H0, omega, x_prev, S_prev, Z_prev, deadlin
         code, have_best, best_meas, have_rel, rel_meas = termination(
             st, cfg, ws, H0, it, pres, dres, gap, relgap, pinfres, pcost, cx, nhrz, nrx, tau,
             resz0, have_best, best_meas, have_rel, rel_meas)
+        if keep:
+            certificate_candidates(st, ws, rec, it, tau, kappa, hz, nhrx, cx, nhrz)
         if code != RUNNING:
             break
         scaled_data(st, ws, H0)

@@ -54,6 +54,7 @@ from camt_mpc.online.solvers.ipm.structure import (
     sparse_structure,
     work_len,
 )
+from camt_mpc.online.solvers.ipm.termination import CANDIDATE_TAU_KAPPA, candidate_len
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ["STATUS_OF_CODE", "InteriorPointSolver", "warmup"]
@@ -80,6 +81,9 @@ _FINAL = (codes.OPTIMAL, codes.OPTIMAL_INACCURATE, codes.INFEASIBLE, codes.TIME_
 _POINT = (codes.OPTIMAL, codes.OPTIMAL_INACCURATE)
 #: codes after which a cold solve is restarted with another centring exponent
 _RESTART = (codes.STALL, codes.SINGULAR_SCHUR, codes.SCALING_FAILED, codes.NONFINITE)
+#: codes of a run that ended without a verdict: its certificate candidates are checked in numpy
+_GIVE_UP = (codes.MAX_ITER, codes.STALL, codes.SINGULAR_SCHUR, codes.SCALING_FAILED,
+            codes.NONFINITE, codes.DUAL_INFEASIBLE)
 #: the centring exponents of the restarts (docs/solver.md section 3, "failure policy")
 _RESTART_EXPONENTS = (2, 1)
 
@@ -196,7 +200,8 @@ class InteriorPointSolver:
         self._st_fields = tuple(self._st)
         self._cfg_fields = tuple(self._cfg)
         self._cfg_warm_fields = self._warm_fields()
-        self._work = np.empty(int(work_len(self._st)))
+        self._wl = int(work_len(self._st))
+        self._work = np.empty(self._wl + int(candidate_len(self._st)))   # + candidates
         self._xs_out = np.zeros(N)
         self._S_out = np.zeros(self._st.T2n)
         self._Z_out = np.zeros(self._st.T2n)
@@ -212,6 +217,11 @@ class InteriorPointSolver:
         self.reuse_certificates = bool(reuse_certificates)
         #: number of solves answered by re-checking the previous sample's certificate
         self.n_certificate_reuses = 0
+        #: number of runs that ended without a verdict whose certificate candidate (dual
+        #: iterate) passed the numpy check (:meth:`_give_up_verdict`)
+        self.n_give_up_verdicts = 0
+        #: the verified recession direction of the last give-up, if any (dual infeasibility)
+        self.last_recession = None
 
     # ------------------------------------------------------------------ data
     def _check_fast_f0(self, rng: np.random.Generator, Fi_ref: list[np.ndarray]) -> bool:
@@ -317,6 +327,59 @@ class InteriorPointSolver:
         detail = detail or f"Farkas certificate, no feasible point with ||z|| < {cert.radius:.3g}"
         return Solution(status, None, iters, time.perf_counter() - t0, detail, cert.radius, cert)
 
+    def _give_up_verdict(self, code, infeas, xs, Fs_prev, Z_out, iters, t0):
+        """After a run that ended without a verdict (``_GIVE_UP``): check the run's certificate
+        candidates in numpy (issue 20, item 7).
+
+        Candidates: the best Farkas candidate the kernel kept during the iteration
+        (:func:`~.termination.certificate_candidates`) and the final dual iterate, both only
+        from iterates with ``tau <= CANDIDATE_TAU_KAPPA * kappa`` (a feasible problem cut short
+        has tau >> kappa; its dual iterate may exclude a small ball, but that is no verdict).
+        When one passes :meth:`CertificateChecker.check` with a radius >= ``plain_radius`` the run's
+        code becomes :data:`~.codes.INFEASIBLE` (a plain verdict: no retry needed); a smaller
+        verified radius is kept in ``infeas`` and reported as ``infeasible_within_radius``
+        if no later run of the same solve finds a point or a plain certificate. A kept
+        primal candidate that passes :meth:`CertificateChecker.check_recession` is a verified
+        dual infeasibility (recorded in :attr:`last_recession`; impossible for the online
+        problem, whose blocks imply gamma >= 0).
+
+        Returns
+        -------
+        code : int
+            ``codes.INFEASIBLE`` or the run's code unchanged.
+        infeas : Solution or None
+            The best verified infeasibility verdict of the solve so far.
+        """
+        if code not in _GIVE_UP:
+            return code, infeas
+        T2n, N = self._st.T2n, self._st.N
+        rec = self._work[self._wl:]
+        best = None
+        cands = []
+        if rec[T2n + N] > 0.0:
+            cands.append((rec[:T2n], int(rec[T2n + N + 1])))
+        if self._info[5] <= CANDIDATE_TAU_KAPPA * self._info[6]:   # the final iterate too
+            cands.append((Z_out, int(iters)))
+        for Z, it in cands:
+            cand = self._infeasible(xs, Fs_prev, Z.copy(), iters, t0)
+            if cand is not None and (best is None or cand.radius > best.radius):
+                best = cand
+                how = STATUS_OF_CODE[int(code)]
+                best.detail = (f"{how[0].value} ({how[1] or 'iteration limit'}), but the dual "
+                               f"iterate of iteration {it} is a Farkas certificate: no "
+                               f"feasible point with ||z|| < {cand.radius:.3g}")
+        self.last_recession = None
+        if rec[T2n + N + 2] > 0.0:
+            self.last_recession = self.checker.check_recession(rec[T2n:T2n + N], self._c)
+        if best is None:
+            return code, infeas
+        if infeas is None or best.radius > infeas.radius:
+            infeas = best
+        if infeas.status is SolverStatus.INFEASIBLE:
+            self.n_give_up_verdicts += 1
+            return codes.INFEASIBLE, infeas
+        return code, infeas
+
     # ------------------------------------------------------------------ solve
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
         """Solve the problem for scaled state ``xs`` and scaled previous gain ``Fs_prev``.
@@ -355,6 +418,7 @@ class InteriorPointSolver:
                 infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                 if infeas is None:
                     code = codes.STALL    # rejected by the numpy check
+            code, infeas = self._give_up_verdict(code, infeas, xs, Fs_prev, Z_out, total, t0)
             weak = (infeas is not None and self.tol.ipm.strengthen_certificates
                     and infeas.status is SolverStatus.INFEASIBLE_WITHIN_RADIUS)
             if warm and (code not in _FINAL or weak):
@@ -368,8 +432,11 @@ class InteriorPointSolver:
                         infeas = cold
                     if infeas is None:
                         code = codes.STALL    # rejected by the numpy check: restart
-                elif weak and code not in _POINT:
-                    code = codes.INFEASIBLE     # keep the warm certificate
+                else:
+                    code, infeas = self._give_up_verdict(code, infeas, xs, Fs_prev, Z_out,
+                                                         total, t0)
+                    if weak and code not in _POINT:
+                        code = codes.INFEASIBLE     # keep the warm certificate
             for expon in _RESTART_EXPONENTS:
                 if code not in _RESTART:
                     break
@@ -380,6 +447,8 @@ class InteriorPointSolver:
                     infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                     if infeas is None:
                         code = codes.STALL    # rejected by the numpy check: next restart
+                code, infeas = self._give_up_verdict(code, infeas, xs, Fs_prev, Z_out, total,
+                                                     t0)
         except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
             self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
@@ -389,6 +458,9 @@ class InteriorPointSolver:
         self.last_info["warm"] = float(warm)
         self.last_info["warm_weight"] = self._omega if warm else 0.0
         self._last_cert = None
+        if code in _GIVE_UP and infeas is not None:
+            code = codes.INFEASIBLE     # a give-up whose iterate is a (within-radius) certificate
+            self.n_give_up_verdicts += 1
         if code == codes.INFEASIBLE:
             if infeas is not None:
                 infeas.iterations = total

@@ -25,7 +25,13 @@ from camt_mpc.online.solvers.ipm.codes import (
 )
 from camt_mpc.online.solvers.ipm.linalg import jit, jit_inline, m, sturm, tridiag
 
-__all__ = ["fallback", "progress", "residual_scales", "self_check", "termination"]
+__all__ = ["CANDIDATE_TAU_KAPPA", "candidate_len", "certificate_candidates", "fallback", "progress",
+           "residual_scales", "self_check", "termination"]
+
+#: an iterate is a certificate candidate when tau <= CANDIDATE_TAU_KAPPA * kappa: in the
+#: homogeneous embedding tau -> 0 < kappa on an infeasible problem, kappa -> 0 < tau on a
+#: problem with an optimum (also at the feasibility edge, tau ~ 1e-5 with kappa smaller still)
+CANDIDATE_TAU_KAPPA = 1e-3
 
 
 @jit
@@ -223,3 +229,47 @@ def residual_scales(st, H0):
         resz0 += H0[i] * H0[i]
     resz0 = max(1.0, math.sqrt(resz0))
     return resx0, resz0
+
+
+@jit_inline
+def candidate_len(st):
+    """Length of the candidate record kept by :func:`certificate_candidates` (after the work
+    buffer proper): the dual iterate z (T2n), the primal x (N) and four scalars."""
+    return st.T2n + st.N + 4
+
+
+@jit_inline
+def certificate_candidates(st, ws, rec, it, tau, kappa, hz, nhrx, cx, nhrz):
+    """Keep the best infeasibility certificate candidates seen so far (every iteration).
+
+    A dual iterate z with ``<h, z> < 0`` is a Farkas candidate of primal infeasibility with the
+    kernel radius ``-<h, z> / ||G'z||`` (no feasible x has ``||x|| <`` that; the numpy check
+    of :class:`~camt_mpc.online.solvers.certificate.CertificateChecker` enlarges it); a primal
+    x with ``c'x < 0`` is a candidate recession direction (dual infeasibility) with the ratio
+    ``-c'x / ||s - sum x_i F_i||``. Only iterates with ``tau <= CANDIDATE_TAU_KAPPA * kappa``
+    count (the embedding's sign that no finite optimum is approached). The best of each is copied to
+    ``rec`` = [z (T2n), x (N), radius, iteration, ratio, iteration] for the front end, which
+    verifies it in numpy when the run ends without a verdict. Read-only for the iteration:
+    the iterates are not changed.
+    """
+    T2n = st.T2n
+    N = st.N
+    o = T2n + N
+    if not tau <= CANDIDATE_TAU_KAPPA * kappa:
+        return
+    if hz < 0.0 and nhrx > 0.0:
+        r = -hz / nhrx
+        if r > rec[o]:
+            rec[o] = r
+            rec[o + 1] = it
+            Z = ws.Zm
+            for i in range(T2n):
+                rec[i] = Z[i]
+    if cx < 0.0 and nhrz > 0.0:
+        r = -cx / nhrz
+        if r > rec[o + 2]:
+            rec[o + 2] = r
+            rec[o + 3] = it
+            x = ws.x
+            for i in range(N):
+                rec[T2n + i] = x[i]
