@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shlex
 import signal
@@ -399,8 +400,9 @@ def summary_line(kind: str, m: dict) -> str:
                 f"peak twist={m['cycle_peak_twist_dev_rad']:.3g} rad" + fb)
     return (f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
             f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
-            f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
-            f"max|u|={m['max_abs_u_Nm']:.4g} N m" + fb)
+            + (f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
+               if math.isfinite(m["settling_time_wheel_speed_s"]) else "not settled  ")
+            + f"max|u|={m['max_abs_u_Nm']:.4g} N m" + fb)
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -39,11 +39,39 @@ TAIL_FRACTION = 0.4
 """Oscillation metrics are taken over this last fraction of the run."""
 
 
+SETTLING_HOLD_MIN_S = 0.5
+"""Shortest hold time (s) in the band before the run ends for a run to count as settled."""
+
+SETTLING_HOLD_FRACTION = 0.1
+"""The hold time is at least this fraction of the run's duration."""
+
+
+def settling_hold_s(t: np.ndarray) -> float:
+    """The hold time of :func:`settling_time` for the time grid ``t``:
+    ``max(SETTLING_HOLD_MIN_S, SETTLING_HOLD_FRACTION * (t_end - t_0))`` (s)."""
+    span = float(t[-1] - t[0]) if len(t) else 0.0
+    return max(SETTLING_HOLD_MIN_S, SETTLING_HOLD_FRACTION * span)
+
+
 def settling_time(t: np.ndarray, y: np.ndarray, ref: np.ndarray, t_from: float,
-                  band: float = SETTLING_BAND) -> float:
-    """First time (s, measured from ``t_from``) after which ``|y - ref| <= band |ref|`` holds
-    until the end; ``inf`` if never. A non-finite sample counts as outside the band (NaN is
-    never settled).
+                  band: float = SETTLING_BAND, hold_s: float | None = None) -> float:
+    """Settling time (s, measured from ``t_from``): the last entry into the band ``|y - ref|
+    <= band |ref|``, provided the signal then stays in it for at least ``hold_s`` before the
+    run ends; ``inf`` ("not settled", written as null in ``metrics.json``) otherwise. A
+    non-finite sample counts as outside the band (NaN is never settled).
+
+    Parameters
+    ----------
+    t, y, ref : ndarray
+        Time grid (s), signal and reference (same units).
+    t_from : float
+        Start of the measurement (s), e.g. the last reference change.
+    band : float
+        Relative band (default 2 %).
+    hold_s : float, optional
+        Minimum time in the band before the end of the run (s); default
+        :func:`settling_hold_s` of ``t`` (max(0.5 s, 10 % of the run)). A last entry later
+        than ``t_end - hold_s`` is not settling: the signal may leave again after the run.
 
     Raises
     ------
@@ -55,14 +83,26 @@ def settling_time(t: np.ndarray, y: np.ndarray, ref: np.ndarray, t_from: float,
     if not np.any(mask):
         raise ValueError(f"settling_time: t_from = {t_from} s lies after the last sample "
                          f"({t[-1] if len(t) else 'none'} s)")
+    hold = settling_hold_s(t) if hold_s is None else float(hold_s)
     tt, err, r = t[mask], np.abs(y[mask] - ref[mask]), np.abs(ref[mask])
     outside = np.nonzero(~(err <= band * r))[0]
     if len(outside) == 0:
-        return 0.0
-    last = outside[-1]
-    if last == len(tt) - 1:
+        entry = tt[0]
+    else:
+        last = outside[-1]
+        if last == len(tt) - 1:
+            return math.inf
+        entry = tt[last + 1]
+    if tt[-1] - entry < hold - 1e-9:
         return math.inf
-    return float(tt[last + 1] - t_from)
+    return float(entry - t_from)
+
+
+def json_metrics(m: dict[str, Any]) -> dict[str, Any]:
+    """``m`` for ``metrics.json``: an infinite settling time (not settled) becomes ``None``
+    (null), the keys of :data:`INF_ALLOWED`; every other value unchanged."""
+    return {k: (None if k in INF_ALLOWED and isinstance(v, float | np.floating)
+                and math.isinf(v) else v) for k, v in m.items()}
 
 
 def trapezoid(y: np.ndarray, x: np.ndarray) -> float:
@@ -71,7 +111,8 @@ def trapezoid(y: np.ndarray, x: np.ndarray) -> float:
 
 
 def tracking_metrics(r: SimulationResult) -> dict[str, Any]:
-    """IAE of x1, x2 (rad), 2 % settling times after the last reference change (s), final and
+    """IAE of x1, x2 (rad), 2 % settling times after the last reference change (s; the last
+    entry into the band held for ``settling_hold_s``, :func:`settling_time`), final and
     RMS errors, peak-to-peak over the tail of the run."""
     d, cfg = r.data, r.config
     t = d["t"]
@@ -82,6 +123,7 @@ def tracking_metrics(r: SimulationResult) -> dict[str, Any]:
         "iae_motor_speed": trapezoid(np.abs(d["x1"]), t),
         "settling_time_wheel_speed_s": settling_time(t, d["omega_w"], d["omega_w_ref"], t_ref),
         "settling_time_motor_speed_s": settling_time(t, d["omega_m"], d["omega_m_ref"], t_ref),
+        "settling_hold_s": settling_hold_s(t),
         "osc_p2p_wheel_speed": float(np.ptp(d["x2"][tail])),
         "osc_p2p_motor_speed": float(np.ptp(d["x1"][tail])),
         "osc_p2p_twist": float(np.ptp(d["x3"][tail])),

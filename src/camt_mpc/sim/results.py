@@ -201,7 +201,8 @@ class SimulationResult:
         if len(steps):
             atomic_write_text(out / "mpc_steps.csv", steps.to_csv(index=False,
                                                                   float_format="%.9g"))
-        atomic_write_json(out / "metrics.json", self.metrics())
+        from camt_mpc.sim.metrics import json_metrics
+        atomic_write_json(out / "metrics.json", json_metrics(self.metrics()))
         cfg = run_config(self)
         cfg["trajectory_decimation"] = step
         atomic_write_json(out / "config.json", cfg)

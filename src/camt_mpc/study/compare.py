@@ -36,6 +36,7 @@ from camt_mpc.outputs import check_output_dir, output_folder
 from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
+from camt_mpc.sim.metrics import json_metrics
 from camt_mpc.sim.registry import check_controller_names
 from camt_mpc.sim.results import SimulationResult
 
@@ -335,7 +336,7 @@ def _write(stage: Path, rows: list[dict[str, Any]],
     for name, by_kind in runs.items():
         for kind, res in by_kind.items():
             (stage / name / kind).mkdir(parents=True, exist_ok=True)
-            atomic_write_json(stage / name / kind / "metrics.json", res.metrics())
+            atomic_write_json(stage / name / kind / "metrics.json", json_metrics(res.metrics()))
         if figures:
             from camt_mpc.plotting import comparison_figure, save_figure
 
