@@ -103,6 +103,13 @@ class MPCStepRecord:
         point was applied instead, counted), ``"off"`` or ``""`` without a solve.
     tie_break_iterations : int
         Newton (or Clarabel) iterations of the tie-break.
+    ipm_iterations_total : int
+        Interior-point iterations of every minimum-gamma attempt of the sample (warm, cold
+        retries, restarts, alpha retries): with ``tie_break_iterations`` the load-independent
+        measure of the sample's work (:mod:`camt_mpc.study.compute_cost`, claim S1-8).
+    cpu_time_ms : float
+        Thread CPU time of the sample's online computation (ms; information: less sensitive
+        to other processes than ``solve_time_ms`` but not independent of them).
     u_unsat : float
         ``F(k-1) xhat(k)`` before saturation (N m), first input.
     u : float
@@ -129,6 +136,8 @@ class MPCStepRecord:
     gamma_min: float = float("nan")
     tie_break: str = ""
     tie_break_iterations: int = 0
+    ipm_iterations_total: int = 0
+    cpu_time_ms: float = float("nan")
 
 
 class LPVMPCController:
@@ -265,7 +274,8 @@ class LPVMPCController:
         fields = {"status": "", "attempts": 0, "alpha": np.nan, "iterations": 0,
                   "solve_time_ms": 0.0, "gamma": np.nan, "gamma_min": np.nan, "beta": np.nan,
                   "max_violation": np.nan, "coupling_active": False, "tie_break": "",
-                  "tie_break_iterations": 0}
+                  "tie_break_iterations": 0, "ipm_iterations_total": 0,
+                  "cpu_time_ms": np.nan}
         fields.update(kw)
         self.records.append(MPCStepRecord(k=k, t=t, branch=branch, u_unsat=float(u_unsat[0]),
                                           u=float(u[0]), F=tuple(self.F[0]), **fields))
@@ -307,11 +317,14 @@ class LPVMPCController:
         total = 0.0
         status, iters, viol = "", 0, np.nan
         attempt = 0
+        cpu0 = time.thread_time()
+        n_ipm = 0
         for attempt, att in enumerate(self._attempts, start=1):
             alpha, prob = att.alpha, att.prob
             raw = att.solver.solve(xs, Fs_prev)
             total += raw.solve_time_s
             status, iters = str(raw.status), raw.iterations
+            n_ipm += max(int(raw.iterations), 0)
             if raw.status is SolverStatus.TIME_LIMIT:
                 break  # the step's time budget is spent: keep F(k-1), no retry
             if not raw.solved:
@@ -335,10 +348,12 @@ class LPVMPCController:
                          gamma_min=prob.scaling.gamma_to_physical(raw.z[-2]),
                          beta=float(z[-1]), max_violation=check.max_violation,
                          coupling_active=check.active("(50)"), tie_break=tb,
-                         tie_break_iterations=tb_iters)
+                         tie_break_iterations=tb_iters, ipm_iterations_total=n_ipm,
+                         cpu_time_ms=1e3 * (time.thread_time() - cpu0))
             return
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
-                     iterations=iters, solve_time_ms=1e3 * total, max_violation=viol)
+                     iterations=iters, solve_time_ms=1e3 * total, max_violation=viol,
+                     ipm_iterations_total=n_ipm, cpu_time_ms=1e3 * (time.thread_time() - cpu0))
 
     def _applied_point(self, att: Attempt, xs, Fs_prev, z_star):
         """The point whose gain is applied, and its verification.

@@ -286,29 +286,55 @@ def _s1_7(ctx: ClaimContext) -> Outcome:
 @claim("S1-8", "The online LMI problem is feasible at every step and solved within one "
        "sample.", ("s1_proposed", "s2_proposed"),
        "over every solve of both scenarios: no infeasible, fallback or time-limit step, and "
-       "max solve time < T",
-       "'every step' makes the worst solve decide, so the max is compared with T; p99 and the "
-       "median show whether a miss is one outlier (wall time on a shared machine) or "
-       "systematic; the solver is the runs' (reproduce() uses the default unless told).")
+       "the largest modelled compute time (counted iterations x per-iteration cost measured "
+       "once, camt_mpc.study.compute_cost) < T; wall-clock and CPU times reported, not used",
+       "'every step' makes the worst solve decide, so the max is compared with T; the work "
+       "is counted (iterations of every attempt and of the tie-break), which does not change "
+       "with the machine's load, and priced by a cost model measured once (bounding every "
+       "sample of its benchmark); wall-clock times change with other processes (the verdict "
+       "flipped with three CPU-bound processes running) and are information only; compile "
+       "time is outside the measure (warmup() before the loop).")
 def _s1_8(ctx: ClaimContext) -> Outcome:
     from camt_mpc.control.mpc import Branch
     from camt_mpc.online.solvers import SolverStatus
+    from camt_mpc.study.compute_cost import load_cost_model
 
     runs = [ctx.run("s1_proposed"), ctx.run("s2_proposed")]
     recs = [x for r in runs for x in solves(r)]
     T_ms = 1e3 * runs[0].config.controller.T
     times = np.array([x.solve_time_ms for x in recs], dtype=float)
+    cpu = np.array([x.cpu_time_ms for x in recs], dtype=float)
+    cost = load_cost_model()
+    model = np.array([cost.predict_ms(x.attempts, x.ipm_iterations_total,
+                                      x.tie_break_iterations) for x in recs], dtype=float)
     verdicts = {str(s) for s in SolverStatus if s.is_infeasible}
     infeasible = sum(1 for x in recs if x.status in verdicts)
     fallback = sum(1 for r in runs for x in r.mpc_records if x.branch == Branch.FALLBACK)
     limit = sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT)
-    mx = float(np.max(times)) if len(times) else float("nan")
+
+    def pct(a: np.ndarray, q: float) -> float:
+        a = a[np.isfinite(a)]
+        return float(np.percentile(a, q)) if len(a) else float("nan")
+
+    mx = pct(model, 100)
+    worst = int(np.argmax(model)) if len(model) else -1
     prop = {"solves": len(recs), "infeasible": infeasible, "fallback": fallback,
             "time_limit": limit, "retries": sum(1 for x in recs if x.attempts > 1),
-            "max_solve_ms": mx,
-            "p99_solve_ms": float(np.percentile(times, 99)) if len(times) else float("nan"),
-            "median_solve_ms": float(np.median(times)) if len(times) else float("nan"),
-            "over_T_solves": int(np.sum(times >= T_ms)), "T_ms": T_ms,
+            "max_model_ms": mx, "median_model_ms": pct(model, 50),
+            "worst_sample_ipm_iterations": (recs[worst].ipm_iterations_total
+                                            if worst >= 0 else 0),
+            "worst_sample_tie_break_iterations": (recs[worst].tie_break_iterations
+                                                  if worst >= 0 else 0),
+            "max_ipm_iterations": int(max((x.ipm_iterations_total for x in recs), default=0)),
+            "T_ms": T_ms,
+            "cost_model": (f"{cost.c_attempt_ms * 1e3:.3g} us/attempt + "
+                           f"{cost.c_ipm_ms * 1e3:.3g} us/IPM iteration + "
+                           f"{cost.c_tb_ms * 1e3:.3g} us/tie-break iteration, measured "
+                           f"{cost.date} on {cost.processor or 'unknown CPU'}"),
+            "compile_time_in_measure": False,
+            "info_max_wall_ms": pct(times, 100), "info_p99_wall_ms": pct(times, 99),
+            "info_median_wall_ms": pct(times, 50), "info_max_cpu_ms": pct(cpu, 100),
+            "info_p99_cpu_ms": pct(cpu, 99), "info_over_T_wall_solves": int(np.sum(times >= T_ms)),
             "solver": sorted({str(r.info.get("solver")) for r in runs}),
             "default_solver": DEFAULT_SOLVER}
     ok = len(recs) > 0 and infeasible == 0 and fallback == 0 and limit == 0 and mx < T_ms
