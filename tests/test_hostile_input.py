@@ -206,7 +206,8 @@ def test_a_failed_design_names_the_input_that_differs_from_the_paper():
     assert isinstance(err, ConfigError) and err.field == "vehicle.m_v"
     assert "1094" in str(err) and "vehicle.c_f" in str(err) and "infeasible" in str(err)
     plain = RuntimeError("x")
-    assert design_input_error(ScenarioConfig(), "design", plain) is plain
+    from camt_mpc.study.reproduce import paper_box
+    assert design_input_error(paper_box(ScenarioConfig()), "design", plain) is plain
 
 
 # ----------------------------------------------------------------------------- cross-field

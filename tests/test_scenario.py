@@ -7,6 +7,7 @@ import pytest
 from camt_mpc.errors import ConfigError
 from camt_mpc.paper import PAPER_L
 from camt_mpc.sim.config import load_scenario, scenario_from_dict
+from camt_mpc.study.reproduce import paper_box
 
 
 def test_shipped_scenarios_hold_the_paper_values():
@@ -19,7 +20,8 @@ def test_shipped_scenarios_hold_the_paper_values():
         assert s.road.at(1.0).rho_air == 1.4 and s.road.at(1.0).C_d == 0.4
         assert s.road.at(1.0).A_f == 2.6 and s.road.at(0.5).A_f == 2.7
         assert s.controller.T == 0.01 and s.controller.u_max == 100.0
-        assert s.observer.theta_bounds == (-0.58, 0.58)
+        assert s.observer.theta_auto     # computed from the scenario; reproduce: +-0.58
+        assert paper_box(s).observer.theta_bounds == (-0.58, 0.58)
         assert s.observer.gains == "paper"
     assert PAPER_L[0] == (135.2528, 483.3522, -0.0569)
 

@@ -138,7 +138,8 @@ def _parser() -> argparse.ArgumentParser:
                        "and the numpy certificate; writes nothing.", **kw)
     d.add_argument("--config", metavar="FILE.toml", default=None,
                    help="scenario TOML file ([vehicle], [[road]], [observer]); default None: "
-                   "the paper's vehicle and box")
+                   "the paper's vehicle, the box computed from the "
+                   "default scenario")
     d.add_argument("--json", action="store_true", help="print exactly one JSON object")
     _common(d, writes=False)
 
@@ -325,8 +326,8 @@ def _design(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
-        print(format_design(report, cfg, args.config or "defaults (the paper's vehicle, "
-                            "box and the note's refine_gain)"))
+        print(format_design(report, cfg, args.config or "defaults (the paper's vehicle, the "
+                            "box computed from the default scenario, the note's refine_gain)"))
     return 0 if report["certified"] else 1
 
 

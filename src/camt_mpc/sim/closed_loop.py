@@ -159,6 +159,9 @@ def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> Close
         except CamtMpcError as err:
             raise design_input_error(config, "Theorem 2 observer design", err) from None
         L, source = np.asarray(design.L), "theorem2"
+    if obs.theta_auto and obs.gains != "design":   # the computed box must be certified
+        from camt_mpc.sim.design_box import check_box_certified
+        check_box_certified(config, model, L)
     check_integration_step(config, L, observer_model=model)
     eps = config.controller.eps
     if eps == "design":

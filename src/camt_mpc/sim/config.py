@@ -42,7 +42,6 @@ from camt_mpc.paper import (
     SIM_DT_S,
     SIM_T_END_S,
     STATE_SCALE,
-    THETA_BOX,
     TIE_BREAK_REL_GAP,
     U_MAX_NM,
     W_MAX_NM,
@@ -423,9 +422,11 @@ class ObserverConfig:
         or ``"explicit"`` (use ``L``).
     L : tuple of tuple of float or None
         Explicit gains, one 3-vector per vertex, exactly when ``gains = "explicit"``.
-    theta_bounds : tuple of float
+    theta_bounds : tuple of float or "auto"
         Box ``[theta_lo, theta_hi]`` (N m s/rad) of the polytope, hi > lo, each in
-        [-1e4, 1e4]; the paper's is +-0.58.
+        [-1e4, 1e4]; the paper's is +-0.58. ``"auto"`` (default): computed from the scenario
+        (:mod:`camt_mpc.sim.design_box`, with ``theta_margin`` in [0, 1]);
+        ``theta_auto`` records that it was.
     refine_gain : float or None
         For ``gains = "design"``: the second Theorem 2 stage picks the smallest gains with
         ``gamma <= refine_gain * gamma_min`` (in (1, 100]; the minimum-gamma point is
@@ -436,8 +437,10 @@ class ObserverConfig:
 
     gains: str = "paper"
     L: tuple[tuple[float, ...], ...] | None = None
-    theta_bounds: tuple[float, float] = THETA_BOX
+    theta_bounds: tuple[float, float] | str = "auto"
     refine_gain: float | None = OBSERVER_REFINE_GAIN
+    theta_margin: float = 0.1
+    theta_auto: bool = False
 
     def __post_init__(self) -> None:
         if self.gains not in OBSERVER_GAINS:
@@ -452,8 +455,12 @@ class ObserverConfig:
             raise ConfigError("observer.L", None, "gain vectors when observer.gains = \"explicit\"")
         if self.gains != "explicit" and self.L is not None:
             raise ConfigError("observer.gains", self.gains, "\"explicit\" when observer.L is given")
-        tb = _vector("observer.theta_bounds", self.theta_bounds, 2, (-1e4, 1e4, "N m s/rad"))
-        if not tb[1] > tb[0]:
+        _set(self, "theta_margin", check_real("observer.theta_margin", self.theta_margin,
+                                              lo=0.0, hi=1.0))
+        if self.theta_bounds == "auto":
+            tb = "auto"
+        elif not (tb := _vector("observer.theta_bounds", self.theta_bounds, 2,
+                                (-1e4, 1e4, "N m s/rad")))[1] > tb[0]:
             raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
         _set(self, "theta_bounds", tb)
         rg = self.refine_gain
@@ -566,6 +573,9 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         check_name(self.name)
+        if self.observer.theta_bounds == "auto":    # computed from the scenario (design_box)
+            from camt_mpc.sim.design_box import resolve_box
+            object.__setattr__(self, "observer", resolve_box(self).observer)
         if not isinstance(self.description, str) or len(self.description) > 2000:
             raise ConfigError("scenario.description", self.description,
                               "a string of at most 2000 characters")

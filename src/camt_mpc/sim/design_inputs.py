@@ -13,6 +13,7 @@ from typing import Any
 
 from camt_mpc.errors import ConfigError, shorten
 from camt_mpc.model.params import VehicleParams
+from camt_mpc.paper import THETA_BOX
 from camt_mpc.sim.config import ObserverConfig, ScenarioConfig
 
 __all__ = ["design_input_error", "design_inputs"]
@@ -31,6 +32,8 @@ def design_inputs(config: ScenarioConfig) -> list[tuple[str, Any, Any]]:
             out.append((score, f"vehicle.{f}", v, p))
     for f in ("theta_bounds", "refine_gain"):
         v, p = getattr(config.observer, f), getattr(ref_o, f)
+        if f == "theta_bounds":
+            p = THETA_BOX
         if v != p:
             out.append((0.0, f"observer.{f}", list(v) if isinstance(v, tuple) else v,
                         list(p) if isinstance(p, tuple) else p))

@@ -144,7 +144,11 @@ class SimulationResult:
         m = self.metrics()
         if m.get("theta_outside_box_s", 0.0) > 0:
             lo, hi = self.config.observer.theta_bounds
-            out.append(f"theta left the design box [{lo:g}, {hi:g}] for "
+            how = ("the box computed from the scenario (a finding: its margin "
+                   f"observer.theta_margin = {self.config.observer.theta_margin:g} was too "
+                   "small for this run) "
+                   if self.config.observer.theta_auto else "the design box ")
+            out.append(f"theta left {how}[{lo:.4g}, {hi:.4g}] for "
                        f"{m['theta_outside_box_s']:.3g} s (range {m['theta_min']:.3g} .. "
                        f"{m['theta_max']:.3g} N m s/rad): the certificate does not cover that "
                        "time")

@@ -26,7 +26,7 @@ import numpy as np
 
 from camt_mpc.model.params import RoadSchedule
 from camt_mpc.outputs import DEFAULT_REPRODUCE_DIR, check_output_dir, output_folder
-from camt_mpc.paper import PAPER_L
+from camt_mpc.paper import PAPER_L, THETA_BOX
 from camt_mpc.progress import ProgressBars
 from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import build, simulate
@@ -107,7 +107,7 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"),
     if out_dir is not None:
         check_output_dir(out_dir, force)
     runs: dict[str, SimulationResult] = {}
-    configs = {s: load_scenario(f"scenario{s}") for s in scenarios}
+    configs = {s: paper_box(load_scenario(f"scenario{s}")) for s in scenarios}
     for s, cfg in configs.items():
         pair = run_scenario_pair(cfg, solver, report)
         runs[f"s{s}_proposed"], runs[f"s{s}_baseline"] = pair["proposed"], pair["baseline"]
@@ -124,6 +124,14 @@ def reproduce(scenarios: Sequence[str] = ("1", "2"),
         result.out_dir = write_reproduction(result, Path(out_dir), figures, force=force,
                                             full_rate=full_rate)
     return result
+
+
+def paper_box(cfg: ScenarioConfig) -> ScenarioConfig:
+    """``cfg`` with the paper's design box +-0.58 (the reproduction keeps it; the other
+    commands compute the box from the scenario, :mod:`camt_mpc.sim.design_box`). How long and
+    how far the runs leave it is reported (claim S1-9, S2-6, the runs' warnings)."""
+    return replace(cfg, observer=replace(cfg.observer, theta_bounds=THETA_BOX,
+                                         theta_auto=False))
 
 
 def without_aero_change(cfg: ScenarioConfig) -> ScenarioConfig:
