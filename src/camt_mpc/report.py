@@ -105,6 +105,21 @@ def format_design(rep: dict[str, Any], config: Any = None, source: str = "defaul
         for k, (x, xp) in enumerate(zip(L, paper, strict=False), start=1):
             rows.append((f"L_{j}[{k}]", num(x), num(xp)))
     lines += _table(("entry", "design", "paper (51)"), rows)
+    mg = rep.get("margin")
+    if mg:
+        lines += ["", "certificate margins (relative: smallest eigenvalue of each block that must "
+                  f"be > 0, over its norm; target >= {num(mg['target_rel_margin'])}):"]
+        for label, part in (("design point", mg["design"]), ("centred point", mg["centre"])):
+            if "block_rel_margin" not in part:
+                lines.append(f"  {label:14}: not certified")
+                continue
+            pr = part["perturbation_radius"]
+            lines.append(f"  {label:14}: min block margin {num(part['min_block_rel_margin'])}"
+                         f" ({'meets' if part['meets_target'] else 'BELOW'} the target); "
+                         "still certified for relative changes up to "
+                         + ", ".join(f"{k} {100 * v:.3g} %" for k, v in pr.items()))
+        lines.append(f"  centred point : gamma {num(mg['centre']['gamma'])} (design +1 %), "
+                     f"uniform margin s {num(mg['centre']['uniform_margin_s'])}")
     lines += ["", "certificate (41) per vertex pair (i = true theta, j = theta-hat vertex):"]
     rows = []
     cmax, crel = rep.get("certificate_max_eig") or [], rep.get("certificate_rel") or []

@@ -110,6 +110,9 @@ class MPCStepRecord:
     cpu_time_ms : float
         Thread CPU time of the sample's online computation (ms; information: less sensitive
         to other processes than ``solve_time_ms`` but not independent of them).
+    lmi_margin : float
+        Relative margin of the applied point: ``min_b lambda_min(G_b) / max(1, ||G_b||)`` over
+        the blocks of (15)-(18)+(50) (:attr:`Verification.min_margin`; nan without a point).
     u_unsat : float
         ``F(k-1) xhat(k)`` before saturation (N m), first input.
     u : float
@@ -138,6 +141,7 @@ class MPCStepRecord:
     tie_break_iterations: int = 0
     ipm_iterations_total: int = 0
     cpu_time_ms: float = float("nan")
+    lmi_margin: float = float("nan")
 
 
 class LPVMPCController:
@@ -275,7 +279,7 @@ class LPVMPCController:
                   "solve_time_ms": 0.0, "gamma": np.nan, "gamma_min": np.nan, "beta": np.nan,
                   "max_violation": np.nan, "coupling_active": False, "tie_break": "",
                   "tie_break_iterations": 0, "ipm_iterations_total": 0,
-                  "cpu_time_ms": np.nan}
+                  "cpu_time_ms": np.nan, "lmi_margin": np.nan}
         fields.update(kw)
         self.records.append(MPCStepRecord(k=k, t=t, branch=branch, u_unsat=float(u_unsat[0]),
                                           u=float(u[0]), F=tuple(self.F[0]), **fields))
@@ -349,7 +353,8 @@ class LPVMPCController:
                          beta=float(z[-1]), max_violation=check.max_violation,
                          coupling_active=check.active("(50)"), tie_break=tb,
                          tie_break_iterations=tb_iters, ipm_iterations_total=n_ipm,
-                         cpu_time_ms=1e3 * (time.thread_time() - cpu0))
+                         cpu_time_ms=1e3 * (time.thread_time() - cpu0),
+                         lmi_margin=check.min_margin)
             return
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
                      iterations=iters, solve_time_ms=1e3 * total, max_violation=viol,

@@ -48,6 +48,15 @@ class Verification:
     reason: str = ""
     scales: dict[str, float] = field(default_factory=dict)
 
+    @property
+    def min_margin(self) -> float:
+        """Smallest relative margin over the blocks, ``min_b lambda_min(G_b) / max(1,
+        ||G_b||_2)`` (positive: strictly inside; nan without eigenvalues). Computed from the
+        numbers the check already has (no extra eigenvalue computation)."""
+        if not self.min_eigs:
+            return float("nan")
+        return min(ev / self.scales.get(name, 1.0) for name, ev in self.min_eigs.items())
+
     def active(self, prefix: str, rel_tol: float = 1e-6) -> bool:
         """Whether a block whose name starts with ``prefix`` is active (min eig ~ 0)."""
         return any(ev <= rel_tol * self.scales[name] for name, ev in self.min_eigs.items()

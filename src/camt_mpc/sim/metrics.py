@@ -228,7 +228,9 @@ def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
     sample's (by more than 1e-6 relative), split into those at a disturbance or reference change
     (where the paper's argument does not apply) and the others; ``tie_break_gamma_excess_max``
     is ``max_k gamma(k) / gamma_min(k) - 1`` of the applied points, and ``tie_break_failed_steps``
-    counts the samples where the minimum-gamma point was applied instead of the centre.
+    counts the samples where the minimum-gamma point was applied instead of the centre;
+    ``lmi_margin_min`` is the smallest relative block margin of the applied points
+    (``lmi_margin`` per sample in ``mpc_steps.csv``).
     """
     from camt_mpc.control.mpc import Branch
 
@@ -253,6 +255,8 @@ def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
         "gamma_increase_steps_otherwise": up_other,
         "tie_break_gamma_excess_max": max(excess) if excess else None,
         "tie_break_failed_steps": sum(1 for x in solved if x.tie_break.startswith("failed")),
+        "lmi_margin_min": min((x.lmi_margin for x in solved if np.isfinite(x.lmi_margin)),
+                              default=None),
     }
 
 

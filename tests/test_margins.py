@@ -1,0 +1,53 @@
+"""Certificate margins (issue 20, item 2): block margins, the centred point, radii, and the
+per-sample margin of the online solutions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from camt_mpc.design import theorem2
+from camt_mpc.design.margin import block_margins, centred_design, perturbation_radius
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
+from camt_mpc.model.params import VehicleParams
+
+
+@pytest.fixture(scope="module")
+def design():
+    v = VehicleParams()
+    m = PolytopicErrorModel.from_vehicle(v, ParameterBox(-0.58, 0.58))
+    return v, theorem2(m, refine_gain=1.1)
+
+
+def test_centred_point_has_more_margin_and_the_same_gains(design):
+    v, d = design
+    c = centred_design(d)
+    assert c.certified and np.allclose(c.L, d.L)
+    assert c.gamma == pytest.approx(1.01 * d.gamma, rel=1e-6)
+    bd, bc = block_margins(d), block_margins(c)
+    assert min(bd.values()) > 0 and min(bc.values()) > 10 * min(bd.values())
+
+
+def test_radius_is_where_the_certificate_stops(design):
+    """Bisection: the same X, L, F certify at the radius and fail just beyond it."""
+    from camt_mpc.design.margin import _certifies
+    from camt_mpc.settings import DEFAULT_TOLERANCES as tol
+    v, d = design
+    r = perturbation_radius(d, v, rtol=1e-3)
+    for name in ("k_f", "c_f", "J_v"):
+        assert 0 < r[name] < 0.9
+        assert _certifies(d, v, {name: 1 + r[name]}, tol)
+        assert _certifies(d, v, {name: 1 - r[name]}, tol)
+        bad = [_certifies(d, v, {name: 1 + s * r[name] * 1.02}, tol) for s in (-1, 1)]
+        assert not all(bad)
+    assert r["joint"] <= min(r["k_f"], r["c_f"], r["J_v"]) * 1.001
+
+
+def test_online_margin_per_sample_and_minimum_in_metrics():
+    from camt_mpc.sim.closed_loop import build, simulate
+    from camt_mpc.sim.config import scenario_from_dict
+    cfg = scenario_from_dict({"scenario": {"base": "scenario1"}, "simulation": {"t_end_s": 0.3}})
+    res = simulate(build(cfg), "proposed")
+    m = [x.lmi_margin for x in res.mpc_records if x.branch == "solved"]
+    assert m and all(x > 0 for x in m)
+    assert res.metrics()["lmi_margin_min"] == pytest.approx(min(m))
