@@ -92,7 +92,8 @@ def test_start_is_not_degenerate(paper_model):
 
 def _constructed_result() -> SimulationResult:
     """A hand-made run with known total variation, gain changes and gamma increases."""
-    cfg = load_scenario("scenario2")           # road switch at 1 s, reference step at 2 s
+    from camt_mpc.study.reproduce import paper_box
+    cfg = paper_box(load_scenario("scenario2"))  # road switch at 1 s, reference step at 2 s
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=3.0))
     t = np.round(np.arange(0, 3.0 + 1e-9, 0.001), 6)
     u = np.zeros_like(t)

@@ -201,13 +201,20 @@ class LPVMPCController:
         # within-radius certificate is never strengthened (both verdicts mean "next rung")
         tol_min = tol if tie_break is None else minimum_tolerances(tol)
         tol_min = replace(tol_min, ipm=replace(tol_min.ipm, strengthen_certificates=False))
+        #: first-call times (ms) measured by the warmups of every kernel the loop uses (the
+        #: solver of each alpha rung, its tie-break, its verifier), before the loop starts
+        self.warmup_ms = {"solver": 0.0, "tie_break": 0.0, "verifier": 0.0}
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
             slv = make_solver(solver, prob, tol_min, time_budget_s)
-            slv.warmup()
+            self.warmup_ms["solver"] += float(slv.warmup())
             slv.reset()
-            self._attempts.append(Attempt(alpha, prob, slv, self._make_centre(prob),
-                                          Verifier(prob, tol)))
+            t_c = time.perf_counter()
+            centre = self._make_centre(prob)
+            self.warmup_ms["tie_break"] += 1e3 * (time.perf_counter() - t_c)
+            ver = Verifier(prob, tol)
+            self.warmup_ms["verifier"] += ver.first_call_ms
+            self._attempts.append(Attempt(alpha, prob, slv, centre, ver))
             alpha = alpha / 2
         self.setup_time_s = time.perf_counter() - t0
         """Wall time (s) of building and warming up the solvers (compile/cache load, CVXPY

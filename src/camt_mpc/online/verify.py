@@ -10,6 +10,7 @@ or points are a ``ValueError`` (never silently cast to their real part).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -216,8 +217,12 @@ class Verifier:
         self._slots = DataSlots(prob, o2)
         nb = len(bsz)
         self._min, self._scale, self._rel = np.empty(nb), np.empty(nb), np.empty(nb)
-        # compile (or load) the compiled gain now, not at the loop's first solved sample
+        # compile (or load) the compiled gain and check now, not at the loop's first sample
+        t0 = time.perf_counter()
         _gain_kernel(np.zeros(prob.n_vars), prob.n, prob.m, np.empty((prob.m, prob.n)))
+        self.check(np.zeros(n), np.zeros((prob.m, n)), np.zeros(prob.n_vars))
+        #: wall time (ms) of the first calls of the gain and check kernels (compile or load)
+        self.first_call_ms = 1e3 * (time.perf_counter() - t0)
 
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""

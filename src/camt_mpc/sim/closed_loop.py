@@ -223,8 +223,10 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         check_integration_step(cfg, np.asarray(obs.L), K, observer_model=obs.model)
     if engine == "compiled" and continuous and compiled_gain(ctrl) is None:
         engine = "python"
+    engine_warm_s = 0.0
     if engine == "compiled":
-        warmup_engine()  # numba cache load / compile, once per process, not counted as wall time
+        engine_warm_s = warmup_engine()  # numba cache load / compile, once per process, not
+        # counted as wall time (0 after the first run of the process)
     t0_wall = time.perf_counter()
     if engine == "compiled":
         rec, compute_times = compiled_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
@@ -248,6 +250,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "wall_time_s": wall,
         "engine": engine,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
+        "warmup_ms": getattr(ctrl, "warmup_ms", None),   # kernels' first calls, before the loop
+        "engine_warmup_ms": 1e3 * engine_warm_s,
     }
     if callable(getattr(ctrl, "result_info", None)):
         info.update(ctrl.result_info())

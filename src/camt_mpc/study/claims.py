@@ -332,6 +332,9 @@ def _s1_8(ctx: ClaimContext) -> Outcome:
                            f"{cost.c_tb_ms * 1e3:.3g} us/tie-break iteration, measured "
                            f"{cost.date} on {cost.processor or 'unknown CPU'}"),
             "compile_time_in_measure": False,
+            "warmup_ms_before_loops": round(sum(sum((r.info.get("warmup_ms") or {}).values())
+                                                + float(r.info.get("engine_warmup_ms") or 0.0)
+                                                for r in runs), 3),
             "info_max_wall_ms": pct(times, 100), "info_p99_wall_ms": pct(times, 99),
             "info_median_wall_ms": pct(times, 50), "info_max_cpu_ms": pct(cpu, 100),
             "info_p99_cpu_ms": pct(cpu, 99), "info_over_T_wall_solves": int(np.sum(times >= T_ms)),

@@ -211,7 +211,12 @@ class InteriorPointSolver:
         #: the certificate of the data xs = 0 when it is plain (holds for every state)
         self.global_certificate: FarkasCertificate | None = None
         #: status of the solve of the data xs = 0 at construction
+        t_first = time.perf_counter()
         self.base_status = self._base_check()
+        #: wall time (ms) of the kernel's first call, at construction (the numba compile or
+        #: cache load when it is the first in the process): reported by :meth:`warmup`
+        self.first_call_ms = 1e3 * (time.perf_counter() - t_first)
+        self._warmed = False
         #: the plain certificate of the last solve, if it was infeasible (tried first next time)
         self._last_cert: FarkasCertificate | None = None
         self.reuse_certificates = bool(reuse_certificates)
@@ -502,12 +507,28 @@ class InteriorPointSolver:
                                                      int(self.tol.ipm.warm_max_iter))))
 
     def warmup(self) -> float:
-        """Trigger compilation (or cache load) with one solve; returns its wall time in ms."""
+        """Run every kernel path of a solve once and return the first-call time (ms).
+
+        The kernel is first called at construction (the solve of the data ``xs = 0``, which
+        pays the numba compile or cache load); warmup then solves a non-degenerate state cold
+        and again warm-started (the warm path and the numpy certificate check of an
+        infeasible answer use the same compiled kernel, no other). The first call returns
+        :attr:`first_call_ms` plus the time of these solves (:attr:`warmup_report` has the
+        parts); later calls return the time of their own solves. Forgets the solutions.
+        """
         t0 = time.perf_counter()
-        self.solve(np.zeros(self.prob.n), np.zeros((self.prob.m, self.prob.n)))
-        dt = (time.perf_counter() - t0) * 1e3
+        xs, Fs = np.ones(self.prob.n), np.zeros((self.prob.m, self.prob.n))
         self.reset()
-        return dt
+        cold = self.solve(xs, Fs)
+        self.solve(1.01 * xs, Fs)     # warm-started when the cold one had a point
+        own = (time.perf_counter() - t0) * 1e3
+        first = 0.0 if self._warmed else self.first_call_ms
+        self._warmed = True
+        #: ``{"kernel_first_call_ms", "warmup_solves_ms", "cold_status"}`` of the last warmup
+        self.warmup_report = {"kernel_first_call_ms": first, "warmup_solves_ms": own,
+                              "cold_status": str(cold.status)}
+        self.reset()
+        return first + own
 
 
 def warmup(prob: OnlineProblem | None = None) -> float:
