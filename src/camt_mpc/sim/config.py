@@ -46,6 +46,8 @@ from camt_mpc.paper import (
     U_MAX_NM,
     W_MAX_NM,
 )
+from camt_mpc.sim.design_box import resolve_box
+from camt_mpc.sim.names import safe_name
 
 MAX_FALLBACK_FRACTION = 0.1
 """Default :attr:`ControllerConfig.max_fallback_fraction`: a run whose MPC kept F(k-1) for lack
@@ -113,8 +115,8 @@ def _bool(name: str, value: Any) -> bool:
 
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-"""A scenario name: a safe slug (letters, digits, ``.``, ``_``, ``-``; starts with a letter or a
-digit; at most 100 characters). It names folders (``results/simulate/<name>``,
+"""The ASCII subset of the accepted scenario names (:mod:`camt_mpc.sim.names` accepts letters
+and digits of any script as well). A name names folders (``results/simulate/<name>``,
 ``compare/<name>/``), so it can never contain a path separator, ``..``, a NUL byte or a
 leading dot."""
 
@@ -136,11 +138,8 @@ STATE_RANGES = ((-2000.0, 2000.0, "rad/s"), (-500.0, 500.0, "rad/s"), (-1.0, 1.0
 
 
 def check_name(name: Any, field_name: str = "scenario.name") -> str:
-    """``name`` if it is a safe slug (:data:`NAME_PATTERN`), else :class:`ConfigError`."""
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise ConfigError(field_name, name, "a safe name: 1-100 letters, digits, '.', '_' or "
-                          "'-', starting with a letter or a digit (it names a folder)")
-    return name
+    """``name`` (NFC) if a safe folder name in any script (:func:`names.safe_name`)."""
+    return safe_name(name, field_name)
 
 
 def on_grid(t: float, step: float) -> bool:
@@ -572,10 +571,9 @@ class ScenarioConfig:
     plant: VehicleParams | None = None
 
     def __post_init__(self) -> None:
-        check_name(self.name)
+        _set(self, "name", check_name(self.name))
         if self.observer.theta_bounds == "auto":    # computed from the scenario (design_box)
-            from camt_mpc.sim.design_box import resolve_box
-            object.__setattr__(self, "observer", resolve_box(self).observer)
+            _set(self, "observer", resolve_box(self).observer)
         if not isinstance(self.description, str) or len(self.description) > 2000:
             raise ConfigError("scenario.description", self.description,
                               "a string of at most 2000 characters")
