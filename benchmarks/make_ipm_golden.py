@@ -62,7 +62,8 @@ def build_problem(name: str):
         from camt_mpc.online.problem import OnlineProblem
         from camt_mpc.sim.closed_loop import build
         from camt_mpc.sim.config import load_scenario
-        setup = build(load_scenario("scenario1"))
+        from camt_mpc.study.reproduce import paper_box
+        setup = build(paper_box(load_scenario("scenario1")))    # the paper's +-0.58 box
         return OnlineProblem.from_model(setup.model, setup.online_settings())
     from camt_mpc.online.problem import paper_problem
     return paper_problem()

@@ -257,7 +257,8 @@ def test_warmup_function_and_dataclass_replace(prob):
 def scenario_prob() -> OnlineProblem:
     from camt_mpc.sim.closed_loop import build
     from camt_mpc.sim.config import load_scenario
-    setup = build(load_scenario("scenario1"))
+    from camt_mpc.study.reproduce import paper_box
+    setup = build(paper_box(load_scenario("scenario1")))    # recorded with the paper's box
     return OnlineProblem.from_model(setup.model, setup.online_settings())
 
 

@@ -70,7 +70,8 @@ def test_lqr_gain_stabilises_the_euler_model(paper_model):
 def test_plain_lqr_slow_pole_is_the_twist_weight_price_of_acceleration(paper_model):
     """The diagnosis of the module docstring: sqrt(q_v / L33) k_f / J_v is the rigid-body pole
     of the plain LQR; the prescribed decay rate puts every pole inside exp(-sigma T)."""
-    setup = build(load_scenario("scenario1"))
+    from camt_mpc.study.reproduce import paper_box
+    setup = build(paper_box(load_scenario("scenario1")))     # the paper's box, centre theta = 0
     v = setup.config.vehicle
     Ad = np.eye(3) + 0.01 * setup.model.A(0.0)
     plain = ObserverLQR(setup.model, L_W, R_W, 0.01, 100.0)
