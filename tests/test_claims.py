@@ -18,7 +18,7 @@ from camt_mpc.study.claims import (
     evaluate_claims,
     format_claims_table,
 )
-from camt_mpc.study.reproduce import without_aero_change
+from camt_mpc.study.reproduce import paper_box, without_aero_change
 
 CERT = {"certified": True, "max_eig_41": -1e-6}
 
@@ -27,7 +27,7 @@ CERT = {"certified": True, "max_eig_41": -1e-6}
 def runs():
     out = {}
     for s, t_end in (("1", 2.5), ("2", 3.0)):
-        cfg = load_scenario(f"scenario{s}")
+        cfg = paper_box(load_scenario(f"scenario{s}"))     # as reproduce(): the paper's box
         cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end))
         setup = build(cfg)
         for kind in ("proposed", "baseline"):

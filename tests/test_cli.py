@@ -181,7 +181,8 @@ def test_simulate_rerun_replaces_the_result_and_writes_a_manifest(tmp_path):
 def test_simulate_warns_when_theta_leaves_the_box(tmp_path, capsys):
     scen = tmp_path / "short.toml"
     scen.write_text('[scenario]\nbase = "scenario1"\nname = "short"\n'
-                    '[simulation]\nt_end_s = 1.2\n')
+                    '[simulation]\nt_end_s = 1.2\n'
+                    '[observer]\ntheta_bounds = [-0.58, 0.58]\n')   # the computed box: no warning
     assert main(["simulate", str(scen), "--controllers", "proposed", "--no-figures",
                  "--out", str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
