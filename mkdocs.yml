@@ -11,6 +11,7 @@ nav:
   - Campaigns: campaigns.md
   - Failure policy: failure-policy.md
   - Gear shifts: shift.md
+  - Results, measures, certificates: results.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shlex
 import signal
@@ -137,7 +138,8 @@ def _parser() -> argparse.ArgumentParser:
                        "and the numpy certificate; writes nothing.", **kw)
     d.add_argument("--config", metavar="FILE.toml", default=None,
                    help="scenario TOML file ([vehicle], [[road]], [observer]); default None: "
-                   "the paper's vehicle and box")
+                   "the paper's vehicle, the box computed from the "
+                   "default scenario")
     d.add_argument("--json", action="store_true", help="print exactly one JSON object")
     _common(d, writes=False)
 
@@ -325,8 +327,8 @@ def _design(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
-        print(format_design(report, cfg, args.config or "defaults (the paper's vehicle, "
-                            "box and the note's refine_gain)"))
+        print(format_design(report, cfg, args.config or "defaults (the paper's vehicle, the "
+                            "box computed from the default scenario, the note's refine_gain)"))
     return 0 if report["certified"] else 1
 
 
@@ -404,8 +406,9 @@ def summary_line(kind: str, m: dict) -> str:
                 f"peak twist={m['cycle_peak_twist_dev_rad']:.3g} rad" + fb)
     return (f"{kind:9} final|x2|={m['final_abs_wheel_speed_err']:.4g} rad/s  "
             f"rms(x2)={m['rms_wheel_speed_err']:.4g} rad/s  "
-            f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
-            f"max|u|={m['max_abs_u_Nm']:.4g} N m" + fb)
+            + (f"settling={m['settling_time_wheel_speed_s']:.4g} s  "
+               if math.isfinite(m["settling_time_wheel_speed_s"]) else "not settled  ")
+            + f"max|u|={m['max_abs_u_Nm']:.4g} N m" + fb)
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -103,6 +103,16 @@ class MPCStepRecord:
         point was applied instead, counted), ``"off"`` or ``""`` without a solve.
     tie_break_iterations : int
         Newton (or Clarabel) iterations of the tie-break.
+    ipm_iterations_total : int
+        Interior-point iterations of every minimum-gamma attempt of the sample (warm, cold
+        retries, restarts, alpha retries): with ``tie_break_iterations`` the load-independent
+        measure of the sample's work (:mod:`camt_mpc.study.compute_cost`, claim S1-8).
+    cpu_time_ms : float
+        Thread CPU time of the sample's online computation (ms; information: less sensitive
+        to other processes than ``solve_time_ms`` but not independent of them).
+    lmi_margin : float
+        Relative margin of the applied point: ``min_b lambda_min(G_b) / max(1, ||G_b||)`` over
+        the blocks of (15)-(18)+(50) (:attr:`Verification.min_margin`; nan without a point).
     u_unsat : float
         ``F(k-1) xhat(k)`` before saturation (N m), first input.
     u : float
@@ -129,6 +139,9 @@ class MPCStepRecord:
     gamma_min: float = float("nan")
     tie_break: str = ""
     tie_break_iterations: int = 0
+    ipm_iterations_total: int = 0
+    cpu_time_ms: float = float("nan")
+    lmi_margin: float = float("nan")
 
 
 class LPVMPCController:
@@ -188,13 +201,20 @@ class LPVMPCController:
         # within-radius certificate is never strengthened (both verdicts mean "next rung")
         tol_min = tol if tie_break is None else minimum_tolerances(tol)
         tol_min = replace(tol_min, ipm=replace(tol_min.ipm, strengthen_certificates=False))
+        #: first-call times (ms) measured by the warmups of every kernel the loop uses (the
+        #: solver of each alpha rung, its tie-break, its verifier), before the loop starts
+        self.warmup_ms = {"solver": 0.0, "tie_break": 0.0, "verifier": 0.0}
         for _ in range(alpha_retries + 1):
             prob = OnlineProblem.from_model(model, replace(settings, alpha=alpha))
             slv = make_solver(solver, prob, tol_min, time_budget_s)
-            slv.warmup()
+            self.warmup_ms["solver"] += float(slv.warmup())
             slv.reset()
-            self._attempts.append(Attempt(alpha, prob, slv, self._make_centre(prob),
-                                          Verifier(prob, tol)))
+            t_c = time.perf_counter()
+            centre = self._make_centre(prob)
+            self.warmup_ms["tie_break"] += 1e3 * (time.perf_counter() - t_c)
+            ver = Verifier(prob, tol)
+            self.warmup_ms["verifier"] += ver.first_call_ms
+            self._attempts.append(Attempt(alpha, prob, slv, centre, ver))
             alpha = alpha / 2
         self.setup_time_s = time.perf_counter() - t0
         """Wall time (s) of building and warming up the solvers (compile/cache load, CVXPY
@@ -265,7 +285,8 @@ class LPVMPCController:
         fields = {"status": "", "attempts": 0, "alpha": np.nan, "iterations": 0,
                   "solve_time_ms": 0.0, "gamma": np.nan, "gamma_min": np.nan, "beta": np.nan,
                   "max_violation": np.nan, "coupling_active": False, "tie_break": "",
-                  "tie_break_iterations": 0}
+                  "tie_break_iterations": 0, "ipm_iterations_total": 0,
+                  "cpu_time_ms": np.nan, "lmi_margin": np.nan}
         fields.update(kw)
         self.records.append(MPCStepRecord(k=k, t=t, branch=branch, u_unsat=float(u_unsat[0]),
                                           u=float(u[0]), F=tuple(self.F[0]), **fields))
@@ -307,11 +328,14 @@ class LPVMPCController:
         total = 0.0
         status, iters, viol = "", 0, np.nan
         attempt = 0
+        cpu0 = time.thread_time()
+        n_ipm = 0
         for attempt, att in enumerate(self._attempts, start=1):
             alpha, prob = att.alpha, att.prob
             raw = att.solver.solve(xs, Fs_prev)
             total += raw.solve_time_s
             status, iters = str(raw.status), raw.iterations
+            n_ipm += max(int(raw.iterations), 0)
             if raw.status is SolverStatus.TIME_LIMIT:
                 break  # the step's time budget is spent: keep F(k-1), no retry
             if not raw.solved:
@@ -335,10 +359,13 @@ class LPVMPCController:
                          gamma_min=prob.scaling.gamma_to_physical(raw.z[-2]),
                          beta=float(z[-1]), max_violation=check.max_violation,
                          coupling_active=check.active("(50)"), tie_break=tb,
-                         tie_break_iterations=tb_iters)
+                         tie_break_iterations=tb_iters, ipm_iterations_total=n_ipm,
+                         cpu_time_ms=1e3 * (time.thread_time() - cpu0),
+                         lmi_margin=check.min_margin)
             return
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
-                     iterations=iters, solve_time_ms=1e3 * total, max_violation=viol)
+                     iterations=iters, solve_time_ms=1e3 * total, max_violation=viol,
+                     ipm_iterations_total=n_ipm, cpu_time_ms=1e3 * (time.thread_time() - cpu0))
 
     def _applied_point(self, att: Attempt, xs, Fs_prev, z_star):
         """The point whose gain is applied, and its verification.

@@ -10,6 +10,7 @@ or points are a ``ValueError`` (never silently cast to their real part).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +48,15 @@ class Verification:
     max_violation: float
     reason: str = ""
     scales: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def min_margin(self) -> float:
+        """Smallest relative margin over the blocks, ``min_b lambda_min(G_b) / max(1,
+        ||G_b||_2)`` (positive: strictly inside; nan without eigenvalues). Computed from the
+        numbers the check already has (no extra eigenvalue computation)."""
+        if not self.min_eigs:
+            return float("nan")
+        return min(ev / self.scales.get(name, 1.0) for name, ev in self.min_eigs.items())
 
     def active(self, prefix: str, rel_tol: float = 1e-6) -> bool:
         """Whether a block whose name starts with ``prefix`` is active (min eig ~ 0)."""
@@ -207,8 +217,12 @@ class Verifier:
         self._slots = DataSlots(prob, o2)
         nb = len(bsz)
         self._min, self._scale, self._rel = np.empty(nb), np.empty(nb), np.empty(nb)
-        # compile (or load) the compiled gain now, not at the loop's first solved sample
+        # compile (or load) the compiled gain and check now, not at the loop's first sample
+        t0 = time.perf_counter()
         _gain_kernel(np.zeros(prob.n_vars), prob.n, prob.m, np.empty((prob.m, prob.n)))
+        self.check(np.zeros(n), np.zeros((prob.m, n)), np.zeros(prob.n_vars))
+        #: wall time (ms) of the first calls of the gain and check kernels (compile or load)
+        self.first_call_ms = 1e3 * (time.perf_counter() - t0)
 
     def check(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray) -> Verification:
         """The :func:`verify` verdict for data ``(xs, Fs_prev)`` at point ``z``."""

@@ -42,11 +42,12 @@ from camt_mpc.paper import (
     SIM_DT_S,
     SIM_T_END_S,
     STATE_SCALE,
-    THETA_BOX,
     TIE_BREAK_REL_GAP,
     U_MAX_NM,
     W_MAX_NM,
 )
+from camt_mpc.sim.design_box import resolve_box
+from camt_mpc.sim.names import safe_name
 
 MAX_FALLBACK_FRACTION = 0.1
 """Default :attr:`ControllerConfig.max_fallback_fraction`: a run whose MPC kept F(k-1) for lack
@@ -114,8 +115,8 @@ def _bool(name: str, value: Any) -> bool:
 
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-"""A scenario name: a safe slug (letters, digits, ``.``, ``_``, ``-``; starts with a letter or a
-digit; at most 100 characters). It names folders (``results/simulate/<name>``,
+"""The ASCII subset of the accepted scenario names (:mod:`camt_mpc.sim.names` accepts letters
+and digits of any script as well). A name names folders (``results/simulate/<name>``,
 ``compare/<name>/``), so it can never contain a path separator, ``..``, a NUL byte or a
 leading dot."""
 
@@ -137,11 +138,8 @@ STATE_RANGES = ((-2000.0, 2000.0, "rad/s"), (-500.0, 500.0, "rad/s"), (-1.0, 1.0
 
 
 def check_name(name: Any, field_name: str = "scenario.name") -> str:
-    """``name`` if it is a safe slug (:data:`NAME_PATTERN`), else :class:`ConfigError`."""
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise ConfigError(field_name, name, "a safe name: 1-100 letters, digits, '.', '_' or "
-                          "'-', starting with a letter or a digit (it names a folder)")
-    return name
+    """``name`` (NFC) if a safe folder name in any script (:func:`names.safe_name`)."""
+    return safe_name(name, field_name)
 
 
 def on_grid(t: float, step: float) -> bool:
@@ -423,9 +421,11 @@ class ObserverConfig:
         or ``"explicit"`` (use ``L``).
     L : tuple of tuple of float or None
         Explicit gains, one 3-vector per vertex, exactly when ``gains = "explicit"``.
-    theta_bounds : tuple of float
+    theta_bounds : tuple of float or "auto"
         Box ``[theta_lo, theta_hi]`` (N m s/rad) of the polytope, hi > lo, each in
-        [-1e4, 1e4]; the paper's is +-0.58.
+        [-1e4, 1e4]; the paper's is +-0.58. ``"auto"`` (default): computed from the scenario
+        (:mod:`camt_mpc.sim.design_box`, with ``theta_margin`` in [0, 1]);
+        ``theta_auto`` records that it was.
     refine_gain : float or None
         For ``gains = "design"``: the second Theorem 2 stage picks the smallest gains with
         ``gamma <= refine_gain * gamma_min`` (in (1, 100]; the minimum-gamma point is
@@ -436,8 +436,10 @@ class ObserverConfig:
 
     gains: str = "paper"
     L: tuple[tuple[float, ...], ...] | None = None
-    theta_bounds: tuple[float, float] = THETA_BOX
+    theta_bounds: tuple[float, float] | str = "auto"
     refine_gain: float | None = OBSERVER_REFINE_GAIN
+    theta_margin: float = 0.1
+    theta_auto: bool = False
 
     def __post_init__(self) -> None:
         if self.gains not in OBSERVER_GAINS:
@@ -452,8 +454,12 @@ class ObserverConfig:
             raise ConfigError("observer.L", None, "gain vectors when observer.gains = \"explicit\"")
         if self.gains != "explicit" and self.L is not None:
             raise ConfigError("observer.gains", self.gains, "\"explicit\" when observer.L is given")
-        tb = _vector("observer.theta_bounds", self.theta_bounds, 2, (-1e4, 1e4, "N m s/rad"))
-        if not tb[1] > tb[0]:
+        _set(self, "theta_margin", check_real("observer.theta_margin", self.theta_margin,
+                                              lo=0.0, hi=1.0))
+        if self.theta_bounds == "auto":
+            tb = "auto"
+        elif not (tb := _vector("observer.theta_bounds", self.theta_bounds, 2,
+                                (-1e4, 1e4, "N m s/rad")))[1] > tb[0]:
             raise ConfigError("observer.theta_bounds", list(tb), "[lo, hi] with hi > lo")
         _set(self, "theta_bounds", tb)
         rg = self.refine_gain
@@ -567,7 +573,9 @@ class ScenarioConfig:
     """A :class:`camt_mpc.sim.transmission.TransmissionConfig` (multi-speed), or None."""
 
     def __post_init__(self) -> None:
-        check_name(self.name)
+        _set(self, "name", check_name(self.name))
+        if self.observer.theta_bounds == "auto":    # computed from the scenario (design_box)
+            _set(self, "observer", resolve_box(self).observer)
         if not isinstance(self.description, str) or len(self.description) > 2000:
             raise ConfigError("scenario.description", self.description,
                               "a string of at most 2000 characters")

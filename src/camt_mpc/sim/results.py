@@ -144,7 +144,11 @@ class SimulationResult:
         m = self.metrics()
         if m.get("theta_outside_box_s", 0.0) > 0:
             lo, hi = self.config.observer.theta_bounds
-            out.append(f"theta left the design box [{lo:g}, {hi:g}] for "
+            how = ("the box computed from the scenario (a finding: its margin "
+                   f"observer.theta_margin = {self.config.observer.theta_margin:g} was too "
+                   "small for this run) "
+                   if self.config.observer.theta_auto else "the design box ")
+            out.append(f"theta left {how}[{lo:.4g}, {hi:.4g}] for "
                        f"{m['theta_outside_box_s']:.3g} s (range {m['theta_min']:.3g} .. "
                        f"{m['theta_max']:.3g} N m s/rad): the certificate does not cover that "
                        "time")
@@ -201,7 +205,8 @@ class SimulationResult:
         if len(steps):
             atomic_write_text(out / "mpc_steps.csv", steps.to_csv(index=False,
                                                                   float_format="%.9g"))
-        atomic_write_json(out / "metrics.json", self.metrics())
+        from camt_mpc.sim.metrics import json_metrics
+        atomic_write_json(out / "metrics.json", json_metrics(self.metrics()))
         cfg = run_config(self)
         cfg["trajectory_decimation"] = step
         atomic_write_json(out / "config.json", cfg)
