@@ -324,8 +324,9 @@ def test_the_controller_treats_optimal_inaccurate_as_optimal(paper_model):
     for ra, rb in zip(plain.records, relabelled.records, strict=True):
         assert ra.branch == "solved"
         assert rb.status == ("optimal_inaccurate" if ra.status == "optimal" else ra.status)
-        assert replace(ra, status="", solve_time_ms=0.0) == replace(rb, status="",
-                                                                   solve_time_ms=0.0)
+        # the status differs by construction; the timings are the clock's, not the answer's
+        untimed = {"status": "", "solve_time_ms": 0.0, "cpu_time_ms": 0.0}
+        assert replace(ra, **untimed) == replace(rb, **untimed)
 
 
 def test_status_map_covers_every_code():
