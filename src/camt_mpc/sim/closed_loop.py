@@ -195,7 +195,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         per stage). A continuous-time controller without ``continuous_gain`` always runs in
         the Python loop. ``info["engine"]`` records the loop used.
     """
-    if engine not in ENGINES:
+    if engine not in (*ENGINES, "driveline"):   # "driveline": the event loop, forced
         raise ConfigError("engine", engine, f"one of {', '.join(ENGINES)}")
     cfg = setup.config
     sim = cfg.simulation
@@ -222,8 +222,15 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         engine = "python"
     if engine == "compiled":
         warmup_engine()  # numba cache load / compile, once per process, not counted as wall time
+    dl_info = None
+    if cfg.driveline.active or engine == "driveline":   # docs/driveline.md
+        from camt_mpc.sim.driveline_engine import run_driveline
+        engine = "driveline"
     t0_wall = time.perf_counter()
-    if engine == "compiled":
+    if engine == "driveline":
+        rec, compute_times, dl_info = run_driveline(setup, ctrl, n_steps, per_sample, per_ctrl,
+                                                    progress)
+    elif engine == "compiled":
         rec, compute_times = compiled_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
     else:
         rec, compute_times = _python_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
@@ -246,6 +253,8 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "engine": engine,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
     }
+    if dl_info is not None:
+        info["driveline"] = dl_info
     if callable(getattr(ctrl, "result_info", None)):
         info.update(ctrl.result_info())
     result = SimulationResult(config=cfg, controller=kind, data=rec, mpc_records=records,
@@ -281,7 +290,9 @@ def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sam
 
     def u_at(zz: np.ndarray, xh: np.ndarray) -> np.ndarray:
         if continuous:
-            return ctrl.control(-1, t, xh, zz - ss.z)
+            x_meas = zz - ss.z
+            x_meas[1] += y_noise   # one measurement path: x[1] is the measured output
+            return ctrl.control(-1, t, xh, x_meas)
         return u_hold
 
     def total_rhs(s: np.ndarray) -> np.ndarray:
@@ -296,12 +307,14 @@ def _python_loop(setup: ClosedLoopSetup, ctrl: Controller, n_steps: int, per_sam
         if n % per_sample == 0:
             xhat = tracker.update(t, xhat, ctrl)
             ss = tracker.ss
+        y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
         if not continuous and n % per_ctrl == 0 and n < n_steps:
+            x_meas = z - ss.z
+            x_meas[1] += y_noise   # one measurement path: x[1] is the measured output
             tc = time.perf_counter()
-            u_hold = ctrl.control(n // per_ctrl, t, xhat, z - ss.z)
+            u_hold = ctrl.control(n // per_ctrl, t, xhat, x_meas)
             check_interrupt()   # a signal whose exception compiled code swallowed
             compute_times.append(time.perf_counter() - tc)
-        y_noise = float(rng.normal(0.0, noise)) if noise > 0 else 0.0
         cond = road.at(t + 0.5 * dt)
         _record(rec, n, t, z, xhat, ss, u_at(z, xhat), vp, road.at(t), obs)
         if n == n_steps:

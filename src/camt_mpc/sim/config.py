@@ -47,6 +47,7 @@ from camt_mpc.paper import (
     U_MAX_NM,
     W_MAX_NM,
 )
+from camt_mpc.sim.driveline_config import DrivelineConfig, check_driveline
 
 MAX_FALLBACK_FRACTION = 0.1
 """Default :attr:`ControllerConfig.max_fallback_fraction`: a run whose MPC kept F(k-1) for lack
@@ -563,6 +564,7 @@ class ScenarioConfig:
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     plant: VehicleParams | None = None
+    driveline: DrivelineConfig = field(default_factory=DrivelineConfig)  # docs/driveline.md
 
     def __post_init__(self) -> None:
         check_name(self.name)
@@ -577,6 +579,7 @@ class ScenarioConfig:
         self._check_grids()
         self._check_reference()
         self._check_noise()
+        check_driveline(self)
 
     def _check_grids(self) -> None:
         T, sim, ref = self.controller.T, self.simulation, self.reference
@@ -677,6 +680,8 @@ class ScenarioConfig:
         }
         if self.plant is not None:
             out["plant"] = self.plant.to_dict()
+        if self.driveline.active:
+            out["driveline"] = self.driveline.to_dict()
         return out
 
 

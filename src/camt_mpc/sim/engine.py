@@ -96,11 +96,11 @@ _NPAR = 18
 def _stage(s, u_hold, par, K, ka, wl, y_noise, A0, Ath, B, C, L, out, u, y, zref):
     """Derivative of the joint state ``[z, xhat]`` at one RK4 stage (into ``out``)."""
     m = u.shape[0]
-    if par[_CONT] != 0.0:
+    if par[_CONT] != 0.0:   # on the measured wheel speed (one measurement path)
         for r in range(m):
             acc = 0.0
             for j in range(3):
-                acc += K[r, j] * (s[j] - zref[j])
+                acc += K[r, j] * (s[j] - zref[j] + (y_noise if j == 1 else 0.0))
             u[r] = min(max(acc, -par[_UMAX]), par[_UMAX])
     else:
         for r in range(m):
@@ -189,7 +189,7 @@ def run_interval(n_a, n_b, record_end, s, u_hold, par, K, road, noise, A0, Ath, 
         if cont:
             acc = 0.0
             for j in range(3):
-                acc += K[0, j] * (s[j] - zref[j])
+                acc += K[0, j] * (s[j] - zref[j] + (noise[n - n_a] if j == 1 else 0.0))
             u0 = min(max(acc, -par[_UMAX]), par[_UMAX])
         else:
             u0 = u_hold[0]
@@ -317,12 +317,6 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
             par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
             par[_Z0:_Z0 + 3] = zref
             ss_in_par = ss
-        if not cont and n % per_ctrl == 0 and n < n_steps:
-            tc = time.perf_counter()
-            u = ctrl.control(n // per_ctrl, t, s[3:].copy(), s[:3] - zref)
-            compute_times.append(time.perf_counter() - tc)
-            check_interrupt()   # a signal whose exception compiled code swallowed
-            u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
         if n == n_steps:
             nxt = n
         else:
@@ -331,6 +325,14 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
                 nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
         steps = nxt - n
         w = rng.normal(0.0, noise, size=steps) if noise > 0 and steps else no_noise
+        if not cont and n % per_ctrl == 0 and n < n_steps:
+            x_meas = s[:3] - zref
+            x_meas[1] += w[0]   # one measurement path: x[1] is the measured output
+            tc = time.perf_counter()
+            u = ctrl.control(n // per_ctrl, t, s[3:].copy(), x_meas)
+            compute_times.append(time.perf_counter() - tc)
+            check_interrupt()   # a signal whose exception compiled code swallowed
+            u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
         run_interval(n, nxt, n == n_steps, s, u_hold, par, K, road, w, A0, Ath, B, C, L, rec)
         if n == n_steps:
             break

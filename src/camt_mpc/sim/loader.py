@@ -42,12 +42,13 @@ from camt_mpc.sim.config import (
     ScenarioConfig,
     SimulationConfig,
 )
+from camt_mpc.sim.driveline_config import DrivelineConfig
 
-SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds")
+SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "tipin", "tipin-can")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
-            "observer", "baseline", "simulation")
+            "observer", "baseline", "simulation", "driveline")
 """Top-level tables of a scenario file."""
 
 _HEAD_KEYS = ("name", "description", "base")
@@ -213,6 +214,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
     road = (RoadSchedule.from_list(data["road"], "road") if "road" in data
             else RoadSchedule.constant())
     sections = {name: _section(cls, name, data.get(name, {})) for name, cls in _PLAIN_SECTIONS}
+    check_keys("driveline", data.get("driveline", {}), [f.name for f in fields(DrivelineConfig)])
+    sections["driveline"] = DrivelineConfig.from_dict(dict(data.get("driveline", {})))
     return ScenarioConfig(name=head.get("name", "custom"), description=head.get("description", ""),
                           vehicle=vehicle, road=road,
                           reference=_reference(data.get("reference", {}), vehicle.r_w),

@@ -1,0 +1,337 @@
+"""Closed loop with the real driveline: lash events, motor dynamics, sensor, network.
+
+The orchestration of :func:`camt_mpc.sim.engine.compiled_loop` with the kernel of
+:mod:`camt_mpc.sim.driveline_kernel`, plus the measurement path of docs/driveline.md:
+
+* the sensor (:class:`~camt_mpc.model.driveline.EncoderModel`) is read at every controller
+  sample from the wheel angle over its window, plus one noise draw per reading;
+* the measurement and command frames pass the links of :mod:`camt_mpc.sim.network`
+  (newest frame wins, a lost frame holds the last value), and the integration is split at
+  every arrival on the grid;
+* the observer runs on the held received measurement and the commanded input; the plant on
+  the inverter's input through the motor's lag, rate limit and envelope;
+* every controller gets the same measured wheel speed in ``x[1]`` and, through its optional
+  ``receive(measurement)`` hook, the time stamp of the frame.
+
+With every element off (``force=True``, used by the tests) the measurement is the continuous
+one with per-step noise of the ideal loop, the segments are the ideal loop's, and the
+trajectories are bit-identical to it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from camt_mpc.errors import ConfigError, check_interrupt
+from camt_mpc.model.plant import plant_constants
+from camt_mpc.sim import driveline_kernel as dk
+from camt_mpc.sim.engine import (
+    _CONT,
+    _DT,
+    _HI,
+    _KNOM,
+    _KSS,
+    _LO,
+    _PC,
+    _TM,
+    _UMAX,
+    _WN,
+    _Z0,
+    RECORD_FIELDS,
+    ReferenceTracker,
+    compiled_gain,
+    initial_estimate,
+    observer_of,
+    road_tables,
+)
+from camt_mpc.sim.network import COMMAND, MEASUREMENT, Link
+
+FIELDS = RECORD_FIELDS + dk.EXTRA_FIELDS
+"""Rows of the driveline loop's record."""
+
+MAX_EVENTS = 100_000
+"""Events kept in the log (more are counted, not stored)."""
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a controller receives at a sample (``Controller.receive``, optional hook).
+
+    Attributes
+    ----------
+    t_stamp : float
+        Time (s) the measurement was taken (the sensor's sample instant).
+    omega_w : float
+        Measured wheel speed (rad/s, absolute).
+    age_s : float
+        ``t - t_stamp`` at the controller's sample (s).
+    command_delay_s : float
+        The link's fixed command delay (s), known to the controller.
+    """
+
+    t_stamp: float
+    omega_w: float
+    age_s: float
+    command_delay_s: float
+
+
+def _params(setup: Any, obs: Any, cont: bool, K_umax: tuple) -> np.ndarray:
+    cfg = setup.config
+    dl = cfg.driveline
+    k_nom, lo, hi = obs.kernel_args()[:3]
+    par = np.zeros(dk.NPAR)
+    par[[_DT, _KNOM, _LO, _HI, _UMAX, _CONT]] = (cfg.simulation.dt_s, k_nom, lo, hi,
+                                                 K_umax[1][0], float(cont))
+    par[_PC:_PC + 6] = plant_constants(setup.plant.vehicle)
+    m = dl.motor
+    par[dk._A] = dl.backlash.half
+    par[dk._LASH] = float(dl.lash_rad > 0)
+    par[dk._TAU] = m.time_constant_s if m.has_lag else 1.0
+    par[dk._RATE] = m.rate_limit_Nm_per_s
+    par[dk._TPK] = m.peak_torque_Nm
+    par[dk._PPK] = m.peak_power_W
+    par[dk._LAG] = float(m.has_lag)
+    par[dk._ENV] = float(dl.has_envelope)
+    return par
+
+
+class _Path:
+    """Sensor and links of one run: the measurement the observer and controller see and the
+    input the inverter holds."""
+
+    def __init__(self, setup: Any, per_ctrl: int, rng: np.random.Generator) -> None:
+        cfg = setup.config
+        dl = cfg.driveline
+        self.dt = cfg.simulation.dt_s
+        self.noise = cfg.simulation.noise_std
+        self.rng = rng
+        self.enc = dl.encoder(cfg.controller.T)
+        self.n_w = int(round(self.enc.window_s / self.dt))
+        self.sampled = dl.sensor_counts_per_rev > 0 or dl.has_network
+        seed = cfg.simulation.seed
+        self.net = dl.has_network
+        self.meas = Link(dl.measurement_delay_s, dl.measurement_jitter_s, dl.frame_loss,
+                         self.dt, seed, MEASUREMENT)
+        self.cmd = Link(dl.command_delay_s, dl.command_jitter_s, dl.frame_loss, self.dt, seed,
+                        COMMAND)
+        self.command_delay_s = dl.command_delay_s
+        self.y_abs = math.nan
+        self.stamp = math.nan
+
+    def reading(self, n: int, s: np.ndarray, rec: np.ndarray) -> float:
+        """The sensor's wheel speed (rad/s) at grid point ``n`` (plus one noise draw)."""
+        if self.enc.counts_per_rev > 0:
+            if n == 0:
+                res = self.enc.resolution
+                y = math.floor(s[1] / res) * res
+            else:
+                back = min(self.n_w, n)
+                y = self.enc.speed(s[3], rec[len(RECORD_FIELDS), n - back], back * self.dt)
+        else:
+            y = float(s[1])
+        if self.noise > 0:
+            y += float(self.rng.normal(0.0, self.noise))
+        return y
+
+    def arrivals(self, n: int) -> np.ndarray | None:
+        """Deliver the frames due at ``n``: update the held measurement; return a newly
+        arrived command (or None)."""
+        got = self.meas.receive(n)
+        if got is not None:
+            self.stamp, self.y_abs = got
+        got = self.cmd.receive(n)
+        return None if got is None else got[1]
+
+    def next_arrival(self) -> int | None:
+        nxt = [a for a in (self.meas.next_arrival(), self.cmd.next_arrival()) if a is not None]
+        return min(nxt) if nxt else None
+
+
+def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
+                   progress: Callable[[float], None] | None = None
+                   ) -> tuple[dict[str, np.ndarray], list[float], dict[str, Any]]:
+    """Run the closed loop with the driveline of ``setup.config.driveline``.
+
+    Arguments and the first two returns as :func:`camt_mpc.sim.engine.compiled_loop` (the
+    record has the extra rows :data:`camt_mpc.sim.driveline_kernel.EXTRA_FIELDS`); the third is
+    the driveline log: the events (:data:`~camt_mpc.sim.driveline_kernel.EVENT_FIELDS`), time
+    in the gap, frame counts.
+    """
+    cfg = setup.config
+    dl = cfg.driveline
+    sim = cfg.simulation
+    dt = sim.dt_s
+    m = setup.model.m
+    obs = observer_of(setup, ctrl)
+    _, _, _, A0, Ath, B, C, L = obs.kernel_args()
+    road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
+    cont = per_ctrl == 0
+    gain = compiled_gain(ctrl) if cont else None
+    if cont and gain is None:
+        raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
+    if cont and (dl.has_network or dl.sensor_counts_per_rev > 0):
+        raise ConfigError("baseline.period_s", cfg.baseline.period_s,
+                          "> 0 (a sampled law) with a sensor or a network in [driveline]: a "
+                          "continuous-time law has no samples to send")
+    K, u_max = gain if gain is not None else (np.zeros((1, 3)), np.zeros(1))
+    par = _params(setup, obs, cont, (K, u_max))
+    rng = np.random.default_rng(sim.seed)
+    path = _Path(setup, per_ctrl, rng)
+    path.per_ctrl = max(per_ctrl, 1)
+    no_noise = np.zeros(max(per_sample, per_ctrl, 1))
+    tracker = ReferenceTracker(cfg)
+    ss_in_par = None
+    z0 = np.array(cfg.initial.state, dtype=float)
+    T0 = tracker.ss.T_m   # the lag starts at the steady torque of the first reference
+    s = np.concatenate([z0, [0.0, T0], initial_estimate(cfg, obs)])
+    st = np.array([float(dk_region(z0[2], dl.backlash.half))])
+    events = np.zeros((MAX_EVENTS, len(dk.EVENT_FIELDS)))
+    acc = np.zeros(3)
+    u_hold = np.zeros(m)
+    u_pl = np.zeros(m)
+    rec = np.empty((len(FIELDS), n_steps + 1))
+    compute_times: list[float] = []
+    last_report = -1.0
+    n = 0
+    while True:
+        t = n * dt
+        if path.net:
+            new_cmd = path.arrivals(n)
+            if new_cmd is not None:
+                u_pl = new_cmd
+        if n % per_sample == 0:
+            s[dk.NP:] = tracker.update(t, s[dk.NP:], ctrl)
+        ss = tracker.ss
+        if ss is not ss_in_par:
+            zref = ss.z
+            par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
+            par[_Z0:_Z0 + 3] = zref
+            ss_in_par = ss
+        sample = not cont and n % per_ctrl == 0 and n < n_steps
+        if n == n_steps:
+            nxt = n
+        else:
+            nxt = min(n_steps, (n // per_sample + 1) * per_sample)
+            if not cont:
+                nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
+        steps = nxt - n
+        w = (rng.normal(0.0, sim.noise_std, size=steps)
+             if sim.noise_std > 0 and steps and not path.sampled else no_noise)
+        if sample:
+            u_hold, u_new = _sample(ctrl, path, n, t, s, rec, zref, w, u_hold, compute_times)
+            if u_new is not None:
+                u_pl = u_new
+        if path.net and n < n_steps:
+            a = path.next_arrival()
+            if a is not None and n < a < nxt:
+                nxt = a      # split at the arrival (the sampled path has no per-step noise)
+        y_abs = path.y_abs if path.sampled else math.nan
+        dk.run_segment(n, nxt, n == n_steps, s, u_hold, u_pl if path.net else u_hold, y_abs,
+                       par, K, road, w, st, A0, Ath, B, C, L, rec, events, acc)
+        if n == n_steps:
+            break
+        n = nxt
+        if progress is not None and n / n_steps - last_report >= 0.05:
+            last_report = n / n_steps
+            progress(last_report)
+    n_ev = int(acc[0])
+    log = {"events": events[:min(n_ev, MAX_EVENTS)].copy(), "n_events": n_ev,
+           "time_in_lash_s": float(acc[1]), "capped_steps": int(acc[2]),
+           "frames": {"measurement": path.meas.counts(), "command": path.cmd.counts()}
+           if path.net else None}
+    return dict(zip(FIELDS, rec, strict=True)), compute_times, log
+
+
+def dk_region(phi: float, a: float) -> int:
+    """Contact mode of the initial twist (0 when there is no lash)."""
+    if a <= 0:
+        return 0
+    return 1 if phi > a else (-1 if phi < -a else 0)
+
+
+def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.ndarray,
+            zref: np.ndarray, w: np.ndarray, u_hold: np.ndarray, times: list[float]
+            ) -> tuple[np.ndarray, np.ndarray | None]:
+    """One controller sample: sensor reading, measurement frame, control, command frame.
+    Returns the new commanded input and the input that reached the inverter now (or None)."""
+    x_meas = s[:3] - zref
+    if path.sampled:
+        y = path.reading(n, s, rec)
+        if path.net:
+            path.meas.send(t, y)
+            got = path.meas.receive(n)
+            if got is not None:
+                path.stamp, path.y_abs = got
+        else:
+            path.stamp, path.y_abs = t, y
+        if math.isnan(path.y_abs):      # nothing received yet: the reference (zero error)
+            path.y_abs, path.stamp = float(zref[1]), -math.inf
+        x_meas[1] = path.y_abs - zref[1]
+        age = t - path.stamp
+    else:
+        x_meas[1] += w[0]
+        age = 0.0
+    hook = getattr(ctrl, "receive", None)
+    if callable(hook):
+        hook(Measurement(path.stamp if path.sampled else t, float(x_meas[1] + zref[1]), age,
+                         path.command_delay_s))
+    tc = time.perf_counter()
+    u = ctrl.control(n // path.per_ctrl, t, s[dk.NP:].copy(), x_meas)
+    times.append(time.perf_counter() - tc)
+    check_interrupt()
+    u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
+    if not path.net:
+        return u_hold, u_hold
+    path.cmd.send(t, u_hold.copy())
+    got = path.cmd.receive(n)
+    return u_hold, (None if got is None else got[1])
+
+
+EVENTS_IN_INFO = 2000
+"""Events listed in the result's ``info["driveline"]["events"]`` (all are counted)."""
+
+
+def run_driveline(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
+                  progress: Callable[[float], None] | None = None
+                  ) -> tuple[dict[str, np.ndarray], list[float], dict[str, Any]]:
+    """:func:`driveline_loop` after the kernel's warm-up, with the log as plain data for the
+    result's ``info["driveline"]``: the configuration, the events (list of dicts, at most
+    :data:`EVENTS_IN_INFO`), their number, the time in the gap (s), the capped steps and the
+    frame counts."""
+    warmup()
+    rec, times, log = driveline_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
+    ev = log.pop("events")
+    log["events"] = [dict(zip(dk.EVENT_FIELDS, map(float, row), strict=True))
+                     for row in ev[:EVENTS_IN_INFO]]
+    log["config"] = setup.config.driveline.to_dict()
+    log["event_array"] = ev
+    return rec, times, log
+
+
+_WARM = False
+
+
+def warmup() -> float:
+    """Compile (or load) the driveline kernel once per process; returns the time it took (s)."""
+    global _WARM
+    if _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    z33 = np.zeros((3, 3))
+    ns = dk.NP + 3
+    dk.run_segment(0, 0, False, np.zeros(ns), np.zeros(1), np.zeros(1), math.nan,
+                   np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)), np.zeros(1),
+                   np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
+                   np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
+                   np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3))
+    _WARM = True
+    return time.perf_counter() - t0
+
+
+__all__ = ["FIELDS", "Measurement", "driveline_loop", "run_driveline", "warmup"]
