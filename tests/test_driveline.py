@@ -245,3 +245,16 @@ def test_off_by_default_and_listed_when_on():
     assert "driveline" not in load_scenario("scenario2").to_dict()
     d = load_scenario("tipin").to_dict()["driveline"]
     assert d["lash_rad"] == 0.01 and d["sensor_counts_per_rev"] == 4096
+
+
+def test_tip_scenario_metrics():
+    """The shipped tip-in scenario opens and closes the lash: contacts, impact velocity, jerk,
+    shuffle and time in the gap are reported."""
+    assert "tip" in "tipin"
+    cfg = load_scenario("tipin")
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=3.0))
+    m = simulate(build(cfg), "pi").metrics()
+    assert "driveline" in m["metric_groups"]
+    assert m["lash_contacts"] >= 2 and m["impact_velocity_max_rad_s"] > 0
+    assert m["time_in_lash_s"] > 0 and m["jerk_peak_m_s3"] >= m["jerk_rms_m_s3"] > 0
+    assert m["shuffle_amplitude_m_s2"] is not None and m["shuffle_amplitude_m_s2"] > 0

@@ -307,10 +307,13 @@ def run_driveline(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     warmup()
     rec, times, log = driveline_loop(setup, ctrl, n_steps, per_sample, per_ctrl, progress)
     ev = log.pop("events")
+    contact = np.abs(ev[:, 1]) == 1
+    log["n_contacts"] = int(np.sum(contact))
+    log["n_separations"] = int(np.sum(np.abs(ev[:, 1]) == 2))
+    log["impact_velocity_max_rad_s"] = float(np.max(np.abs(ev[contact, 2]), initial=0.0))
     log["events"] = [dict(zip(dk.EVENT_FIELDS, map(float, row), strict=True))
                      for row in ev[:EVENTS_IN_INFO]]
     log["config"] = setup.config.driveline.to_dict()
-    log["event_array"] = ev
     return rec, times, log
 
 

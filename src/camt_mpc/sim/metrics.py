@@ -273,6 +273,12 @@ def cycle_metrics(r: SimulationResult) -> dict[str, Any]:
 
 
 #: (group, applies, metrics function): the table :func:`compute_metrics` runs through.
+def _driveline_metrics(r: SimulationResult) -> dict[str, Any]:
+    from camt_mpc.sim.driveline_metrics import driveline_metrics
+
+    return driveline_metrics(r)
+
+
 METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
                            Callable[[SimulationResult], dict[str, Any]]], ...] = (
     ("tracking", lambda r: True, tracking_metrics),
@@ -285,6 +291,7 @@ METRIC_GROUPS: tuple[tuple[str, Callable[[SimulationResult], bool],
     ("lmi", lambda r: any(np.isfinite(x.gamma_min) for x in r.mpc_records), gain_and_cost_metrics),
     ("compute", lambda r: len(r.compute_times_s) > 0, compute_metrics_group),
     ("cycle", lambda r: r.config.reference.cycle is not None, cycle_metrics),
+    ("driveline", lambda r: "driveline" in r.info, _driveline_metrics),   # docs/driveline.md
 )
 
 

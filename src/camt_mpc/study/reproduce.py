@@ -221,4 +221,8 @@ def simulate_file(path: str | Path, out_dir: str | Path | None, solver: str | No
                 save_figure(comparison_figure(results, cfg.name), stage, "comparison")
                 if cfg.reference.cycle is not None:
                     save_figure(cycle_figure(results, cfg.name), stage, "cycle")
+                if cfg.driveline.lash_rad > 0:   # docs/driveline.md
+                    from camt_mpc.plotting_driveline import lash_figure
+
+                    save_figure(lash_figure(results, cfg.name), stage, "lash")
     return pair
