@@ -201,6 +201,10 @@ def format_markdown(rows: Sequence[dict[str, Any]], config: dict[str, Any]) -> s
         "the last reference change; IAE, RMS and final error are of x2 = omega_w - omega_w*; "
         "x3 p2p tail is the peak-to-peak twist over the last 40 % of the run; TV u is the "
         "total variation sum |u(k+1) - u(k)|; saturated is the fraction of time at the bound.",
+        "", "One measurement path: every controller receives the same measured wheel speed "
+        "(noise, and a scenario's [driveline] sensor and network, docs/driveline.md): the "
+        "observer-based laws through the observer, PI, linear MPC and NMPC through x[1]; only "
+        "the full-state baseline [4] also reads the true motor speed and twist.",
     ]
     if config.get("campaign_runs"):
         text += ["", f"Campaign settled: fraction of {config['campaign_runs']} seeded draws "
