@@ -25,7 +25,7 @@ from camt_mpc.sim.config import load_scenario, scenario_from_dict
 from camt_mpc.sim.driveline_config import DrivelineConfig
 from camt_mpc.sim.driveline_engine import FIELDS
 from camt_mpc.sim.engine import _DT, _HI, _LO, _PC, _TM
-from camt_mpc.sim.network import COMMAND, MEASUREMENT, Link, frame_sequence
+from camt_mpc.sim.network import COMMAND, LOST, MEASUREMENT, frame_sequence, link_counts, winners
 
 
 # ----------------------------------------------------------------------------- kernel harness
@@ -56,7 +56,7 @@ def _kernel_run(z0, n_steps, dt=1e-3, T_m=0.0, lash=0.0, tau=0.0, rate=math.inf,
     events = np.zeros((100, 4))
     acc = np.zeros(3)
     z33 = np.zeros((3, 3))
-    dk.run_segment(0, n_steps, True, s, np.zeros(1), np.zeros(1), math.nan, par,
+    dk.run_segment(0, n_steps, True, s, np.zeros(1), np.zeros((1, 1)), np.full(1, math.nan), par,
                    np.zeros((1, 3)), np.zeros((4, n_steps + 1)), np.zeros(n_steps + 1), st, z33,
                    z33, np.zeros((3, 1)), np.zeros((1, 3)), np.zeros((2, 3, 1)), rec, events,
                    acc)
@@ -171,12 +171,13 @@ def test_delay_and_loss_sequences_reproducible_from_the_seed():
 
 
 def test_lost_frame_holds_and_late_frame_is_discarded():
-    link = Link(0.0, 0.0, 0.0, 1e-3, 0, MEASUREMENT)
-    link.pending = [(5, 0.002, "new"), (5, 0.001, "old")]
-    assert link.receive(4) is None
-    assert link.receive(5) == (0.002, "new") and link.late == 1
-    link.pending = [(6, 0.0015, "older")]
-    assert link.receive(7) is None and link.late == 2
+    """Newest frame wins: frame 1 is lost (frame 0 stays in force), frame 3 overtakes frame 2
+    (2 is discarded as late), frames 4 and 5 arrive together (5 takes effect)."""
+    arrival = np.array([3, LOST, 25, 24, 45, 45])
+    win, late = winners(arrival)
+    assert win == {3: 0, 24: 3, 45: 5}
+    assert late == 2
+    assert link_counts(arrival) == {"sent": 6, "lost": 1, "late": 2}
 
 
 def test_network_run_is_reproducible_and_counts_frames():

@@ -12,6 +12,7 @@ integrated. With every element off the stage evaluates exactly the operations of
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -48,6 +49,9 @@ MAX_EVENTS_PER_STEP = 8
 
 EVENT_TOL_RAD = 1e-12
 """Regula-falsi tolerance on the switching function ``phi -+ a`` (rad)."""
+
+_Work = namedtuple("_Work", ["k1", "k2", "k3", "k4", "tmp", "u", "y"])
+"""Buffers of one RK4 step (numba accepts a namedtuple of arrays)."""
 
 EVENT_FIELDS = ("t", "kind", "dphi", "phi")
 """Columns of the event log: time (s); kind +1 / -1 contact on the drive / coast side, +2 / -2
@@ -108,11 +112,9 @@ def _stage(s, u_obs, u_pl, par, K, ka, wl, y_noise, y_abs, mode, A0, Ath, B, C, 
 def _rk4(s, h, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, zref, w,
          res):
     """One RK4 step of length ``h`` from ``s`` in contact mode ``mode`` into ``res``; ``w`` is a
-    work array (6, ns) and ``u``, ``y`` buffers."""
+    :class:`_Work` of buffers."""
     ns = s.shape[0]
-    k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
-    u = w[5, :u_obs.shape[0]]
-    y = w[5, u_obs.shape[0]:u_obs.shape[0] + 1]
+    k1, k2, k3, k4, tmp, u, y = w.k1, w.k2, w.k3, w.k4, w.tmp, w.u, w.y
     hh = 0.5 * h
     _stage(s, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, k1, u, y, zref)
     for j in range(ns):
@@ -269,16 +271,18 @@ def _record_extra(rec, n, s, u0, u_pl0, y_abs, yn, mode, par, zref, ka, wl, sv):
 
 
 @jit
-def run_segment(n_a, n_b, record_end, s, u_obs, u_pl, y_abs, par, K, road, noise, st, A0, Ath,
-                B, C, L, rec, events, acc):
+def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noise, st, A0,
+                Ath, B, C, L, rec, events, acc):
     """Record and integrate the grid steps ``n_a .. n_b - 1`` with the commanded input
-    ``u_obs`` (observer), the inverter's ``u_pl`` (plant) and the observer's measurement
-    ``y_abs`` (rad/s absolute, held; NaN: the true wheel speed plus ``noise[n - n_a]``) held;
-    with ``record_end`` also record grid point ``n_b``. Arguments as
+    ``u_obs`` (observer) held, the inverter's input ``u_pls[j]`` (plant) and the observer's
+    measurement ``y_abss[j]`` (rad/s absolute; NaN: the true wheel speed plus
+    ``noise[n - n_a]``) on step ``n = n_a + j`` (the last row for the rest); with
+    ``record_end`` also record grid point ``n_b``. Arguments as
     :func:`camt_mpc.sim.engine.run_interval`, plus the contact mode ``st`` (1,), the event log
     ``events`` (rows :data:`EVENT_FIELDS`) and the counters ``acc`` (3,)."""
     ns = s.shape[0]
-    w = np.empty((6, ns))
+    w = _Work(np.empty(ns), np.empty(ns), np.empty(ns), np.empty(ns), np.empty(ns),
+              np.empty(u_obs.shape[0]), np.empty(1))
     res = np.empty(ns)
     sv = np.empty(6)
     zref = par[_Z0:_Z0 + 3].copy()
@@ -288,6 +292,9 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pl, y_abs, par, K, road, noise
         if n == n_b and not record_end:
             break
         yn = noise[n - n_a] if n - n_a < noise.shape[0] else 0.0
+        jj = min(n - n_a, y_abss.shape[0] - 1)
+        y_abs = y_abss[jj]
+        u_pl = u_pls[min(n - n_a, u_pls.shape[0] - 1)]
         if cont:
             ym = s[1] - zref[1] + yn if math.isnan(y_abs) else y_abs - zref[1]
             acc_u = K[0, 0] * (s[0] - zref[0]) + K[0, 1] * ym + K[0, 2] * (s[2] - zref[2])

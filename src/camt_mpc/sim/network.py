@@ -3,13 +3,14 @@ section 4).
 
 Each direction (measurement frames to the controller, command frames to the inverter) has its
 own random stream ``numpy.random.default_rng((seed, 21, direction))``: reproducible from the
-scenario's seed and independent of the measurement-noise stream.
+scenario's seed and independent of the measurement-noise stream. Frames are sent once per
+controller sample, so a run's whole schedule (arrival grid index or loss of every frame) is
+drawn at the start: first the jitters of all frames, then their loss numbers.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,12 +19,15 @@ MEASUREMENT, COMMAND = 0, 1
 
 _STREAM_TAG = 21
 
+LOST = -1
+"""Arrival index of a lost frame."""
 
-@dataclass
+
+@dataclass(frozen=True)
 class Link:
     """One direction of the link.
 
-    Parameters
+    Attributes
     ----------
     delay_s, jitter_s : float
         Fixed delay and uniform jitter bound (s).
@@ -43,70 +47,54 @@ class Link:
     dt: float
     seed: int
     direction: int
-    lost: int = 0
-    late: int = 0
-    sent: int = 0
-    pending: list[tuple[int, float, object]] = field(default_factory=list)
-    newest_stamp: float = -math.inf
 
-    def __post_init__(self) -> None:
-        self.rng = np.random.default_rng((self.seed, _STREAM_TAG, self.direction))
+    def schedule(self, t_send: np.ndarray) -> np.ndarray:
+        """Arrival grid index of the frames sent at ``t_send`` (s, increasing); :data:`LOST`
+        for a lost frame. ``d + j`` rounded up to the grid, ``j ~ U[0, jitter]``."""
+        rng = np.random.default_rng((self.seed, _STREAM_TAG, self.direction))
+        k = len(t_send)
+        j = rng.uniform(0.0, self.jitter_s, size=k) if self.jitter_s > 0 else np.zeros(k)
+        lost = rng.random(size=k) < self.loss if self.loss > 0 else np.zeros(k, dtype=bool)
+        arr = np.ceil((np.asarray(t_send) + self.delay_s + j) / self.dt - 1e-9).astype(np.int64)
+        arr[lost] = LOST
+        return arr
 
-    def arrival_step(self, t_send: float) -> int | None:
-        """Grid index at which a frame sent at ``t_send`` (s) arrives; ``None`` if lost. Draws
-        one jitter and one loss number per frame, in this order, always (so a sequence does not
-        depend on the values of the others)."""
-        j = self.rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
-        u = self.rng.random() if self.loss > 0 else 1.0
-        self.sent += 1
-        if u < self.loss:
-            self.lost += 1
-            return None
-        return int(math.ceil((t_send + self.delay_s + j) / self.dt - 1e-9))
 
-    def send(self, t_send: float, value: object) -> None:
-        """Queue a frame stamped ``t_send`` (s) with ``value``."""
-        n = self.arrival_step(t_send)
-        if n is not None:
-            self.pending.append((n, t_send, value))
-
-    def receive(self, n: int) -> tuple[float, object] | None:
-        """The newest frame (stamp, value) that has arrived by grid index ``n`` and is newer than
-        every frame received before (older ones are discarded and counted as late); ``None``
-        when nothing new arrived."""
-        best = None
-        keep = []
-        for item in self.pending:
-            if item[0] <= n:
-                if item[1] > self.newest_stamp and (best is None or item[1] > best[1]):
-                    if best is not None:
-                        self.late += 1
-                    best = item
-                else:
-                    self.late += 1
-            else:
-                keep.append(item)
-        self.pending = keep
-        if best is None:
-            return None
-        self.newest_stamp = best[1]
-        return best[1], best[2]
-
-    def next_arrival(self) -> int | None:
-        """Earliest grid index of a pending frame (``None``: none pending)."""
-        return min((p[0] for p in self.pending), default=None)
-
-    def counts(self) -> dict[str, int]:
-        """Frames sent, lost and discarded as late (out of order)."""
-        return {"sent": self.sent, "lost": self.lost, "late": self.late}
+def winners(arrival: np.ndarray) -> tuple[dict[int, int], int]:
+    """Newest frame wins: ``{grid index: frame}`` where the held frame changes (the newest one
+    arrived there, newer than every frame received before), and the number of frames that
+    arrived but never took effect (older than one already received: late or superseded)."""
+    ks = np.nonzero(arrival != LOST)[0]
+    order = sorted(zip(arrival[ks].tolist(), ks.tolist(), strict=True))
+    out: dict[int, int] = {}
+    held, used = -1, 0
+    i = 0
+    while i < len(order):
+        n = order[i][0]
+        best = held
+        while i < len(order) and order[i][0] == n:
+            best = max(best, order[i][1])
+            i += 1
+        if best > held:
+            out[n] = best
+            held = best
+            used += 1
+    return out, len(ks) - used
 
 
 def frame_sequence(delay_s: float, jitter_s: float, loss: float, dt: float, seed: int,
                    direction: int, times: np.ndarray) -> list[int | None]:
     """Arrival grid indices (``None``: lost) of frames sent at ``times`` (s): the sequence a run
     with this seed uses."""
-    link = Link(delay_s, jitter_s, loss, dt, seed, direction)
-    return [link.arrival_step(float(t)) for t in times]
+    arr = Link(delay_s, jitter_s, loss, dt, seed, direction).schedule(np.asarray(times))
+    return [None if a == LOST else int(a) for a in arr]
 
 
-__all__ = ["COMMAND", "MEASUREMENT", "Link", "frame_sequence"]
+def link_counts(arrival: np.ndarray) -> dict[str, int]:
+    """Frames sent, lost and discarded (late or superseded) of a schedule."""
+    _, late = winners(arrival)
+    return {"sent": int(len(arrival)), "lost": int(np.sum(arrival == LOST)), "late": int(late)}
+
+
+__all__ = ["COMMAND", "LOST", "MEASUREMENT", "Link", "frame_sequence", "link_counts",
+           "winners"]
