@@ -259,3 +259,22 @@ def test_tip_scenario_metrics():
     assert m["lash_contacts"] >= 2 and m["impact_velocity_max_rad_s"] > 0
     assert m["time_in_lash_s"] > 0 and m["jerk_peak_m_s3"] >= m["jerk_rms_m_s3"] > 0
     assert m["shuffle_amplitude_m_s2"] is not None and m["shuffle_amplitude_m_s2"] > 0
+
+
+def test_degradation_study_rows_breakdown_and_files(tmp_path):
+    from camt_mpc.study import degradation as dg
+
+    cfg = dg.fault_config(load_scenario("tipin"), "delay", 0.02)
+    assert cfg.driveline.measurement_delay_s == cfg.driveline.command_delay_s == 0.02
+    assert dg.fault_config(cfg, "resolution", 44).driveline.sensor_counts_per_rev == 44
+    with pytest.raises(ConfigError, match="dimension"):
+        dg.fault_config(cfg, "wind", 1.0)
+    rows = [dict.fromkeys(dg.COLUMNS) | {"dimension": "loss", "size": s, "controller": "pi",
+                                         "iae_wheel_speed": iae, "settled": True}
+            for s, iae in ((0.0, 1.0), (0.1, 1.5), (0.2, 2.5), (0.4, 1.2))]
+    dg._judge(rows)
+    assert [r["works"] for r in rows] == [True, True, False, True]
+    assert dg.breakdown(rows) == {"loss": {"pi": 0.2}}
+    dg.write(tmp_path, rows, cfg, "test", figures=False)
+    assert (tmp_path / "degradation.md").read_text().count("| loss |") == 5
+    assert "breakdown" in (tmp_path / "degradation.json").read_text()
