@@ -10,6 +10,7 @@ nav:
   - Online solver: solver.md
   - Campaigns: campaigns.md
   - Failure policy: failure-policy.md
+  - Driveline and faults: driveline.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

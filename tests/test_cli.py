@@ -104,7 +104,7 @@ def test_version_and_help_state_defaults(capsys):
 
 
 @pytest.mark.parametrize("argv, needles", [
-    (["simulate", "scenario3"], ("a shipped scenario (scenario1, scenario2, udds)",
+    (["simulate", "scenario3"], ("a shipped scenario (scenario1, scenario2, udds",
                                  "did you mean 'scenario2'")),
     (["simulate", "scenario1", "--solver", "ipn"], ("ipm, reference, clarabel",
                                                     "did you mean 'ipm'")),

@@ -72,6 +72,13 @@ class Controller(Protocol):
     linear feedback on the true error state exposes ``continuous_gain = (K, u_max)`` (``K`` of
     shape (1, 3), ``u = clip(K x~, -u_max, u_max)``) so that the compiled loop evaluates it
     itself; other continuous controllers run in the Python loop.
+
+    One measurement path (docs/driveline.md section 5): the wheel-speed entry ``x[1]`` of the
+    ``x`` given to :meth:`control` (and to a continuous gain) is the *measured* output ``y`` (noise,
+    and a scenario's ``[driveline]`` sensor and network), the same signal the observer runs on;
+    ``x[0]`` and ``x[2]`` are the true motor speed and twist. An optional method
+    ``receive(measurement)`` is called before :meth:`control` in the driveline loop with a
+    :class:`camt_mpc.sim.driveline_engine.Measurement` (time stamp, age, known command delay).
     """
 
     name: str

@@ -257,8 +257,8 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
             if not cont:
                 nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
         steps = nxt - n
-        w = (rng.normal(0.0, sim.noise_std, size=steps)
-             if sim.noise_std > 0 and steps and not path.sampled else no_noise)
+        w = (rng.normal(0.0, sim.noise_std, size=max(steps, 1))
+             if sim.noise_std > 0 and not path.sampled else no_noise)
         if not cont and n % per_ctrl == 0 and n < n_steps:
             u_hold = _sample(ctrl, path, n, t, s, rec, zref, w, compute_times)
         if path.net:

@@ -324,7 +324,8 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
             if not cont:
                 nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
         steps = nxt - n
-        w = rng.normal(0.0, noise, size=steps) if noise > 0 and steps else no_noise
+        # one draw per step, and one for the last grid point (as the Python loop draws)
+        w = rng.normal(0.0, noise, size=max(steps, 1)) if noise > 0 else no_noise
         if not cont and n % per_ctrl == 0 and n < n_steps:
             x_meas = s[:3] - zref
             x_meas[1] += w[0]   # one measurement path: x[1] is the measured output

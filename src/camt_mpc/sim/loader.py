@@ -18,7 +18,8 @@ scenario can be a base; a user file cannot be one (no chains of user files).
 
 Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
 ``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
-cycle, an extension; itself based on ``scenario1``).
+cycle, an extension; itself based on ``scenario1``); ``tipin`` (tip-out / tip-in with the
+``[driveline]`` of docs/driveline.md) and ``tipin-can`` (the same over a CAN-like link).
 """
 
 from __future__ import annotations
