@@ -278,3 +278,23 @@ def test_degradation_study_rows_breakdown_and_files(tmp_path):
     dg.write(tmp_path, rows, cfg, "test", figures=False)
     assert (tmp_path / "degradation.md").read_text().count("| loss |") == 5
     assert "breakdown" in (tmp_path / "degradation.json").read_text()
+
+
+def test_campaign_fault_dimensions_drawn_and_off_by_default():
+    from camt_mpc.study.campaign import CampaignSpec, draw
+
+    base = load_scenario("tipin")
+    plain = CampaignSpec(base="tipin", runs=2)
+    faulty = CampaignSpec(base="tipin", runs=2, lash_range_rad=(0.0, 0.04),
+                          delay_range_s=(0.0, 0.05), loss_range=(0.0, 0.2),
+                          counts_per_rev_choices=(44, 4096))
+    c0, d0 = draw(plain, base, 1)
+    c1, d1 = draw(faulty, base, 1)
+    assert c0.driveline == base.driveline and "lash_rad" not in d0
+    assert {k: d1[k] for k in d0} == d0                  # the other draws are unchanged
+    assert 0 <= d1["lash_rad"] <= 0.04 and c1.driveline.lash_rad == d1["lash_rad"]
+    assert c1.driveline.command_delay_s == c1.driveline.measurement_delay_s == d1["delay_s"]
+    assert d1["counts_per_rev"] in (44, 4096)
+    assert "lash_range_rad" not in plain.to_dict() and "lash_range_rad" in faulty.to_dict()
+    with pytest.raises(ConfigError, match="campaign.loss_range"):
+        CampaignSpec(loss_range=(0.0, 1.0))

@@ -56,6 +56,12 @@ from camt_mpc.serialize import (
 )
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
 from camt_mpc.stats import summary
+from camt_mpc.study.campaign_faults import (
+    FAULT_COLUMNS,
+    FAULT_RANGES,
+    check_fault_spec,
+    draw_faults,
+)
 
 EXECUTORS = ("local", "dask")
 """Where the runs execute: a local process pool (default) or dask.distributed."""
@@ -87,6 +93,11 @@ class CampaignSpec:
         Horizon override (s).
     controllers : tuple of str
         Controller kinds run on every draw (``proposed``, ``baseline``, ``lqr``, ``pi``).
+    lash_range_rad, delay_range_s, jitter_range_s, loss_range : tuple of float
+        Driveline faults drawn per run (uniform; ``(0, 0)``: the base's value, nothing drawn;
+        :mod:`camt_mpc.study.campaign_faults`).
+    counts_per_rev_choices : tuple of int
+        Sensor counts per revolution drawn per run (empty: the base's).
     """
 
     base: str = "scenario2"
@@ -101,8 +112,14 @@ class CampaignSpec:
     noise_std_max: float = 0.02
     t_end_s: float | None = None
     controllers: tuple[str, ...] = ("proposed", "baseline")
+    lash_range_rad: tuple[float, float] = (0.0, 0.0)     # driveline faults (campaign_faults)
+    delay_range_s: tuple[float, float] = (0.0, 0.0)
+    jitter_range_s: tuple[float, float] = (0.0, 0.0)
+    loss_range: tuple[float, float] = (0.0, 0.0)
+    counts_per_rev_choices: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        check_fault_spec(self)
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise ConfigError("campaign.runs", self.runs, "an integer >= 1")
         for name in ("mass_rel", "stiffness_rel", "damping_rel", "aero_rel"):
@@ -118,8 +135,13 @@ class CampaignSpec:
             raise ConfigError("campaign.C_r_range", list(self.C_r_range), "values >= 0")
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON data of the spec."""
-        return jsonable(asdict(self))
+        """Plain JSON data of the spec (fault fields only when set: a campaign without faults
+        keeps the spec, and so the folder identity, it had before they existed)."""
+        d = asdict(self)
+        for name in (*FAULT_RANGES, "counts_per_rev_choices"):
+            if not any(d[name]):
+                del d[name]
+        return jsonable(d)
 
 
 def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConfig, dict]:
@@ -152,7 +174,8 @@ def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConf
     if spec.t_end_s is not None:
         sim = replace(sim, t_end_s=spec.t_end_s)
     cfg = replace(base, name=f"{base.name}-mc{k}", plant=plant,
-                  road=RoadSchedule(tuple(new_segs)), simulation=sim)
+                  road=RoadSchedule(tuple(new_segs)), simulation=sim,
+                  driveline=draw_faults(spec, base, rng, drawn))
     return cfg, drawn
 
 
@@ -239,6 +262,8 @@ def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = N
     # tracking convergence only: under plant mismatch the observer's model is wrong, so its
     # error keeps a bias (reported separately, as estimation_error_final)
     row["converged"] = bool(math.isfinite(m["settling_time_wheel_speed_s"]))
+    if "driveline" in m:
+        row.update({k: m.get(k) for k in FAULT_COLUMNS})
     return row
 
 
