@@ -122,7 +122,7 @@ class _Path:
         self.sampled = dl.sensor_counts_per_rev > 0 or dl.has_network
         self.net = dl.has_network
         self.command_delay_s = dl.command_delay_s
-        n_frames = (n_steps - 1) // self.per_ctrl + 1   # samples at n < n_steps
+        n_frames = (n_steps - 1) // self.per_ctrl + 1 if self.net else 0   # n < n_steps
         t_send = np.arange(n_frames) * self.per_ctrl * dt
         seed = cfg.simulation.seed
         self.meas_arr = Link(dl.measurement_delay_s, dl.measurement_jitter_s, dl.frame_loss,
