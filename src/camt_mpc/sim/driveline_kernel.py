@@ -290,6 +290,7 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
     h = 0.5 * dt
     cont = par[_CONT] != 0.0
     lash = par[_LASH] != 0.0
+    a = par[_A]
     for n in range(n_a, n_b + 1):
         if n == n_b and not record_end:
             break
@@ -307,23 +308,37 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
                       road[3, n], sv)
         if n == n_b:
             break
-        if lash:
-            _event_step(s, n * dt, dt, u_obs, u_pl, par, K, road[0, n], road[1, n], yn, y_abs,
-                        st, A0, Ath, B, C, L, zref, w, res, events, acc)
-            continue
-        # no lash, no events: the RK4 step in place (the ideal loop's sequence of operations)
+        # the whole step in the mode in force (the ideal loop's sequence of operations without
+        # lash); with lash, a change of region at its end hands the step to the event search
         ka, wl = road[0, n], road[1, n]
+        mode = int(st[0])
         k1, k2, k3, k4, tmp, u, y = w.k1, w.k2, w.k3, w.k4, w.tmp, w.u, w.y
-        _stage(s, u_obs, u_pl, par, K, ka, wl, yn, y_abs, 0, A0, Ath, B, C, L, k1, u, y, zref)
+        _stage(s, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, k1, u, y,
+               zref)
         for j in range(ns):
             tmp[j] = s[j] + h * k1[j]
-        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, 0, A0, Ath, B, C, L, k2, u, y, zref)
+        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, k2, u, y,
+               zref)
         for j in range(ns):
             tmp[j] = s[j] + h * k2[j]
-        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, 0, A0, Ath, B, C, L, k3, u, y, zref)
+        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, k3, u, y,
+               zref)
         for j in range(ns):
             tmp[j] = s[j] + dt * k3[j]
-        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, 0, A0, Ath, B, C, L, k4, u, y, zref)
+        _stage(tmp, u_obs, u_pl, par, K, ka, wl, yn, y_abs, mode, A0, Ath, B, C, L, k4, u, y,
+               zref)
+        if lash:
+            for j in range(ns):
+                res[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if lash_region(res[2], a) == mode:
+                if mode == 0:
+                    acc[1] += dt
+                for j in range(ns):
+                    s[j] = res[j]
+            else:
+                _event_step(s, n * dt, dt, u_obs, u_pl, par, K, ka, wl, yn, y_abs, st, A0,
+                            Ath, B, C, L, zref, w, res, events, acc)
+            continue
         for j in range(ns):
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 

@@ -211,6 +211,8 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
                 ax.set_xticks(xs, [_fmt(p[0]) for p in pts], fontsize=7)
             if key != "certified_share":
                 ax.set_yscale("log")
+            else:
+                ax.set_ylim(0.0, 1.05)
             ax.set_title(dim if i == 0 else "", fontsize=9)
             ax.set_ylabel(name if j == 0 else "", fontsize=8)
             ax.grid(True, lw=0.3)
