@@ -298,3 +298,33 @@ def test_campaign_fault_dimensions_drawn_and_off_by_default():
     assert "lash_range_rad" not in plain.to_dict() and "lash_range_rad" in faulty.to_dict()
     with pytest.raises(ConfigError, match="campaign.loss_range"):
         CampaignSpec(loss_range=(0.0, 1.0))
+
+
+def test_delay_aware_prediction_and_certificate():
+    """No delay: the plain MPC's input; a known delay: x_pred is the ZOH propagation of the
+    error model over age + d_c with the command history; every sample is still certified."""
+    from scipy.linalg import expm
+
+    from camt_mpc.sim.driveline_engine import Measurement
+
+    setup = build(_short("tipin-can", 0.3))
+    ctrl = setup.make_controller("proposed-delay")
+    xhat = np.array([1.0, -0.5, 0.001])
+    x = np.array([0.0, -0.4, 0.0])
+    ctrl.receive(Measurement(0.0, 17.6, 0.0, 0.0))
+    np.testing.assert_array_equal(ctrl.predict(0.0, xhat, x), xhat)
+    ctrl.receive(Measurement(0.09, 17.6, 0.01, 0.01))
+    ctrl._history = [(0.08, np.array([5.0])), (0.09, np.array([-3.0]))]
+    xp = ctrl.predict(0.1, xhat, x)
+    m = ctrl.model
+    from camt_mpc.model.lpv import theta_hat_clipped
+    th = theta_hat_clipped(-0.4, 18.0, ctrl.k_a_nominal, m.box.lo[0], m.box.hi[0])
+    M = np.zeros((4, 4))
+    M[:3, :3], M[:3, 3:] = m.A0 + th * m.A_theta[0], m.B
+    E = expm(M * 0.01)       # [0.09, 0.10]: the command of 0.08; [0.10, 0.11]: that of 0.09
+    x1 = E[:3, :3] @ xhat + E[:3, 3:] @ [5.0]
+    np.testing.assert_allclose(xp, E[:3, :3] @ x1 + E[:3, 3:] @ [-3.0], rtol=1e-9)
+    res = simulate(setup, "proposed-delay")
+    assert res.info["delay_aware"]["predictions"] == 30
+    m = res.metrics()
+    assert m["mpc_solved_steps"] >= 29 and m["mpc_fallback_steps"] == 0
