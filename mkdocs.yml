@@ -12,6 +12,7 @@ nav:
   - Failure policy: failure-policy.md
   - Gear shifts: shift.md
   - Results, measures, certificates: results.md
+  - Driveline and faults: driveline.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

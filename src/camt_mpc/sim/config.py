@@ -48,6 +48,7 @@ from camt_mpc.paper import (
 )
 from camt_mpc.sim.design_box import resolve_box
 from camt_mpc.sim.names import safe_name
+from camt_mpc.sim.driveline_config import DrivelineConfig, check_driveline
 
 MAX_FALLBACK_FRACTION = 0.1
 """Default :attr:`ControllerConfig.max_fallback_fraction`: a run whose MPC kept F(k-1) for lack
@@ -571,6 +572,7 @@ class ScenarioConfig:
     plant: VehicleParams | None = None
     transmission: Any = None
     """A :class:`camt_mpc.sim.transmission.TransmissionConfig` (multi-speed), or None."""
+    driveline: DrivelineConfig = field(default_factory=DrivelineConfig)  # docs/driveline.md
 
     def __post_init__(self) -> None:
         _set(self, "name", check_name(self.name))
@@ -587,6 +589,7 @@ class ScenarioConfig:
         self._check_grids()
         self._check_reference()
         self._check_noise()
+        check_driveline(self)
 
     def _check_grids(self) -> None:
         T, sim, ref = self.controller.T, self.simulation, self.reference
@@ -689,6 +692,8 @@ class ScenarioConfig:
             out["plant"] = self.plant.to_dict()
         if self.transmission is not None:
             out["transmission"] = self.transmission.to_dict()
+        if self.driveline.active:
+            out["driveline"] = self.driveline.to_dict()
         return out
 
 

@@ -20,7 +20,9 @@ Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 
 ``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
 cycle, an extension; itself based on ``scenario1``); the two-speed shift scenarios ``upshift``,
 ``downshift``, ``kickdown-downshift`` and ``wltc3b-shift`` (``[vehicle] gear_ratios`` and
-``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md).
+``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md); ``tipin`` (tip-out /
+tip-in with the ``[driveline]`` of docs/driveline.md) and ``tipin-can`` (the same over a
+CAN-like link).
 """
 
 from __future__ import annotations
@@ -44,14 +46,15 @@ from camt_mpc.sim.config import (
     ScenarioConfig,
     SimulationConfig,
 )
+from camt_mpc.sim.driveline_config import DrivelineConfig
 from camt_mpc.sim.transmission import split_transmission
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
-                     "wltc3b-shift")
+                     "wltc3b-shift", "tipin", "tipin-can")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
-            "observer", "baseline", "simulation", "transmission")
+            "observer", "baseline", "simulation", "transmission", "driveline")
 """Top-level tables of a scenario file."""
 
 _HEAD_KEYS = ("name", "description", "base")
@@ -218,6 +221,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> ScenarioConfig:
     road = (RoadSchedule.from_list(data["road"], "road") if "road" in data
             else RoadSchedule.constant())
     sections = {name: _section(cls, name, data.get(name, {})) for name, cls in _PLAIN_SECTIONS}
+    check_keys("driveline", data.get("driveline", {}), [f.name for f in fields(DrivelineConfig)])
+    sections["driveline"] = DrivelineConfig.from_dict(dict(data.get("driveline", {})))
     return ScenarioConfig(name=head.get("name", "custom"), description=head.get("description", ""),
                           vehicle=vehicle, road=road,
                           reference=_reference(data.get("reference", {}), vehicle.r_w),
