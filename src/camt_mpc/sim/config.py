@@ -47,8 +47,8 @@ from camt_mpc.paper import (
     W_MAX_NM,
 )
 from camt_mpc.sim.design_box import resolve_box
-from camt_mpc.sim.names import safe_name
 from camt_mpc.sim.driveline_config import DrivelineConfig, check_driveline
+from camt_mpc.sim.names import safe_name
 
 MAX_FALLBACK_FRACTION = 0.1
 """Default :attr:`ControllerConfig.max_fallback_fraction`: a run whose MPC kept F(k-1) for lack
