@@ -97,3 +97,5 @@ def nmpc(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES)
         cfg.vehicle, cfg.road.nominal, setup.model, cfg.reference, st.L_weight, st.R_weight,
         c.T, c.u_max, c.state_scale, _decay_rate(setup), np.array(cfg.initial.estimate),
         ekf_covariances=default_covariances(c.T, cfg.simulation.noise_std))
+
+from camt_mpc.export import sil as _sil  # noqa: E402,F401  (registers proposed-c, issue 24)

@@ -1,0 +1,7 @@
+"""Export of the proposed controller as deployable C99 (and an FMI 2.0 co-simulation FMU).
+
+:mod:`~camt_mpc.export.codegen` turns a scenario into const data arrays,
+:mod:`~camt_mpc.export.package` writes and builds the package (sources in ``export/c``),
+:mod:`~camt_mpc.export.binding` calls it through ctypes, :mod:`~camt_mpc.export.sil` registers
+it as the controller ``proposed-c``. See ``docs/deploy.md``.
+"""
