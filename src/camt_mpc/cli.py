@@ -202,7 +202,25 @@ def _parser() -> argparse.ArgumentParser:
                    "--jobs workers)")
     _common(c, writes=True, trajectories=False)
     _compare_parser(sub, kw)
+    _export_parser(sub, kw)
     return p
+
+
+def _export_parser(sub, kw: dict) -> None:
+    from camt_mpc.export.cli import add_arguments
+
+    e = sub.add_parser("export", help="the proposed controller as C99 (and an FMI 2.0 FMU)",
+                       description="Write the scenario's proposed controller as a "
+                       "self-contained C99 package (static memory, libm only, Makefile) and, "
+                       "with --fmu, an FMI 2.0 co-simulation FMU (docs/deploy.md).", **kw)
+    add_arguments(e)
+    _common(e, writes=False)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from camt_mpc.export.cli import run
+
+    return run(args)
 
 
 def _compare_parser(sub, kw: dict) -> None:
@@ -283,6 +301,7 @@ def _main(argv: Sequence[str] | None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; no window is ever opened
     handlers = {"design": _design, "reproduce": _reproduce, "simulate": _simulate,
                 "bench": _bench, "campaign": _campaign, "compare": _compare}
+    handlers["export"] = _cmd_export
     t0 = time.perf_counter()
     args.wrote = None
     try:

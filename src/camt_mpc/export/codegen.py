@@ -19,13 +19,15 @@ from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 GAMMA_REL_TOL = 1e-7
-"""Relative duality gap ``nu / t`` at which the C barrier method stops (gamma* to ~1e-7; the
-centre moves by about 0.1 of a relative change of gamma*; beyond about 1e-9 the Newton steps of a primal barrier method stall at the rounding of t c + grad)."""
+"""Relative duality gap ``nu / t`` at which the C barrier method stops: gamma* to ~1e-7 (the
+centre moves by about 0.1 of a relative change of gamma*; beyond about 1e-9 the Newton steps
+of a primal barrier method stall at the rounding of ``t c + grad``)."""
 
-PATH_TOL2 = 1e-2
-"""Squared Newton decrement of the intermediate centring steps (the last one: 1e-10)."""
+PATH_TOL2 = 0.1
+"""Squared Newton decrement of the intermediate centring steps (the last one: 1e-10; the Newton
+steps stop earlier at the rounding floor of the gradient)."""
 
-BARRIER_MU = 10.0
+BARRIER_MU = 30.0
 """Factor by which the barrier parameter t grows between centring steps."""
 
 CENTRE_TOL2 = 1e-18

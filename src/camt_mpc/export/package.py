@@ -9,7 +9,6 @@ sources, so that a second build of the same controller is a lookup.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import subprocess

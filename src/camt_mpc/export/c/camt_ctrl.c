@@ -65,6 +65,7 @@ static int solve_ladder(const double *xs, const double *Fs_prev, camt_info_t *in
         info->attempts = a + 1;
         info->newton_min += st.newton_min;
         info->newton_centre += st.newton_centre;
+        info->newton_phase1 += st.newton_phase1;
         if (r == CAMT_SOLVE_INFEASIBLE || r == CAMT_SOLVE_FAILED) continue;
         if (r == CAMT_SOLVE_OK) {
             double level = (1.0 + CAMT_TIE_BREAK) * gstar;

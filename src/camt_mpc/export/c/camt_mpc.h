@@ -52,6 +52,7 @@ typedef struct {
     int attempts;           /* solve attempts (alpha, alpha/2, ...) made */
     int newton_min;         /* Newton steps of phase I + the minimum-gamma barrier */
     int newton_centre;      /* Newton steps of the tie-break (analytic centre) */
+    int newton_phase1;      /* Newton steps of phase I (included in newton_min) */
     double gamma_min;       /* minimum gamma (physical cost bound) */
     double gamma;           /* gamma of the applied point (physical) */
     double beta;            /* beta of the applied point */

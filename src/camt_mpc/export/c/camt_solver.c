@@ -517,7 +517,9 @@ int camt_solve(int a, const double *v, const double *zs, double *z_min, double *
     memset(st, 0, sizeof(*st));
     for (i = 0; i < NVX; ++i) z[i] = (i < CAMT_NV) ? zs[i] : 0.0;
     if (!strictly_feasible(a, v, z)) {
-        if (!phase_one(a, v, z, &st->newton_min)) return CAMT_SOLVE_INFEASIBLE;
+        int ok = phase_one(a, v, z, &st->newton_phase1);
+        st->newton_min += st->newton_phase1;
+        if (!ok) return CAMT_SOLVE_INFEASIBLE;
     }
     if (!min_gamma(a, v, z, gstar, &npath, &st->newton_min)) return CAMT_SOLVE_FAILED;
     memcpy(z_min, z, sizeof(double) * CAMT_NV);

@@ -15,6 +15,7 @@ typedef enum {
 typedef struct {
     int newton_min;       /* Newton steps of phase I and II */
     int newton_centre;    /* Newton steps of the centre */
+    int newton_phase1;    /* Newton steps of phase I (included in newton_min) */
 } camt_solve_stats_t;
 
 void camt_vertex_images(const double *xs, const double *Fs_prev, double *v);

@@ -1,0 +1,43 @@
+"""``camt-mpc export SCENARIO --out DIR [--fmu]``: the implementation behind the CLI hunk."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of ``camt-mpc export``."""
+    p.add_argument("scenario", help="shipped scenario name (scenario1, scenario2, udds) or a "
+                   "TOML file")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder of the C package (created; its camt_* files are replaced)")
+    p.add_argument("--fmu", action="store_true",
+                   help="also write an FMI 2.0 co-simulation FMU (DIR/<scenario>.fmu)")
+    p.add_argument("--no-build", action="store_true",
+                   help="write the sources only (default: compile them once with gcc "
+                   "-std=c99 -O2 -Wall -Wextra -pedantic -Werror as a check)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the package (and the FMU); sets ``args.wrote`` for the CLI's summary line."""
+    from camt_mpc.export.package import compile_shared, package_files, write_package
+    from camt_mpc.sim.closed_loop import build
+    from camt_mpc.sim.config import load_scenario
+
+    cfg = load_scenario(args.scenario)
+    setup = build(cfg)
+    files = package_files(setup)
+    out = write_package(files, Path(args.out))
+    what = [f"{len(files)} C package files"]
+    if not args.no_build and shutil.which("gcc"):
+        compile_shared(out, out / "libcamt_mpc.so")
+        what.append("libcamt_mpc.so")
+    if args.fmu:
+        from camt_mpc.export.fmu import build_fmu
+
+        fmu = build_fmu(setup, files, out / f"{cfg.name}.fmu")
+        what.append(fmu.name)
+    args.wrote = f"{', '.join(what)} to {out}"
+    return 0
