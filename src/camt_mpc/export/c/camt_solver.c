@@ -24,6 +24,9 @@
 #define IB (CAMT_NV - 1)        /* index of beta in z */
 #define IS CAMT_NV              /* index of the phase-I variable */
 #define MAX_PATH 64
+#ifndef CAMT_MAX_NEWTON
+#define CAMT_MAX_NEWTON 300   /* Newton steps of one centring (a bound, rarely near) */
+#endif
 
 static double s_G[CAMT_GLEN];           /* assembled blocks */
 static double s_L[CAMT_GLEN];           /* Cholesky factors */
@@ -378,7 +381,7 @@ static int phase_one(int a, const double *v, double *z, int *iters)
     if (!(zz[IG] < gmax)) zz[IG] = 0.5 * gmax;
     zz[IS] = shift + 1.0;
     for (outer = 0; outer < 40; ++outer) {
-        r = centre_newton(a, v, zz, NVX, t, IS, gmax, 1e-6, 100, 1, iters);
+        r = centre_newton(a, v, zz, NVX, t, IS, gmax, 1e-6, CAMT_MAX_NEWTON, 1, iters);
         if (r == 0) return 0;
         if (zz[IS] < 0.0) break;
         if (nu / t < 1e-9) return 0;             /* min s >= 0 to 1e-9: infeasible */
@@ -419,7 +422,7 @@ static int min_gamma(int a, const double *v, double *z, double *gstar, int *npat
         {
             int last = nu / t <= CAMT_GAMMA_REL_TOL * fmax(fabs(z[IG]), 1e-12);
             r = centre_newton(a, v, z, CAMT_NV, t, IG, 0.0, last ? 1e-10 : CAMT_PATH_TOL2,
-                              100, 0, iters);
+                              CAMT_MAX_NEWTON, 0, iters);
         }
         if (r != 1) return 0;
         if (*npath < MAX_PATH) {

@@ -1,0 +1,80 @@
+"""The exported ECU step in a closed loop with the Python plant (no observer of the loop).
+
+The plant (2)-(3) is integrated by the hybrid loop's RK4 (step ``dt_s``, the same compiled
+right-hand side, :func:`camt_mpc.model.plant.plant_rhs`, and road tables); at every sample the
+controller receives the measured wheel speed and the reference and returns the motor torque,
+held until the next sample. The controller is the C's ``camt_step`` through ctypes by default,
+or any callable (e.g. the FMU through FMPy, :func:`camt_mpc.export.fmu.fmpy_closed_loop`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from camt_mpc.model.plant import plant_constants, plant_rhs
+from camt_mpc.sim.engine import road_tables
+
+StepFn = Callable[[float, float, float, float], float]
+"""``step(t, omega_w, omega_w_ref, accel_ref) -> T_m`` (s, rad/s, rad/s, rad/s^2 -> N m)."""
+
+
+def c_step_function(setup) -> StepFn:
+    """``camt_step`` of the scenario's exported C (built and cached) as a :data:`StepFn`."""
+    from camt_mpc.export.binding import CController
+    from camt_mpc.export.package import build_shared, package_files
+    from camt_mpc.export.sil import _private_copy
+
+    c = CController(_private_copy(build_shared(package_files(setup))), setup.model.n,
+                    setup.model.m)
+    c.reset()
+
+    def step(t, omega_w, ref, acc):
+        out, _ = c.step(omega_w, ref, acc)
+        return out.T_m
+    return step
+
+
+def ecu_closed_loop(setup, step: StepFn | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Run the plant with a sampled ECU controller.
+
+    Returns
+    -------
+    t : ndarray
+        Sample instants (s).
+    T_m : ndarray
+        Torque commanded at each sample (N m).
+    z : ndarray (n_samples, 3)
+        Plant state ``[omega_m, omega_w, phi]`` at each sample.
+    """
+    cfg = setup.config
+    dt, T = cfg.simulation.dt_s, cfg.controller.T
+    per = int(round(T / dt))
+    n_steps = int(round(cfg.simulation.t_end_s / dt))
+    ka_mid, wl_mid, _, _ = road_tables(setup, n_steps, dt)
+    pc = plant_constants(setup.plant.vehicle)
+    step = step or c_step_function(setup)
+    s = np.array(cfg.initial.state, dtype=float)
+    ts, Ts, zs = [], [], []
+
+    def f(x, Tm, ka, wl):
+        return np.array(plant_rhs(x[0], x[1], x[2], Tm, *pc, ka, wl))
+
+    Tm = 0.0
+    for n in range(n_steps):
+        if n % per == 0:
+            t = n * dt
+            Tm = float(step(t, float(s[1]), float(cfg.reference.at(t)),
+                            float(cfg.reference.accel_at(t))))
+            ts.append(t)
+            Ts.append(Tm)
+            zs.append(s.copy())
+        ka, wl = ka_mid[n], wl_mid[n]
+        k1 = f(s, Tm, ka, wl)
+        k2 = f(s + 0.5 * dt * k1, Tm, ka, wl)
+        k3 = f(s + 0.5 * dt * k2, Tm, ka, wl)
+        k4 = f(s + dt * k3, Tm, ka, wl)
+        s = s + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return np.array(ts), np.array(Ts), np.array(zs)

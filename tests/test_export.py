@@ -1,0 +1,157 @@
+"""The exported C99 controller: strict compilation, static memory, bad input, and software in
+the loop against the Python controller (``proposed-c`` vs ``proposed``)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from dataclasses import replace
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from camt_mpc.settings import DEFAULT_TOLERANCES
+from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+
+TIGHT = replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-9, newton_tol=1e-10,
+                ipm=replace(DEFAULT_TOLERANCES.ipm, gap_tol=1e-9, reduced_tol=1e-9,
+                            subopt_tol=1e-9))
+"""The Python reference with gamma* to 1e-9: the default gamma* (1e-5) moves the applied
+torque by up to 1.3e-6 relative by itself (docs/deploy.md), more than the tolerance."""
+
+U_FLOOR = 1e-3
+"""Relative torque differences are taken against max(|u|, U_FLOOR u_max) (0.1 N m here)."""
+
+
+def _short(name: str, t_end: float | None = None, **vehicle):
+    cfg = load_scenario(name)
+    if t_end is not None:
+        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end))
+    if vehicle:
+        cfg = replace(cfg, vehicle=replace(cfg.vehicle, **vehicle))
+    return build(cfg)
+
+
+def _torques(setup, kind: str, tol=DEFAULT_TOLERANCES):
+    ctrl = setup.make_controller(kind, tol=tol)
+    simulate(setup, ctrl)
+    return np.array([r.u for r in ctrl.records]), ctrl
+
+
+def _max_rel(u_c, u_p, u_max):
+    return float(np.max(np.abs(u_c - u_p) / np.maximum(np.abs(u_p), U_FLOOR * u_max)))
+
+
+@pytest.fixture(scope="module")
+def scenario1():
+    return _short("scenario1")
+
+
+def test_package_is_c99_static_and_compiles_strict(scenario1, tmp_path):
+    from camt_mpc.export.package import CFLAGS, compile_shared, package_files, write_package
+
+    files = package_files(scenario1)
+    out = write_package(files, tmp_path / "pkg")
+    assert "-Werror" in CFLAGS and "-std=c99" in CFLAGS and "-pedantic" in CFLAGS
+    compile_shared(out, out / "libcamt_mpc.so")
+    assert (out / "libcamt_mpc.so").exists() and (out / "Makefile").exists()
+    for name, text in files.items():
+        if name.endswith((".c", ".h")):
+            code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+            assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", code), name
+            incs = set(re.findall(r"#include\s*<([^>]+)>", code))
+            assert incs <= {"math.h", "string.h"}, (name, incs)
+
+
+def test_package_data_shipped():
+    src = resources.files("camt_mpc.export") / "c"
+    for name in ("camt_mpc.h", "camt_solver.c", "camt_ctrl.c", "Makefile"):
+        assert (src / name).is_file()
+
+
+def test_sil_equals_proposed_scenario1(scenario1):
+    u_p, _ = _torques(scenario1, "proposed", TIGHT)
+    u_c, c = _torques(scenario1, "proposed-c")
+    assert len(u_c) == len(u_p) == 500
+    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+    assert all(r.branch == "solved" for r in c.records[1:])
+
+
+def test_sil_default_proposed_within_its_own_accuracy(scenario1):
+    """Against the default proposed (gamma* to 1e-5) the distance is that of the default run
+    to the tight one: bounded by 5e-6 here."""
+    u_p, _ = _torques(scenario1, "proposed")
+    u_c, _ = _torques(scenario1, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= 5e-6
+
+
+@pytest.mark.parametrize("vehicle", [dict(m_v=1500.0, J_w=6.0), dict(k_f=4500.0, c_f=60.0)])
+def test_sil_equals_proposed_other_vehicles(vehicle):
+    setup = _short("scenario2", 3.0, **vehicle)
+    u_p, _ = _torques(setup, "proposed", TIGHT)
+    u_c, _ = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["scenario2", "udds"])
+def test_sil_equals_proposed_shipped(name):
+    setup = _short(name, 40.0 if name == "udds" else None)
+    u_p, _ = _torques(setup, "proposed", TIGHT)
+    u_c, _ = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+
+
+def test_bad_measurement_gives_status_and_safe_torque(scenario1):
+    from camt_mpc.export.binding import CController
+    from camt_mpc.export.package import build_shared, package_files
+    from camt_mpc.export.sil import _private_copy
+
+    files = package_files(scenario1)
+    c = CController(_private_copy(build_shared(files)), 3, 1)
+    assert c.init_status == 0
+    c.reset()
+    u, st = c.mpc_step(np.array([-40.0, -4.0, -0.005]))
+    assert st == 0 and np.isfinite(u).all() and abs(u[0]) <= 100.0
+    for bad in ([np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [0.0, 0.0, -np.inf]):
+        u, st = c.mpc_step(np.array(bad))
+        assert st & 8 and u[0] == 0.0
+    u, st = c.mpc_step(np.array([1e300, -1e300, 1e300]))   # finite but absurd
+    assert np.isfinite(u).all() and abs(u[0]) <= 100.0
+    # the ECU step: NaN measurement, out-of-range and NaN reference
+    c.reset()
+    out, st = c.step(13.0, 18.0)
+    assert np.isfinite(out.T_m) and abs(out.u) <= 100.0
+    out, st = c.step(float("nan"), 18.0)
+    assert st & 8 and out.u == 0.0 and np.isfinite(out.T_m) and out.T_m == out.T_m_ref
+    for ref in (float("nan"), 1e9, -1e9):
+        out, st = c.step(13.5, ref)
+        assert st & 16 and np.isfinite(out.T_m) and abs(out.u) <= 100.0
+    out, st = c.step(13.5, 18.0, accel_ref=float("inf"))
+    assert st & 16 and np.isfinite(out.T_m)
+
+
+def test_ecu_step_tracks_the_python_run():
+    """The whole ECU step (observer RK4 on the sampled measurement + MPC) on the Python plant's
+    wheel speed: the torque follows the Python closed loop (the observer sees the measurement
+    at the samples only, interpolated linearly in between: a small, bounded difference)."""
+    from camt_mpc.export.fmu_loop import ecu_closed_loop
+
+    setup = _short("scenario2", 3.0)
+    res_py = simulate(setup, setup.make_controller("proposed"))
+    t, T_m, _ = ecu_closed_loop(setup)
+    T_py = np.interp(t, res_py.data["t"], res_py.data["T_m"])
+    assert np.max(np.abs(T_m - T_py)) <= 0.02 * 100.0
+
+
+def test_cli_export_writes_and_builds(tmp_path):
+    from camt_mpc.cli import main
+
+    assert main(["export", "scenario1", "--out", str(tmp_path / "c"), "--quiet"]) == 0
+    assert (tmp_path / "c" / "camt_data.c").exists()
+    assert (tmp_path / "c" / "libcamt_mpc.so").exists()
+    assert main(["export", "nosuch", "--out", str(tmp_path / "d"), "--quiet"]) == 2
