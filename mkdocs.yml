@@ -10,6 +10,7 @@ nav:
   - Online solver: solver.md
   - Campaigns: campaigns.md
   - Failure policy: failure-policy.md
+  - Deploy (C99 export): deploy.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

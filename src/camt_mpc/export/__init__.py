@@ -1,4 +1,4 @@
-"""Export of the proposed controller as deployable C99 (and an FMI 2.0 co-simulation FMU).
+"""Export of the proposed controller as deployable C99.
 
 :mod:`~camt_mpc.export.codegen` turns a scenario into const data arrays,
 :mod:`~camt_mpc.export.package` writes and builds the package (sources in ``export/c``),

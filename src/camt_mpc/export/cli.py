@@ -1,4 +1,5 @@
-"""``camt-mpc export SCENARIO --out DIR [--fmu]``: the implementation behind the CLI hunk."""
+"""``camt-mpc export SCENARIO --out DIR``: the implementation behind the CLI hunk (the FMU of
+issue 24 item 3 is not implemented yet: docs/deploy.md)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "TOML file")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="folder of the C package (created; its camt_* files are replaced)")
-    p.add_argument("--fmu", action="store_true",
-                   help="also write an FMI 2.0 co-simulation FMU (DIR/<scenario>.fmu)")
     p.add_argument("--no-build", action="store_true",
                    help="write the sources only (default: compile them once with gcc "
                    "-std=c99 -O2 -Wall -Wextra -pedantic -Werror as a check)")
@@ -34,10 +33,5 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_build and shutil.which("gcc"):
         compile_shared(out, out / "libcamt_mpc.so")
         what.append("libcamt_mpc.so")
-    if args.fmu:
-        from camt_mpc.export.fmu import build_fmu
-
-        fmu = build_fmu(setup, files, out / f"{cfg.name}.fmu")
-        what.append(fmu.name)
     args.wrote = f"{', '.join(what)} to {out}"
     return 0

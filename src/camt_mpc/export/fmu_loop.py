@@ -4,7 +4,7 @@ The plant (2)-(3) is integrated by the hybrid loop's RK4 (step ``dt_s``, the sam
 right-hand side, :func:`camt_mpc.model.plant.plant_rhs`, and road tables); at every sample the
 controller receives the measured wheel speed and the reference and returns the motor torque,
 held until the next sample. The controller is the C's ``camt_step`` through ctypes by default,
-or any callable (e.g. the FMU through FMPy, :func:`camt_mpc.export.fmu.fmpy_closed_loop`).
+or any callable with the signature :data:`StepFn` (e.g. an FMU stepped by FMPy).
 """
 
 from __future__ import annotations

@@ -1,0 +1,157 @@
+"""The exported C controller against the numba path on the same recorded problems (issue 24).
+
+For every shipped scenario (udds: its first ``--udds-seconds``), the Python closed loop of
+``proposed`` records its online problems (``problem_log``); they are then replayed in order,
+alternating per problem between
+
+* ``numba`` -- the Python controller's whole per-sample computation (``_solve``: minimum gamma
+  by the tailored IPM, tie-break, verification, gain), warm-started as in the loop;
+* ``C``     -- ``camt_solve_problem`` of the exported C (phase I if needed, barrier method,
+  centre, Jacobi verification, gain), warm-started from its previous centre;
+
+and prints, per scenario and over all: the per-sample time (median, p99, max) of both and their
+ratio, the C's Newton steps and the numba IPM iterations (p99, worst), the C's counted flops per
+sample, the static RAM and code size of the C (binutils ``size`` of the -O2 objects), and the
+estimate of the sample time on a 300 MHz Cortex-R5F (double-precision VFPv3-D16 FPU) at an
+assumed 4 cycles per double-precision flop. Usage::
+
+    python benchmarks/bench_export.py [--udds-seconds 60] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import subprocess
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from camt_mpc.export.binding import CController
+from camt_mpc.export.package import CFLAGS, build_shared, package_files, write_package
+from camt_mpc.export.sil import _private_copy
+from camt_mpc.serialize import versions
+from camt_mpc.sim.closed_loop import build, simulate
+from camt_mpc.sim.config import load_scenario
+
+MCU = {"core": "ARM Cortex-R5F", "clock_hz": 300e6, "fpu": "VFPv3-D16, double in hardware",
+       "cycles_per_flop": 4.0}
+"""The MCU class of the estimate; 4 cycles per double flop is an assumption (the R5F's
+double multiply-accumulate is not pipelined like single, plus loads and loop overhead)."""
+
+
+def _size(files: dict[str, str]) -> dict[str, int]:
+    with tempfile.TemporaryDirectory() as d:
+        write_package(files, Path(d))
+        objs = []
+        for c in sorted(Path(d).glob("*.c")):
+            o = c.with_suffix(".o")
+            subprocess.run(["gcc", *CFLAGS, "-c", str(c), "-o", str(o)], check=True)
+            objs.append(str(o))
+        out = subprocess.run(["size", *objs], capture_output=True, text=True, check=True).stdout
+    tot = {"text": 0, "data": 0, "bss": 0}
+    per = {}
+    for line in out.splitlines()[1:]:
+        f = line.split()
+        per[Path(f[5]).name] = int(f[0])
+        tot["text"] += int(f[0])
+        tot["data"] += int(f[1])
+        tot["bss"] += int(f[2])
+    return {"code_bytes": tot["text"] - per.get("camt_data.o", 0),
+            "const_data_bytes": per.get("camt_data.o", 0), "static_ram_bytes": tot["bss"]
+            + tot["data"]}
+
+
+def _scenario(name: str, udds_s: float) -> dict:
+    cfg = load_scenario(name)
+    if name == "udds":
+        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=udds_s))
+    setup = build(cfg)
+    ctrl = setup.make_controller("proposed")
+    simulate(setup, ctrl)
+    log = list(ctrl.problem_log)
+    files = package_files(setup)
+    cc = CController(_private_copy(build_shared(files)), setup.model.n, setup.model.m)
+    dp = ctypes.POINTER(ctypes.c_double)
+    cc.lib.camt_solve_problem.argtypes = [dp, dp, dp, ctypes.POINTER(cc.Info)]
+    cc.reset()
+    ctrl.reset()
+    t_c, t_n, it_c, it_n, flops = [], [], [], [], []
+    Fs = np.zeros((setup.model.m, setup.model.n))
+    z1 = np.zeros(1)
+    for k, (xs, Fp) in enumerate(log):
+        xs, Fp = np.ascontiguousarray(xs), np.ascontiguousarray(Fp)
+        t0 = time.perf_counter()
+        cc.lib.camt_solve_problem(xs.ctypes.data_as(dp), Fp.ctypes.data_as(dp),
+                                  Fs.ctypes.data_as(dp), ctypes.byref(cc.info))
+        t1 = time.perf_counter()
+        ctrl._solve(k, 0.0, xs, Fp, z1, z1)
+        t2 = time.perf_counter()
+        t_c.append(t1 - t0)
+        t_n.append(t2 - t1)
+        it_c.append(cc.info.newton_min + cc.info.newton_centre)
+        r = ctrl.records[-1]
+        it_n.append(r.iterations + r.tie_break_iterations)
+        flops.append(cc.info.flops)
+    return {"files": files, "t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
+            "flops": flops}
+
+
+def _summary(d: dict) -> dict:
+    tc, tn = 1e3 * np.array(d["t_c"]), 1e3 * np.array(d["t_n"])
+    fl = np.array(d["flops"])
+    cyc = MCU["cycles_per_flop"] / MCU["clock_hz"] * 1e3
+    return {"problems": len(tc),
+            "C_ms": [float(np.median(tc)), float(np.percentile(tc, 99)), float(tc.max())],
+            "numba_ms": [float(np.median(tn)), float(np.percentile(tn, 99)), float(tn.max())],
+            "ratio_numba_over_C_median": float(np.median(tn) / np.median(tc)),
+            "ratio_numba_over_C_p99": float(np.percentile(tn, 99) / np.percentile(tc, 99)),
+            "C_newton_p99_max": [float(np.percentile(d["it_c"], 99)), int(max(d["it_c"]))],
+            "numba_iterations_p99_max": [float(np.percentile(d["it_n"], 99)),
+                                         int(max(d["it_n"]))],
+            "C_flops_median_p99_max": [float(np.median(fl)), float(np.percentile(fl, 99)),
+                                       float(fl.max())],
+            "mcu_ms_median_p99_max": [float(np.median(fl) * cyc),
+                                      float(np.percentile(fl, 99) * cyc), float(fl.max() * cyc)]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--udds-seconds", type=float, default=60.0)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "flops": []}
+    size = None
+    for name in ("scenario1", "scenario2", "udds"):
+        d = _scenario(name, a.udds_seconds)
+        size = size or _size(d["files"])
+        out[name] = _summary(d)
+        for k in allv:
+            allv[k] += d[k]
+    out["all"] = _summary(allv)
+    out["memory"] = size
+    out["mcu"] = MCU
+    out["versions"] = versions()
+    if a.json:
+        print(json.dumps(out, indent=1))
+        return
+    for name, s in out.items():
+        if name in ("memory", "mcu", "versions"):
+            continue
+        print(f"{name:10s} n={s['problems']:5d}  C ms med/p99/max "
+              f"{'/'.join(f'{x:.3f}' for x in s['C_ms'])}  numba "
+              f"{'/'.join(f'{x:.3f}' for x in s['numba_ms'])}  numba/C med "
+              f"{s['ratio_numba_over_C_median']:.2f} p99 {s['ratio_numba_over_C_p99']:.2f}  "
+              f"C Newton p99/max {s['C_newton_p99_max']}  numba it p99/max "
+              f"{s['numba_iterations_p99_max']}  kflop med/p99/max "
+              f"{'/'.join(f'{x / 1e3:.0f}' for x in s['C_flops_median_p99_max'])}  R5F ms "
+              f"{'/'.join(f'{x:.1f}' for x in s['mcu_ms_median_p99_max'])}")
+    print("memory (bytes):", size)
+
+
+if __name__ == "__main__":
+    main()
