@@ -78,3 +78,74 @@ def ecu_closed_loop(setup, step: StepFn | None = None
         k4 = f(s + dt * k3, Tm, ka, wl)
         s = s + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
     return np.array(ts), np.array(Ts), np.array(zs)
+
+
+class FMPyECU:
+    """An exported FMU (``camt-mpc export --fmu``) stepped by FMPy as a :data:`StepFn`.
+
+    At each sample ``t`` the inputs are set, ``fmi2DoStep(t, T)`` is called and the output
+    ``T_m`` (the command issued at ``t``, held over the step) is returned.
+
+    Parameters
+    ----------
+    fmu_path : Path
+        The ``.fmu`` file.
+    log : list, optional
+        Receives ``(status, category, message)`` of every log call (debug logging on).
+    """
+
+    def __init__(self, fmu_path, log: list | None = None) -> None:
+        from ctypes import byref
+
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.logging import addLoggerProxy
+
+        md = read_model_description(str(fmu_path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.T = float(md.defaultExperiment.stepSize)
+        self._dir = extract(str(fmu_path))
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._dir, instanceName="ecu",
+                               modelIdentifier=md.coSimulation.modelIdentifier)
+        self.log = log
+        callbacks = None
+        if log is not None:
+            def logger(env, name, status, category, message):
+                log.append((int(status), category.decode(), message.decode()))
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            addLoggerProxy(byref(callbacks))
+            self._callbacks = callbacks           # keep the ctypes callback alive
+        self.slave.instantiate(callbacks=callbacks, loggingOn=log is not None)
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        self._in = [self.vr["omega_w"], self.vr["omega_w_ref"], self.vr["accel_ref"]]
+        self._out = self.vr["T_m"]
+
+    def __call__(self, t: float, omega_w: float, omega_w_ref: float, accel_ref: float
+                 ) -> float:
+        self.slave.setReal(self._in, [omega_w, omega_w_ref, accel_ref])
+        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=self.T)
+        return float(self.slave.getReal([self._out])[0])
+
+    def get(self, *names: str) -> list:
+        """Current values of Real or Integer variables by name."""
+        ints = {"status", "branch", "attempts", "newton_steps", "samples", "fallbacks",
+                "bad_inputs"}
+        return [self.slave.getInteger([self.vr[n]])[0] if n in ints
+                else self.slave.getReal([self.vr[n]])[0] for n in names]
+
+    def close(self) -> None:
+        """``fmi2Terminate``, ``fmi2FreeInstance`` and remove the extracted files."""
+        import shutil
+
+        self.slave.terminate()
+        self.slave.freeInstance()
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def __enter__(self) -> FMPyECU:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
