@@ -209,10 +209,11 @@ def _parser() -> argparse.ArgumentParser:
 def _export_parser(sub, kw: dict) -> None:
     from camt_mpc.export.cli import add_arguments
 
-    e = sub.add_parser("export", help="the proposed controller as a C99 package",
+    e = sub.add_parser("export", help="the proposed controller as a C99 package (--fmu: "
+                       "and an FMI 2.0 co-simulation FMU)",
                        description="Write the scenario's proposed controller as a "
                        "self-contained C99 package (static memory, libm only, Makefile; "
-                       "docs/deploy.md).", **kw)
+                       "--fmu: also an FMI 2.0 co-simulation FMU; docs/deploy.md).", **kw)
     add_arguments(e)
     _common(e, writes=False)
 

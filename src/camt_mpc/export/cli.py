@@ -1,5 +1,5 @@
-"""``camt-mpc export SCENARIO --out DIR``: the implementation behind the CLI hunk (the FMU of
-issue 24 item 3 is not implemented yet: docs/deploy.md)."""
+"""``camt-mpc export SCENARIO [--fmu] --out DIR``: the implementation behind the CLI hunk
+(docs/deploy.md)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder of the C package (created; its camt_* files are replaced)")
     p.add_argument("--no-build", action="store_true",
                    help="write the sources only (default: compile them once with gcc "
-                   "-std=c99 -O2 -Wall -Wextra -pedantic -Werror as a check)")
+                   "-std=c99 -O2 -Wall -Wextra -pedantic -Werror as a check; with --fmu: "
+                   "a source-only FMU)")
+    p.add_argument("--fmu", action="store_true",
+                   help="also write DIR/camt_mpc_<scenario>.fmu, an FMI 2.0 co-simulation FMU "
+                   "of the ECU step (binaries/linux64, sources, communication step = T)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,5 +37,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_build and shutil.which("gcc"):
         compile_shared(out, out / "libcamt_mpc.so")
         what.append("libcamt_mpc.so")
+    if args.fmu:
+        from camt_mpc.export.fmu import write_fmu
+
+        what.append(write_fmu(setup, out, build=not args.no_build).name)
     args.wrote = f"{', '.join(what)} to {out}"
     return 0
