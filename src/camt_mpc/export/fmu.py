@@ -23,8 +23,13 @@ from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
 from camt_mpc import __version__
-from camt_mpc.export.package import (BuildError, compile_shared, content_hash, package_files,
-                                     write_package)
+from camt_mpc.export.package import (
+    BuildError,
+    compile_shared,
+    content_hash,
+    package_files,
+    write_package,
+)
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")

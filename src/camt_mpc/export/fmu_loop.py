@@ -95,11 +95,8 @@ class FMPyECU:
     """
 
     def __init__(self, fmu_path, log: list | None = None) -> None:
-        from ctypes import byref
-
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.logging import addLoggerProxy
+        from fmpy.fmi2 import FMU2Slave
 
         md = read_model_description(str(fmu_path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -110,12 +107,8 @@ class FMPyECU:
         self.log = log
         callbacks = None
         if log is not None:
-            def logger(env, name, status, category, message):
-                log.append((int(status), category.decode(), message.decode()))
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-            addLoggerProxy(byref(callbacks))
-            self._callbacks = callbacks           # keep the ctypes callback alive
+            callbacks = _log_callbacks()
+            _LOG_SINKS[0] = log
         self.slave.instantiate(callbacks=callbacks, loggingOn=log is not None)
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
@@ -142,6 +135,8 @@ class FMPyECU:
 
         self.slave.terminate()
         self.slave.freeInstance()
+        if self.log is not None and _LOG_SINKS[0] is self.log:
+            _LOG_SINKS[0] = None
         shutil.rmtree(self._dir, ignore_errors=True)
 
     def __enter__(self) -> FMPyECU:
@@ -149,3 +144,31 @@ class FMPyECU:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_LOG_SINKS: list = [None]
+_CALLBACKS: list = []
+
+
+def _log_callbacks():
+    """fmi2CallbackFunctions whose logger appends ``(status, category, message)`` to the
+    current :class:`FMPyECU`'s list (else prints as FMPy does). Created once and kept alive:
+    FMPy's native proxy that formats the variadic message keeps one logger per process."""
+    if not _CALLBACKS:
+        from ctypes import byref
+
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.logging import addLoggerProxy
+
+        def logger(env, name, status, category, message):
+            entry = (int(status), category.decode(), message.decode())
+            if _LOG_SINKS[0] is not None:
+                _LOG_SINKS[0].append(entry)
+            else:
+                print(f"[{entry[0]}] {entry[2]}")
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        addLoggerProxy(byref(cb))
+        _CALLBACKS.extend([cb, logger])
+    return _CALLBACKS[0]
