@@ -206,3 +206,40 @@ def test_cli_export_fmu(tmp_path):
     fmu = tmp_path / f"{model_identifier('scenario1')}.fmu"
     assert validate_fmu(str(fmu)) == []
     assert (tmp_path / "camt_data.c").exists()
+
+
+def test_fmpy_simulate_fmu_default_experiment(fmu2, scen2):
+    """FMPy's own master runs the FMU with the default experiment (step T, open loop on the
+    start inputs); a communication step other than T is refused."""
+    T = scen2.config.controller.T
+    r = fmpy.simulate_fmu(str(fmu2), stop_time=0.5, output=["T_m", "status", "samples"])
+    assert len(r) == 51 and r["samples"][-1] == 50
+    assert np.all(np.isfinite(r["T_m"])) and r["status"][0] == 128
+    with pytest.raises(FMICallException):
+        fmpy.simulate_fmu(str(fmu2), stop_time=0.1, output_interval=T / 2)
+
+
+@pytest.mark.parametrize("name, ident", [("scenario2", "camt_mpc_scenario2"),
+                                         ("/x/my test-2.toml", "camt_mpc_my_test_2"),
+                                         ("2nd", "camt_mpc_2nd")])
+def test_model_identifier_is_a_c_identifier(name, ident):
+    assert model_identifier(name) == ident
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vehicle", [{"m_v": 1500.0, "J_w": 6.0}, {"k_f": 4500.0, "c_f": 60.0}])
+def test_fmu_other_vehicle(vehicle, tmp_path):
+    """Another vehicle (the data are generated for it): valid FMU, FMPy loop = ctypes loop, and
+    within the interpolation tolerance of the Python proposed-c run."""
+    cfg = load_scenario("scenario2")
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=2.5),
+                  vehicle=replace(cfg.vehicle, **vehicle))
+    setup = build(cfg)
+    fmu = write_fmu(setup, tmp_path)
+    assert validate_fmu(str(fmu)) == []
+    with FMPyECU(fmu) as ecu:
+        t, T_fmu, _ = ecu_closed_loop(setup, ecu)
+    _, T_c, _ = ecu_closed_loop(setup)
+    assert np.max(np.abs(T_fmu - T_c)) <= 1e-9 * cfg.controller.u_max
+    d = simulate(setup, setup.make_controller("proposed-c")).data
+    assert np.max(np.abs(T_fmu - np.interp(t, d["t"], d["T_m"]))) <= INTERP_TOL_NM
