@@ -243,3 +243,20 @@ def test_fmu_other_vehicle(vehicle, tmp_path):
     assert np.max(np.abs(T_fmu - T_c)) <= 1e-9 * cfg.controller.u_max
     d = simulate(setup, setup.make_controller("proposed-c")).data
     assert np.max(np.abs(T_fmu - np.interp(t, d["t"], d["T_m"]))) <= INTERP_TOL_NM
+
+
+def test_reset_restarts_the_controller(fmu2, scen2):
+    """fmi2Reset returns the static state to the instantiated one: the same inputs give the
+    same torques again."""
+    T = scen2.config.controller.T
+    ref, w = float(scen2.config.reference.at(0.0)), float(scen2.config.initial.state[1])
+    with FMPyECU(fmu2) as ecu:
+        def run():
+            return [ecu(k * T, w + 0.1 * k, ref, 0.0) for k in range(20)]
+        first = run()
+        ecu.slave.reset()
+        ecu.slave.setupExperiment(startTime=0.0)
+        ecu.slave.enterInitializationMode()
+        ecu.slave.exitInitializationMode()
+        assert ecu.get("samples", "status") == [0, 128]
+        assert run() == first

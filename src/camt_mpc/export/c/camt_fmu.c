@@ -340,6 +340,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
             "period is T = %.17g s (fixed)", communicationStepSize, (double)CAMT_T_S);
         return fmi2Error;
     }
+    if (g.ints[4] > 0 && !(fabs(currentCommunicationPoint - g.time) <= 1e-9 * CAMT_T_S))
+        LOG(LOG_WARNING, fmi2Warning, "fmi2DoStep: currentCommunicationPoint = %.17g s, the "
+            "previous step ended at %.17g s (the controller does not know the gap)",
+            currentCommunicationPoint, g.time);
     in.omega_w = g.in[0];
     in.omega_w_ref = g.in[1];
     in.accel_ref = g.in[2];
