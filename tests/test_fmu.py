@@ -260,3 +260,38 @@ def test_reset_restarts_the_controller(fmu2, scen2):
         ecu.slave.exitInitializationMode()
         assert ecu.get("samples", "status") == [0, 128]
         assert run() == first
+
+
+def test_instantiate_returns_null_on_bad_arguments(fmu2):
+    """fmi2Instantiate through ctypes: model exchange, an empty name, NULL callbacks and a
+    wrong GUID give NULL; the correct call gives an instance."""
+    import ctypes
+
+    from camt_mpc.export.fmu_loop import _LOG_SINKS, _log_callbacks
+
+    md = fmpy.read_model_description(str(fmu2))
+    ext = fmpy.extract(str(fmu2))
+    try:
+        lib = ctypes.CDLL(f"{ext}/binaries/linux64/{md.coSimulation.modelIdentifier}.so")
+        inst = lib.fmi2Instantiate
+        inst.restype = ctypes.c_void_p
+        inst.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                         ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
+        cb = ctypes.addressof(_log_callbacks())
+        guid = md.guid.encode()
+        log: list = []
+        _LOG_SINKS[0] = log
+        try:
+            assert inst(b"a", 0, guid, b"", cb, 0, 0) is None           # model exchange
+            assert inst(b"", 1, guid, b"", cb, 0, 0) is None            # empty name
+            assert inst(b"a", 1, guid, b"", None, 0, 0) is None         # no callbacks
+            assert inst(b"a", 1, b"{x}", b"", cb, 0, 0) is None         # wrong GUID
+            assert len(log) == 3 and all(c == "logStatusError" for _, c, _ in log)
+            c = inst(b"a", 1, guid, b"", cb, 0, 0)
+            assert c is not None
+            lib.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
+            lib.fmi2FreeInstance(c)
+        finally:
+            _LOG_SINKS[0] = None
+    finally:
+        shutil.rmtree(ext, ignore_errors=True)
