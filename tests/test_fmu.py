@@ -205,6 +205,7 @@ def test_cli_export_fmu(tmp_path):
     assert main(["export", "scenario1", "--fmu", "--out", str(tmp_path), "--quiet"]) == 0
     fmu = tmp_path / f"{model_identifier('scenario1')}.fmu"
     assert validate_fmu(str(fmu)) == []
+    assert validate_fmu(str(tmp_path / "camt_plant_scenario1.fmu")) == []
     assert (tmp_path / "camt_data.c").exists()
 
 
@@ -295,3 +296,27 @@ def test_instantiate_returns_null_on_bad_arguments(fmu2):
             _LOG_SINKS[0] = None
     finally:
         shutil.rmtree(ext, ignore_errors=True)
+
+
+def test_plant_fmu_makes_the_loop_portable(fmu2, scen2, tmp_path):
+    """The plant (2) as a second FMU: valid, and the loop of the two FMUs stepped by FMPy
+    equals the controller with the Python plant (same RK4, same expression order)."""
+    from camt_mpc.export.fmu_loop import two_fmu_closed_loop
+    from camt_mpc.export.plant_fmu import write_plant_fmu
+
+    plant = write_plant_fmu(scen2, tmp_path)
+    assert validate_fmu(str(plant)) == []
+    md = fmpy.read_model_description(str(plant))
+    v = {x.name: x for x in md.modelVariables}
+    assert (v["T_m"].causality, v["T_m"].unit) == ("input", "N.m")
+    assert (v["omega_w"].causality, v["omega_w"].unit) == ("output", "rad/s")
+    t, T_m, z = two_fmu_closed_loop(scen2, fmu2, plant)
+    t_c, T_c, z_c = ecu_closed_loop(scen2)
+    assert len(t) == len(t_c) == 300
+    assert np.max(np.abs(T_m - T_c)) <= 1e-9 * scen2.config.controller.u_max
+    assert np.max(np.abs(z - z_c)) <= 1e-9 * np.max(np.abs(z_c))
+    r = fmpy.simulate_fmu(str(plant), stop_time=0.05, output=["omega_w"])
+    assert r["omega_w"][0] == scen2.config.initial.state[1]
+    with pytest.raises(FMICallException):                # not a multiple of dt_s
+        fmpy.simulate_fmu(str(plant), stop_time=0.01,
+                          output_interval=1.5 * scen2.config.simulation.dt_s)

@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "a source-only FMU)")
     p.add_argument("--fmu", action="store_true",
                    help="also write DIR/camt_mpc_<scenario>.fmu, an FMI 2.0 co-simulation FMU "
-                   "of the ECU step (binaries/linux64, sources, communication step = T)")
+                   "of the ECU step (binaries/linux64, sources, communication step = T), and "
+                   "DIR/camt_plant_<scenario>.fmu, the plant (2) for a portable loop")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,7 +40,9 @@ def run(args: argparse.Namespace) -> int:
         what.append("libcamt_mpc.so")
     if args.fmu:
         from camt_mpc.export.fmu import write_fmu
+        from camt_mpc.export.plant_fmu import write_plant_fmu
 
         what.append(write_fmu(setup, out, build=not args.no_build).name)
+        what.append(write_plant_fmu(setup, out, build=not args.no_build).name)
     args.wrote = f"{', '.join(what)} to {out}"
     return 0

@@ -238,7 +238,14 @@ def write_fmu(setup, out_dir: Path, build: bool = True,
     identifier = model_identifier(setup.config.name)
     sources = fmu_sources(setup, tol)
     md = model_description(setup, sources, identifier)
-    out_dir = Path(out_dir)
+    return archive(identifier, sources, md, _documentation(identifier, guid_of(sources)),
+                   Path(out_dir), build)
+
+
+def archive(identifier: str, sources: dict[str, str], md: str, doc: str, out_dir: Path,
+            build: bool) -> Path:
+    """Zip ``modelDescription.xml``, ``sources/``, ``documentation/index.html`` and (``build``)
+    the shared library compiled from ``sources/*.c`` into ``out_dir/<identifier>.fmu``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{identifier}.fmu"
     with tempfile.TemporaryDirectory(dir=out_dir, prefix=".fmu-") as tmp:
@@ -246,8 +253,7 @@ def write_fmu(setup, out_dir: Path, build: bool = True,
         write_package(sources, root / "sources")
         (root / "modelDescription.xml").write_text(md)
         (root / "documentation").mkdir()
-        (root / "documentation" / "index.html").write_text(
-            _documentation(identifier, guid_of(sources)))
+        (root / "documentation" / "index.html").write_text(doc)
         if build:
             (root / "binaries" / platform_folder()).mkdir(parents=True)
             compile_shared(root / "sources",

@@ -172,3 +172,50 @@ def _log_callbacks():
         addLoggerProxy(byref(cb))
         _CALLBACKS.extend([cb, logger])
     return _CALLBACKS[0]
+
+
+def two_fmu_closed_loop(setup, controller_fmu, plant_fmu
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The whole loop in FMUs stepped by FMPy: the controller FMU and the plant FMU
+    (:func:`camt_mpc.export.plant_fmu.write_plant_fmu`); the master only passes ``omega_w``
+    and the reference (``cfg.reference``) to the controller and ``T_m`` to the plant.
+
+    Returns ``(t, T_m, z)`` as :func:`ecu_closed_loop`.
+    """
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    cfg = setup.config
+    dt, T = cfg.simulation.dt_s, cfg.controller.T
+    per = int(round(T / dt))
+    n_steps = int(round(cfg.simulation.t_end_s / dt))
+    md = read_model_description(str(plant_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    pdir = extract(str(plant_fmu))
+    plant = FMU2Slave(guid=md.guid, unzipDirectory=pdir, instanceName="plant",
+                      modelIdentifier=md.coSimulation.modelIdentifier)
+    z_vr = [vr["omega_m"], vr["omega_w"], vr["phi"]]
+    ts, Ts, zs = [], [], []
+    try:
+        plant.instantiate()
+        plant.setupExperiment(startTime=0.0)
+        plant.enterInitializationMode()
+        plant.exitInitializationMode()
+        with FMPyECU(controller_fmu) as ecu:
+            for n in range(0, n_steps, per):
+                t = n * dt
+                z = plant.getReal(z_vr)
+                Tm = ecu(t, z[1], float(cfg.reference.at(t)), float(cfg.reference.accel_at(t)))
+                plant.setReal([vr["T_m"]], [Tm])
+                plant.doStep(currentCommunicationPoint=t,
+                             communicationStepSize=min(per, n_steps - n) * dt)
+                ts.append(t)
+                Ts.append(Tm)
+                zs.append(z)
+        plant.terminate()
+        plant.freeInstance()
+    finally:
+        shutil.rmtree(pdir, ignore_errors=True)
+    return np.array(ts), np.array(Ts), np.array(zs)
