@@ -1,6 +1,7 @@
 """The FMU of ``camt-mpc export --fmu`` stepped by FMPy in a closed loop with the Python plant
 (:func:`camt_mpc.export.fmu_loop.ecu_closed_loop`), against the same loop with ``camt_step``
-through ctypes and against the Python closed loops of ``proposed-c`` and ``proposed``: largest
+through ctypes, the loop of the controller FMU with the plant FMU against it, and the FMU loop
+against the Python closed loops of ``proposed-c`` and ``proposed``: largest
 and median |T_m| difference (N m), where the largest is, and the largest error of the linear
 interpolation of the measured wheel speed over a period (what the ECU's observer integrates),
 taken on the Python run's recorded trajectory (docs/deploy.md). Usage::
@@ -17,7 +18,8 @@ from dataclasses import replace
 import numpy as np
 
 from camt_mpc.export.fmu import write_fmu
-from camt_mpc.export.fmu_loop import FMPyECU, ecu_closed_loop
+from camt_mpc.export.fmu_loop import FMPyECU, ecu_closed_loop, two_fmu_closed_loop
+from camt_mpc.export.plant_fmu import write_plant_fmu
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 
@@ -39,12 +41,16 @@ def main() -> None:
         cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=a.t_end))
     setup = build(cfg)
     with tempfile.TemporaryDirectory() as tmp:
-        with FMPyECU(write_fmu(setup, tmp)) as ecu:
+        fmu = write_fmu(setup, tmp)
+        with FMPyECU(fmu) as ecu:
             t, T_fmu, _ = ecu_closed_loop(setup, ecu)
             fallbacks, bad = ecu.get("fallbacks", "bad_inputs")
-    _, T_c, _ = ecu_closed_loop(setup)
+        _, T_two, z_two = two_fmu_closed_loop(setup, fmu, write_plant_fmu(setup, tmp))
+    _, T_c, z_c = ecu_closed_loop(setup)
     print(f"{a.scenario}: {len(t)} samples, FMU fallbacks {fallbacks}, bad inputs {bad}")
     print(f"  FMU vs ctypes camt_step: max |dT_m| {np.max(np.abs(T_fmu - T_c)):.2e} N m")
+    print(f"  controller FMU + plant FMU vs ctypes camt_step + Python plant: max |dT_m| "
+          f"{np.max(np.abs(T_two - T_c)):.2e} N m, max |dz| {np.max(np.abs(z_two - z_c)):.2e}")
     for kind in ("proposed-c", "proposed"):
         d = simulate(setup, setup.make_controller(kind)).data
         err = np.abs(T_fmu - np.interp(t, d["t"], d["T_m"]))
