@@ -13,6 +13,7 @@ nav:
   - Gear shifts: shift.md
   - Results, measures, certificates: results.md
   - Driveline and faults: driveline.md
+  - Deploy (C99 export): deploy.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

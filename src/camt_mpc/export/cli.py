@@ -1,0 +1,48 @@
+"""``camt-mpc export SCENARIO [--fmu] --out DIR``: the implementation behind the CLI hunk
+(docs/deploy.md)."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments of ``camt-mpc export``."""
+    p.add_argument("scenario", help="shipped scenario name (scenario1, scenario2, udds) or a "
+                   "TOML file")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder of the C package (created; its camt_* files are replaced)")
+    p.add_argument("--no-build", action="store_true",
+                   help="write the sources only (default: compile them once with gcc "
+                   "-std=c99 -O2 -Wall -Wextra -pedantic -Werror as a check; with --fmu: "
+                   "a source-only FMU)")
+    p.add_argument("--fmu", action="store_true",
+                   help="also write DIR/camt_mpc_<scenario>.fmu, an FMI 2.0 co-simulation FMU "
+                   "of the ECU step (binaries/linux64, sources, communication step = T), and "
+                   "DIR/camt_plant_<scenario>.fmu, the plant (2) for a portable loop")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the package (and the FMU); sets ``args.wrote`` for the CLI's summary line."""
+    from camt_mpc.export.package import compile_shared, package_files, write_package
+    from camt_mpc.sim.closed_loop import build
+    from camt_mpc.sim.config import load_scenario
+
+    cfg = load_scenario(args.scenario)
+    setup = build(cfg)
+    files = package_files(setup)
+    out = write_package(files, Path(args.out))
+    what = [f"{len(files)} C package files"]
+    if not args.no_build and shutil.which("gcc"):
+        compile_shared(out, out / "libcamt_mpc.so")
+        what.append("libcamt_mpc.so")
+    if args.fmu:
+        from camt_mpc.export.fmu import write_fmu
+        from camt_mpc.export.plant_fmu import write_plant_fmu
+
+        what.append(write_fmu(setup, out, build=not args.no_build).name)
+        what.append(write_plant_fmu(setup, out, build=not args.no_build).name)
+    args.wrote = f"{', '.join(what)} to {out}"
+    return 0
