@@ -15,23 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from camt_mpc.export.ipm_data import ipm_export
 from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
-
-GAMMA_REL_TOL = 1e-7
-"""Relative duality gap ``nu / t`` at which the C barrier method stops: gamma* to ~1e-7 (the
-centre moves by about 0.1 of a relative change of gamma*; beyond about 1e-9 the Newton steps
-of a primal barrier method stall at the rounding of ``t c + grad``)."""
-
-PATH_TOL2 = 0.1
-"""Squared Newton decrement of the intermediate centring steps (the last one: 1e-10; the Newton
-steps stop earlier at the rounding floor of the gradient)."""
-
-BARRIER_MU = 30.0
-"""Factor by which the barrier parameter t grows between centring steps."""
-
-CENTRE_TOL2 = 1e-18
-"""Squared Newton decrement at which the centre is converged (to rounding)."""
 
 
 @dataclass(frozen=True)
@@ -60,31 +46,6 @@ def _alphas(alpha: float, retries: int) -> list[float]:
     return out
 
 
-def _sparse(prob: OnlineProblem) -> tuple[list, list, list, list, np.ndarray, list[int]]:
-    """Column-compressed coefficients of every (block, variable), the phase-I identity last.
-
-    Returns ``(col_ptr, col_idx, ent_ptr, (ent_row, ent_val)), F0_flat, sizes``.
-    """
-    F0, Fi = prob.lmi_form(np.zeros(prob.n), np.zeros((prob.m, prob.n)))
-    nv = prob.n_vars
-    col_ptr, col_idx, ent_ptr, ent_row, ent_val = [0], [], [0], [], []
-    for f0, fb in zip(F0, Fi, strict=True):
-        s = f0.shape[0]
-        for i in range(nv + 1):
-            M = np.eye(s) if i == nv else fb[i]
-            for c in range(s):
-                rows = np.flatnonzero(M[:, c])
-                if rows.size == 0:
-                    continue
-                col_idx.append(c)
-                ent_row.extend(int(r) for r in rows)
-                ent_val.extend(float(M[r, c]) for r in rows)
-                ent_ptr.append(len(ent_row))
-            col_ptr.append(len(col_idx))
-    F0_flat = np.concatenate([f.reshape(-1) for f in F0])
-    return [col_ptr, col_idx, ent_ptr, ent_row, ent_val], F0_flat, [f.shape[0] for f in F0]
-
-
 def export_data(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> ExportData:
     """The data of the scenario's proposed controller for the C package.
 
@@ -106,19 +67,7 @@ def export_data(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> ExportData:
     alphas = _alphas(settings.alpha, c.alpha_retries)
     probs = [OnlineProblem.from_model(setup.model, replace(settings, alpha=a)) for a in alphas]
     p0 = probs[0]
-    sp = [_sparse(p) for p in probs]
-    sizes = sp[0][2]
-    names = p0.block_names()
-    nb = len(sizes)
-    offs = np.concatenate([[0], np.cumsum([s * s for s in sizes])[:-1]]).astype(int)
-    n_ent = max(len(x[0][3]) for x in sp)
-    n_col = max(len(x[0][1]) for x in sp)
-    n_cptr = nb * (p0.n_vars + 1) + 1
-    n_eptr = n_col + 1
-
-    def pad(seq, n, fill=0):
-        return list(seq) + [fill] * (n - len(seq))
-
+    sizes = [f.shape[0] for f in p0.lmi_form(np.zeros(p0.n), np.zeros((p0.m, p0.n)))[0]]
     k_nom, lo, hi, A0, Ath, Bo, Co, Lo = setup.observer.kernel_args()
     vp, road = cfg.vehicle, cfg.road.nominal
     dt = cfg.simulation.dt_s
@@ -127,31 +76,17 @@ def export_data(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> ExportData:
         raise ConfigError("simulation.dt_s", dt, f"a divisor of controller.T = {c.T} s")
     defines = {
         "CAMT_N": p0.n, "CAMT_M": p0.m, "CAMT_NW": p0.nw, "CAMT_P": p0.p,
-        "CAMT_NY": Co.shape[0], "CAMT_NV": p0.n_vars, "CAMT_NB": nb, "CAMT_NA": len(probs),
-        "CAMT_SMAX": max(sizes), "CAMT_GLEN": int(sum(s * s for s in sizes)),
-        "CAMT_NENT_MAX": n_ent, "CAMT_NCOL_MAX": n_col, "CAMT_V_COL": 1 + p0.nw,
+        "CAMT_NY": Co.shape[0], "CAMT_NV": p0.n_vars, "CAMT_NA": len(probs),
+        "CAMT_SMAX": max(sizes),
         "CAMT_T_S": float(c.T), "CAMT_DT_S": float(dt), "CAMT_SUBSTEPS": substeps,
         "CAMT_GAIN_HOLD": int(bool(c.gain_hold)),
         "CAMT_TIE_BREAK": float(c.tie_break) if c.tie_break is not None else 0.0,
         "CAMT_VERIFY_REL_TOL": float(tol.verify_rel_tol),
-        "CAMT_GAMMA_REL_TOL": GAMMA_REL_TOL, "CAMT_BARRIER_MU": BARRIER_MU,
-        "CAMT_CENTRE_TOL2": CENTRE_TOL2, "CAMT_PATH_TOL2": PATH_TOL2,
         "CAMT_REF_MIN": float(lo / (2 * k_nom)), "CAMT_REF_MAX": float(hi / (2 * k_nom)),
         "CAMT_ACCEL_MAX": float(vp.g / vp.r_w),
     }
-    v_block = [names.index(f"(17)_{l + 1}") for l in range(p0.p)]
     arrays = [
-        ("int", "camt_bsize", (nb,), sizes),
-        ("int", "camt_boff", (nb,), offs.tolist()),
-        ("int", "camt_v_block", (p0.p,), v_block),
         ("double", "camt_alpha", (len(probs),), alphas),
-        ("double", "camt_F0", (len(probs), defines["CAMT_GLEN"]), [x[1] for x in sp]),
-        ("int", "camt_col_ptr", (len(probs), n_cptr), [x[0][0] for x in sp]),
-        ("int", "camt_col_idx", (len(probs), n_col), [pad(x[0][1], n_col) for x in sp]),
-        ("int", "camt_ent_ptr", (len(probs), n_eptr),
-         [pad(x[0][2], n_eptr, x[0][2][-1]) for x in sp]),
-        ("int", "camt_ent_row", (len(probs), n_ent), [pad(x[0][3], n_ent) for x in sp]),
-        ("double", "camt_ent_val", (len(probs), n_ent), [pad(x[0][4], n_ent, 0.0) for x in sp]),
         ("double", "camt_Ab", (p0.p, p0.n, p0.n), p0.Ab),
         ("double", "camt_Bb", (p0.n, p0.m), p0.Bb),
         ("double", "camt_S", (p0.n,), p0.scaling.state),
@@ -170,6 +105,9 @@ def export_data(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> ExportData:
         "camt_ss_J_mg": vp.J_mg, "camt_ref0": float(cfg.reference.at(0.0)),
     }
     arrays += [("double", k, (), [v]) for k, v in scalars.items()]
+    ipm_defines, ipm_arrays = ipm_export(probs, tol, c.tie_break)
+    defines.update(ipm_defines)
+    arrays += ipm_arrays
     return ExportData(probs, defines, arrays)
 
 

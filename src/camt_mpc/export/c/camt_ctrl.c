@@ -13,8 +13,8 @@
 
 static double g_F[CAMT_M * CAMT_N];     /* F(k-1), physical */
 static double g_F0[CAMT_M * CAMT_N];    /* F(-1) */
-static double g_zprev[CAMT_NV];         /* last applied point (warm start) */
-static int g_have_prev;
+static double g_last_centre[CAMT_NV];   /* last applied centre (the tie-break's hint) */
+static int g_have_last_centre;
 static double g_zhold[CAMT_NV];         /* applied point of the last solve (gain hold) */
 static int g_have_hold;
 static long g_k;
@@ -27,19 +27,6 @@ static double g_ref_w, g_ref_a, g_y_prev;
 static int g_have_ref, g_have_y, g_ecu_k;
 static double g_ss_z[3], g_ss_Tm;
 
-static void cold_point(double *z)
-{
-    int i, j, k = 0;
-    memset(z, 0, sizeof(double) * CAMT_NV);
-    for (i = 0; i < CAMT_N; ++i)
-        for (j = i; j < CAMT_N; ++j) z[k++] = (i == j) ? 1.0 : 0.0;
-    k += CAMT_M * CAMT_N;
-    for (i = 0; i < CAMT_M; ++i)
-        for (j = i; j < CAMT_M; ++j) z[k++] = (i == j) ? 0.5 : 0.0;
-    z[CAMT_NV - 2] = 1.0;
-    z[CAMT_NV - 1] = 0.5;
-}
-
 static void info_clear(camt_info_t *info)
 {
     memset(info, 0, sizeof(*info));
@@ -49,52 +36,55 @@ static void info_clear(camt_info_t *info)
     info->max_violation = NAN;
 }
 
-/* The ladder of attempts on scaled data (xs, Fs_prev); F (physical) updated on success. */
+/* The ladder of attempts on scaled data (xs, Fs_prev); F (physical) updated on success.
+ * LPVMPCController._solve and _applied_point: minimum gamma (the rung's warm-started IPM), the
+ * tie-break's centre if it converges, verifies and lies below the level, else the verified
+ * minimum-gamma point; an unverified point goes to the next rung; a spent iteration budget
+ * (the MCU option, as the Python time budget) keeps F(k-1) without a retry. */
 static int solve_ladder(const double *xs, const double *Fs_prev, camt_info_t *info)
 {
-    double v[CAMT_P * CAMT_N], zmin[CAMT_NV], zc[CAMT_NV], Fs[CAMT_M * CAMT_N];
-    double gstar, viol, zs[CAMT_NV];
+    double v[CAMT_P * CAMT_N], H0[CAMT_IPM_T2N], zmin[CAMT_NV], zc[CAMT_NV];
+    double Fs[CAMT_M * CAMT_N], viol;
     int a, i, j;
     camt_vertex_images(xs, Fs_prev, v);
-    if (g_have_prev) memcpy(zs, g_zprev, sizeof(zs)); else cold_point(zs);
+    camt_solver_new_sample();
     for (a = 0; a < CAMT_NA; ++a) {
-        camt_solve_stats_t st;
-        int r = camt_solve(a, v, zs, zmin, zc, &gstar, &st);
         const double *zap = NULL;
-        int tb_failed = 0;
+        int tb_failed = 0, code;
+        camt_h0(a, v, H0);
+        code = camt_ipm_solve(a, H0, zmin, &info->newton_min);
         info->attempts = a + 1;
-        info->newton_min += st.newton_min;
-        info->newton_centre += st.newton_centre;
-        info->newton_phase1 += st.newton_phase1;
-        if (r == CAMT_SOLVE_INFEASIBLE || r == CAMT_SOLVE_FAILED) continue;
-        if (r == CAMT_SOLVE_OK) {
-            double level = (1.0 + CAMT_TIE_BREAK) * gstar;
-            if (camt_verify(a, v, zc, &viol) && zc[CAMT_NV - 2] <= level * (1.0 + 1e-9))
-                zap = zc;
-            else
-                tb_failed = 1;
-        } else if (r == CAMT_SOLVE_CENTRE_FAILED) {
-            tb_failed = 1;
+        if (code == CAMT_IPM_BUDGET || code == CAMT_IPM_TIME_LIMIT) break;
+        if (code != CAMT_IPM_OPTIMAL && code != CAMT_IPM_OPTIMAL_INACCURATE) continue;
+        if (CAMT_TIE_BREAK > 0.0) {
+            if (camt_centre_solve(a, H0, zmin, g_have_last_centre ? g_last_centre : NULL, zc,
+                                  &info->newton_centre)) {
+                double level = (1.0 + CAMT_TIE_BREAK) * zmin[CAMT_NV - 2];
+                if (camt_verify(a, H0, zc, &viol) && zc[CAMT_NV - 2] <= level * (1.0 + 1e-9)) {
+                    memcpy(g_last_centre, zc, sizeof(g_last_centre));
+                    g_have_last_centre = 1;
+                    zap = zc;
+                }
+            }
+            if (zap == NULL) tb_failed = 1;
         }
         if (zap == NULL) {
-            if (!camt_verify(a, v, zmin, &viol)) continue;
+            if (!camt_verify(a, H0, zmin, &viol)) continue;
             zap = zmin;
         }
         if (!camt_gain(zap, Fs)) continue;
         for (i = 0; i < CAMT_M * CAMT_N; ++i)
-            if (!isfinite(Fs[i])) break;
+            if (!isfinite(Fs[i] * camt_U[i / CAMT_N] / camt_S[i % CAMT_N])) break;
         if (i < CAMT_M * CAMT_N) continue;
         for (i = 0; i < CAMT_M; ++i)
             for (j = 0; j < CAMT_N; ++j)
                 g_F[i * CAMT_N + j] = Fs[i * CAMT_N + j] * camt_U[i] / camt_S[j];
-        memcpy(g_zprev, zap, sizeof(g_zprev));
-        g_have_prev = 1;
         if (CAMT_GAIN_HOLD) {
             memcpy(g_zhold, zap, sizeof(g_zhold));
             g_have_hold = 1;
         }
         info->branch = CAMT_BRANCH_SOLVED;
-        info->gamma_min = gstar / camt_cost_scale;
+        info->gamma_min = zmin[CAMT_NV - 2] / camt_cost_scale;
         info->gamma = zap[CAMT_NV - 2] / camt_cost_scale;
         info->beta = zap[CAMT_NV - 1];
         info->max_violation = viol;
@@ -104,10 +94,16 @@ static int solve_ladder(const double *xs, const double *Fs_prev, camt_info_t *in
     return CAMT_FALLBACK;
 }
 
+void camt_set_budget(int ipm_iterations, int centre_iterations)
+{
+    camt_solver_set_budget(ipm_iterations, centre_iterations);
+}
+
 void camt_reset(void)
 {
     memcpy(g_F, g_F0, sizeof(g_F));
-    g_have_prev = 0;
+    camt_solver_reset();
+    g_have_last_centre = 0;
     g_have_hold = 0;
     g_k = 0;
     memcpy(g_xhat, camt_xhat0, sizeof(g_xhat));
@@ -124,11 +120,13 @@ int camt_init(void)
     int i, r;
     memset(g_F0, 0, sizeof(g_F0));
     camt_reset();
+    camt_solver_keep_home();                /* no home yet */
     for (i = 0; i < CAMT_N; ++i) xs[i] = 1.0;
     memset(Fs0, 0, sizeof(Fs0));
     info_clear(&info);
     r = solve_ladder(xs, Fs0, &info);
     if (info.branch == CAMT_BRANCH_SOLVED) memcpy(g_F0, g_F, sizeof(g_F0));
+    camt_solver_keep_home();                /* its centres: the warm starts after a reset */
     g_init = 1;
     camt_reset();
     return (info.branch == CAMT_BRANCH_SOLVED) ? CAMT_OK : (r | CAMT_FALLBACK);

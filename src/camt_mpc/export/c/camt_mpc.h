@@ -50,9 +50,10 @@ typedef enum {
 typedef struct {
     int branch;             /* camt_branch_t */
     int attempts;           /* solve attempts (alpha, alpha/2, ...) made */
-    int newton_min;         /* Newton steps of phase I + the minimum-gamma barrier */
-    int newton_centre;      /* Newton steps of the tie-break (analytic centre) */
-    int newton_phase1;      /* Newton steps of phase I (included in newton_min) */
+    int newton_min;         /* interior-point iterations of the minimum-gamma solves (all
+                               rungs, cold retries and restarts) */
+    int newton_centre;      /* Newton steps of the tie-break (analytic centre), all starts */
+    int newton_phase1;      /* unused (0; kept for the layout) */
     double gamma_min;       /* minimum gamma (physical cost bound) */
     double gamma;           /* gamma of the applied point (physical) */
     double beta;            /* beta of the applied point */
@@ -93,6 +94,13 @@ int camt_step(const camt_input_t *in, camt_output_t *out, camt_info_t *info);
 
 /* One recorded problem on scaled data (xs, Fs_prev): the scaled gain Fs (benchmarks). */
 int camt_solve_problem(const double *xs, const double *Fs_prev, double *Fs, camt_info_t *info);
+
+/* The MCU option: at most ipm_iterations interior-point iterations and centre_iterations
+ * tie-break Newton steps per sample (<= 0: no limit; default CAMT_BUDGET_IPM and
+ * CAMT_BUDGET_CENTRE, 0 unless defined at compile time). A sample whose minimum-gamma solve
+ * reaches the budget keeps the last verified gain (status CAMT_FALLBACK); a centring that
+ * reaches it applies the verified minimum-gamma point (CAMT_TIE_BREAK_FAILED). */
+void camt_set_budget(int ipm_iterations, int centre_iterations);
 
 /* Set the observer's estimate (error coordinates) and the reference (for tests/FMU start). */
 int camt_set_estimate(const double *xhat);

@@ -1,172 +1,1468 @@
 /*
- * camt_solver.c -- the online problem of camt-mpc (Theorem 1 + (50), scaled) solved by a
- * tailored primal barrier interior-point method, the tie-break (analytic centre of the
- * near-optimal set) and the a posteriori verification of the applied point.
+ * camt_solver.c -- the online problem of camt-mpc (Theorem 1 + (50), scaled): a C99 port of
+ * the project's tailored interior-point method (camt_mpc.online.solvers.ipm: homogeneous
+ * self-dual embedding, Nesterov-Todd scaling, Mehrotra predictor-corrector, dense Schur
+ * complement from the sparse F_i, the same termination tests, fallback iterates, in-kernel
+ * acceptance test, warm-start blends and cold retries), of the tie-break's Newton method
+ * (camt_mpc.online.tiebreak.AnalyticCentre: infeasible-start Newton with the self-concordance
+ * stop, dense/sparse Newton-system routes, the warm/blend/star starts) and of the a posteriori
+ * verification (every block's eigenvalues, Q positive definite).
  *
- * The problem data are the LMI form G_b(z) = F0_b + sum_i z_i F_bi of every block b (exported
- * from camt_mpc.online.problem.OnlineProblem.lmi_form, one set per alpha of the retry ladder),
- * with the (17) rows v_l = (Ab_l + Bb F(k-1)) x(k) added per sample. All memory is static.
- *
- *   phase I    min s  s.t. G_b(z) + s I > 0      (only when the start is not strictly feasible)
- *   phase II   min gamma  s.t. G_b(z) > 0         barrier t gamma - sum_b log det G_b(z)
- *   centre     min -sum_b log det G_b(z) - log((1 + delta) gamma* - gamma)
- *
- * Each is a sequence of Newton steps with a backtracking line search that keeps every block
- * positive definite (Cholesky). The centre is unique (the barrier is strictly convex), so it
- * is converged to rounding and does not depend on the iterate path.
+ * The routines follow the Python (numba) code statement by statement, so that the iterates
+ * agree up to rounding; the names are those of the Python functions. All memory is static,
+ * sized by the #defines of camt_data.h.
  */
 #include <math.h>
 #include <string.h>
 #include "camt_solver.h"
 
-#define NVX (CAMT_NV + 1)       /* decision variables + the phase-I variable s */
-#define IG (CAMT_NV - 2)        /* index of gamma in z */
-#define IB (CAMT_NV - 1)        /* index of beta in z */
-#define IS CAMT_NV              /* index of the phase-I variable */
-#define MAX_PATH 64
-#ifndef CAMT_MAX_NEWTON
-#define CAMT_MAX_NEWTON 300   /* Newton steps of one centring (a bound, rarely near) */
-#endif
+#define NV CAMT_NV
+#define NB CAMT_IPM_NB
+#define T2N CAMT_IPM_T2N
+#define N1 CAMT_IPM_N1
+#define NFT CAMT_IPM_NFT
+#define SMAX CAMT_SMAX
+#define KMAX CAMT_IPM_KMAX
+#define SS (SMAX * SMAX)
+#define CNB CAMT_CT_NB
+#define CT2N CAMT_CT_T2N
+#define CKMAX CAMT_CT_KMAX
 
-static double s_G[CAMT_GLEN];           /* assembled blocks */
-static double s_L[CAMT_GLEN];           /* Cholesky factors */
-static double s_W[CAMT_GLEN];           /* inverses */
-static double s_Mc[CAMT_NCOL_MAX * CAMT_SMAX]; /* columns of W_b F_bi */
-static double s_H[NVX * NVX];
-static double s_HL[NVX * NVX];
-static double s_g[NVX];
-static double s_dz[NVX];
-static double s_zt[NVX];
-static double s_path[MAX_PATH][NVX];    /* central-path points of phase II */
-static double s_path_gap[MAX_PATH];
 static double s_flops;
-
 double camt_solver_flops(void) { return s_flops; }
 void camt_solver_reset_flops(void) { s_flops = 0.0; }
 
-/* ------------------------------------------------------------------ dense kernels */
+/* ===================================================================== small dense kernels */
 
-/* Lower Cholesky factor of the s x s matrix A (row-major) into L; 0 if not positive definite.
- * *logdet (optional) receives log det A. */
-static int chol(const double *A, double *L, int s, double *logdet)
+/* Lower Cholesky factor of A (s x s, row-major) into L; 0 if not positive definite. */
+static int chol(const double *A, double *L, int s)
 {
     int i, j, k;
-    double ld = 0.0;
-    for (i = 0; i < s; ++i) {
-        for (j = 0; j <= i; ++j) {
-            double acc = A[i * s + j];
-            for (k = 0; k < j; ++k) acc -= L[i * s + k] * L[j * s + k];
-            if (i == j) {
-                if (!(acc > 0.0) || !isfinite(acc)) return 0;
-                L[i * s + i] = sqrt(acc);
-                ld += log(L[i * s + i]);
-            } else {
-                L[i * s + j] = acc / L[j * s + j];
-            }
+    for (j = 0; j < s; ++j) {
+        double d = A[j * s + j];
+        for (k = 0; k < j; ++k) d -= L[j * s + k] * L[j * s + k];
+        if (!(d > 0.0)) return 0;
+        d = sqrt(d);
+        L[j * s + j] = d;
+        for (i = 0; i < j; ++i) L[i * s + j] = 0.0;
+        for (i = j + 1; i < s; ++i) {
+            double t = A[i * s + j];
+            for (k = 0; k < j; ++k) t -= L[i * s + k] * L[j * s + k];
+            L[i * s + j] = t / d;
         }
-        for (j = i + 1; j < s; ++j) L[i * s + j] = 0.0;
     }
     s_flops += (double)s * s * s / 3.0;
-    if (logdet) *logdet = 2.0 * ld;
     return 1;
 }
 
-/* Solve L L^T x = b in place (b of length s). */
-static void cholsolve(const double *L, double *b, int s)
+/* Solve (L L^T) x = y in place. */
+static void cholsolve(const double *L, double *y, int n)
 {
     int i, k;
-    for (i = 0; i < s; ++i) {
-        double acc = b[i];
-        for (k = 0; k < i; ++k) acc -= L[i * s + k] * b[k];
-        b[i] = acc / L[i * s + i];
+    for (i = 0; i < n; ++i) {
+        double t = y[i];
+        for (k = 0; k < i; ++k) t -= L[i * n + k] * y[k];
+        y[i] = t / L[i * n + i];
     }
-    for (i = s - 1; i >= 0; --i) {
-        double acc = b[i];
-        for (k = i + 1; k < s; ++k) acc -= L[k * s + i] * b[k];
-        b[i] = acc / L[i * s + i];
+    for (i = n - 1; i >= 0; --i) {
+        double t = y[i];
+        for (k = i + 1; k < n; ++k) t -= L[k * n + i] * y[k];
+        y[i] = t / L[i * n + i];
     }
-    s_flops += 2.0 * s * s;
+    s_flops += 2.0 * n * n;
 }
 
-/* W = (L L^T)^-1 (symmetric, full storage). */
-static void cholinv(const double *L, double *W, int s)
+/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B likewise. */
+static void gemm(const double *A, int ar, int ac, const double *B, int br, int bc, double *C,
+                 int m, int k, int n)
+{
+    int i, j, q;
+    for (i = 0; i < m; ++i) {
+        double *Ci = C + i * n;
+        for (j = 0; j < n; ++j) Ci[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            double a = A[i * ar + q * ac];
+            const double *Bq = B + q * br;
+            for (j = 0; j < n; ++j) Ci[j] += a * Bq[j * bc];
+        }
+    }
+    s_flops += 2.0 * m * k * n;
+}
+#define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), 1, (C), (s), (s), (s))
+#define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), 1, (C), (s), (s), (s))
+
+/* y = A x (A m x k). */
+static void gemv(const double *A, const double *x, double *y, int m, int k)
+{
+    int i, q;
+    for (i = 0; i < m; ++i) {
+        double acc = 0.0;
+        for (q = 0; q < k; ++q) acc += A[i * k + q] * x[q];
+        y[i] = acc;
+    }
+    s_flops += 2.0 * m * k;
+}
+
+/* y = x A (A m x k). */
+static void gevm(const double *x, const double *A, double *y, int m, int k)
+{
+    int i, j;
+    for (j = 0; j < k; ++j) y[j] = 0.0;
+    for (i = 0; i < m; ++i) {
+        double a = x[i];
+        for (j = 0; j < k; ++j) y[j] += a * A[i * k + j];
+    }
+    s_flops += 2.0 * m * k;
+}
+
+static void transpose(const double *A, double *B, int s)
+{
+    int i, j;
+    for (i = 0; i < s; ++i)
+        for (j = 0; j < s; ++j) B[i * s + j] = A[j * s + i];
+}
+
+/* Householder tridiagonalisation of symmetric A (destroyed): diagonal d, off-diagonal e; with
+ * acc, Q receives Qt (rows = transformed basis vectors). linalg.tridiag. */
+static void tridiag(double *A, int s, double *d, double *e, double *v, double *p, double *Q,
+                    int acc)
 {
     int i, j, k;
-    double col[CAMT_SMAX];
-    for (j = 0; j < s; ++j) {
-        for (i = 0; i < s; ++i) col[i] = (i == j) ? 1.0 : 0.0;
-        /* forward: only rows >= j are nonzero */
-        for (i = j; i < s; ++i) {
-            double acc = col[i];
-            for (k = j; k < i; ++k) acc -= L[i * s + k] * col[k];
-            col[i] = acc / L[i * s + i];
+    if (acc)
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) Q[i * s + j] = (i == j) ? 1.0 : 0.0;
+    for (k = 0; k < s - 2; ++k) {
+        double nrm = 0.0, alpha, vn = 0.0, beta, kk = 0.0;
+        for (i = k + 1; i < s; ++i) nrm += A[i * s + k] * A[i * s + k];
+        d[k] = A[k * s + k];
+        if (nrm == 0.0) {
+            e[k] = 0.0;
+            continue;
         }
-        for (i = s - 1; i >= j; --i) {
-            double acc = col[i];
-            for (k = i + 1; k < s; ++k) acc -= L[k * s + i] * col[k];
-            col[i] = acc / L[i * s + i];
+        nrm = sqrt(nrm);
+        alpha = (A[(k + 1) * s + k] >= 0.0) ? -nrm : nrm;
+        for (i = k + 1; i < s; ++i) v[i] = A[i * s + k];
+        v[k + 1] -= alpha;
+        for (i = k + 1; i < s; ++i) vn += v[i] * v[i];
+        e[k] = alpha;
+        if (vn == 0.0) continue;
+        beta = 2.0 / vn;
+        for (i = k + 1; i < s; ++i) {
+            double t = 0.0;
+            for (j = k + 1; j < s; ++j) t += A[i * s + j] * v[j];
+            if (acc) t *= beta; else t = 2.0 * t / vn;
+            p[i] = t;
+            kk += v[i] * t;
         }
-        for (i = j; i < s; ++i) {
-            W[i * s + j] = col[i];
-            W[j * s + i] = col[i];
+        kk /= vn;
+        for (i = k + 1; i < s; ++i) p[i] -= kk * v[i];
+        for (i = k + 1; i < s; ++i) {
+            double vi = v[i], qi = p[i];
+            for (j = k + 1; j < s; ++j) A[i * s + j] -= vi * p[j] + qi * v[j];
+        }
+        if (acc) {
+            double *w = A + k * s;
+            for (j = 0; j < s; ++j) w[j] = 0.0;
+            for (i = k + 1; i < s; ++i)
+                for (j = 0; j < s; ++j) w[j] += v[i] * Q[i * s + j];
+            for (i = k + 1; i < s; ++i) {
+                double bvi = beta * v[i];
+                for (j = 0; j < s; ++j) Q[i * s + j] -= bvi * w[j];
+            }
         }
     }
-    s_flops += 2.0 * (double)s * s * s / 3.0;
+    if (s >= 2) {
+        d[s - 2] = A[(s - 2) * s + s - 2];
+        d[s - 1] = A[(s - 1) * s + s - 1];
+        e[s - 2] = A[(s - 1) * s + s - 2];
+    } else {
+        d[0] = A[0];
+    }
+    e[s - 1] = 0.0;
+    s_flops += (acc ? 4.0 : 4.0 / 3.0) * (double)s * s * s;
 }
 
-/* Eigenvalues of the symmetric s x s matrix A (cyclic Jacobi), ascending in ev. */
-static void jacobi_eigs(const double *A, int s, double *ev)
+/* Number of eigenvalues < x of the tridiagonal (d, e). */
+static int sturm(const double *d, const double *e, int s, double x)
 {
-    double a[CAMT_SMAX * CAMT_SMAX];
-    int i, j, p, q, sweep;
-    memcpy(a, A, sizeof(double) * (size_t)(s * s));
-    for (sweep = 0; sweep < 60; ++sweep) {
-        double off = 0.0, tot = 0.0;
+    const double pivmin = 1e-300;
+    int cnt = 0, i;
+    double q = d[0] - x;
+    if (fabs(q) < pivmin) q = -pivmin;
+    if (q < 0.0) ++cnt;
+    for (i = 1; i < s; ++i) {
+        q = d[i] - x - e[i - 1] * e[i - 1] / q;
+        if (fabs(q) < pivmin) q = -pivmin;
+        if (q < 0.0) ++cnt;
+    }
+    s_flops += 4.0 * s;
+    return cnt;
+}
+
+static double gersh_lo(const double *d, const double *e, int s)
+{
+    double lo = INFINITY;
+    int i;
+    for (i = 0; i < s; ++i) {
+        double r = 0.0;
+        if (i > 0) r += fabs(e[i - 1]);
+        if (i < s - 1) r += fabs(e[i]);
+        if (d[i] - r < lo) lo = d[i] - r;
+    }
+    return lo;
+}
+
+/* max(tcur, -lambda_min) of the tridiagonal, over-estimated by at most (1 + rtol): Laguerre
+ * from below, confirmed by a Sturm count, bisection as a fallback (linalg.neg_lmin). */
+static double neg_lmin(const double *d, const double *e, int s, double tcur, double rtol)
+{
+    double hi = -tcur, lo, x, xl, fs = (double)s;
+    int it, i;
+    if (sturm(d, e, s, hi) == 0) return tcur;
+    lo = gersh_lo(d, e, s);
+    lo = lo - 1e-14 * fabs(lo) - 1e-300;
+    if (!(lo < hi)) return -lo;
+    x = lo;
+    for (it = 0; it < 40; ++it) {
+        double q = d[0] - x, q1 = -1.0, q2 = 0.0, g, h, disc, den, dxl, xn;
+        int bad = 0;
+        if (!(q > 0.0)) break;
+        g = q1 / q;
+        h = g * g;
+        for (i = 1; i < s; ++i) {
+            double e2 = e[i - 1] * e[i - 1], iq = 1.0 / q, iq2 = iq * iq, r;
+            double qn = d[i] - x - e2 * iq;
+            double q1n = -1.0 + e2 * q1 * iq2;
+            double q2n = e2 * (q2 * iq2 - 2.0 * q1 * q1 * iq2 * iq);
+            q = qn;
+            q1 = q1n;
+            q2 = q2n;
+            if (!(q > 0.0)) { bad = 1; break; }
+            r = q1 / q;
+            g += r;
+            h += r * r - q2 / q;
+        }
+        s_flops += 14.0 * s;
+        if (bad || !(q > 0.0)) break;
+        disc = (fs - 1.0) * (fs * h - g * g);
+        if (disc < 0.0) disc = 0.0;
+        den = g - sqrt(disc);
+        if (!(den < 0.0)) break;
+        dxl = -fs / den;
+        xn = x + dxl;
+        if (!(xn > x)) break;
+        x = xn;
+        if (dxl <= 0.25 * rtol * fabs(x) || x >= hi) break;
+    }
+    xl = x - 1e-12 * fabs(x) - 1e-300;
+    if (xl >= hi) return tcur;
+    if (sturm(d, e, s, xl) == 0) return -xl;
+    for (it = 0; it < 200; ++it) {
+        double mid;
+        if (hi - lo <= rtol * fabs(lo)) break;
+        mid = 0.5 * (lo + hi);
+        if (sturm(d, e, s, mid) >= 1) hi = mid; else lo = mid;
+    }
+    return -lo;
+}
+
+static double hyp(double a, double b)
+{
+    double aa = fabs(a), bb = fabs(b), mx = aa > bb ? aa : bb;
+    if (mx > 1e150 || (mx < 1e-150 && mx > 0.0)) return hypot(a, b);
+    return sqrt(aa * aa + bb * bb);
+}
+
+/* Implicit QL on (d, e); eigenvectors accumulated into the rows of Z; 0 on failure. */
+static int tql(double *d, double *e, int s, double *Z)
+{
+    int l, m, it, i, k;
+    for (l = 0; l < s; ++l) {
+        it = 0;
+        for (;;) {
+            double g, r, sn, cs, p;
+            int early = 0;
+            m = l;
+            while (m < s - 1) {
+                double dd = fabs(d[m]) + fabs(d[m + 1]);
+                if (fabs(e[m]) <= 2.2e-16 * dd) break;
+                ++m;
+            }
+            if (m == l) break;
+            if (++it > 60) return 0;
+            g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            r = hyp(g, 1.0);
+            g = d[m] - d[l] + e[l] / (g + (g >= 0.0 ? r : -r));
+            sn = 1.0;
+            cs = 1.0;
+            p = 0.0;
+            for (i = m - 1; i >= l; --i) {
+                double f = sn * e[i], bb = cs * e[i];
+                double *z0 = Z + i * s, *z1 = Z + (i + 1) * s;
+                r = hyp(f, g);
+                e[i + 1] = r;
+                if (r == 0.0) {
+                    d[i + 1] -= p;
+                    e[m] = 0.0;
+                    early = 1;
+                    break;
+                }
+                sn = f / r;
+                cs = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * sn + 2.0 * cs * bb;
+                p = sn * r;
+                d[i + 1] = g + p;
+                g = cs * r - bb;
+                for (k = 0; k < s; ++k) {
+                    double fz = z1[k], a = z0[k];
+                    z1[k] = sn * a + cs * fz;
+                    z0[k] = cs * a - sn * fz;
+                }
+                s_flops += 6.0 * s + 20.0;
+            }
+            if (early) continue;
+            d[l] -= p;
+            e[l] = g;
+            e[m] = 0.0;
+        }
+    }
+    return 1;
+}
+
+/* Lower bound of lambda_min(A) (A destroyed) by Sturm bisection (linalg.lmin_bisect). */
+static double lmin_bisect(double *A, int s, double *d, double *e, double *v, double *p,
+                          double rtol)
+{
+    double lo, hi = -INFINITY;
+    int i, it;
+    tridiag(A, s, d, e, v, p, A, 0);
+    lo = gersh_lo(d, e, s);
+    for (i = 0; i < s; ++i) {
+        double r = 0.0;
+        if (i > 0) r += fabs(e[i - 1]);
+        if (i < s - 1) r += fabs(e[i]);
+        if (d[i] + r > hi) hi = d[i] + r;
+    }
+    lo = lo - 1e-12 * fabs(lo) - 1e-300;
+    hi = hi + 1e-12 * fabs(hi) + 1e-300;
+    for (it = 0; it < 200; ++it) {
+        double mid, sc = fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi);
+        if (sc < 1e-300) sc = 1e-300;
+        if (hi - lo <= rtol * sc) break;
+        mid = 0.5 * (lo + hi);
+        if (sturm(d, e, s, mid) >= 1) hi = mid; else lo = mid;
+    }
+    return lo;
+}
+
+/* ===================================================================== problem structure */
+
+/* The sparse LMI data of one rung (structure.sparse_structure). */
+typedef struct {
+    const int *bsz, *o2, *kptr, *kvar, *eptr, *er, *ec, *fo;
+    const double *ev;
+    int nb;
+} lmi_t;
+
+static void ipm_lmi(int a, lmi_t *L)
+{
+    L->bsz = camt_ipm_bsz;
+    L->o2 = camt_ipm_o2;
+    L->kptr = camt_ipm_kptr[a];
+    L->kvar = camt_ipm_kvar[a];
+    L->eptr = camt_ipm_eptr[a];
+    L->er = camt_ipm_er[a];
+    L->ec = camt_ipm_ec[a];
+    L->ev = camt_ipm_ev[a];
+    L->fo = camt_ipm_fo[a];
+    L->nb = NB;
+}
+
+static void ct_lmi(int a, lmi_t *L)
+{
+    L->bsz = camt_ct_bsz;
+    L->o2 = camt_ct_o2;
+    L->kptr = camt_ct_kptr[a];
+    L->kvar = camt_ct_kvar[a];
+    L->eptr = camt_ct_eptr[a];
+    L->er = camt_ct_er[a];
+    L->ec = camt_ct_ec[a];
+    L->ev = camt_ct_ev[a];
+    L->fo = NULL;
+    L->nb = CNB;
+}
+
+/* out (s x s) = G_b(z) = F0_b + sum_k z_kvar[k] F_k (structure.assemble_block). */
+static void assemble_block(const lmi_t *L, const double *H0, int b, const double *z,
+                           double *out)
+{
+    int s = L->bsz[b], a2 = L->o2[b], i, k, q;
+    for (i = 0; i < s * s; ++i) out[i] = H0[a2 + i];
+    for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+        double zi = z[L->kvar[k]];
+        for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) out[L->er[q] * s + L->ec[q]] += zi * L->ev[q];
+    }
+    s_flops += 2.0 * (L->eptr[L->kptr[b + 1]] - L->eptr[L->kptr[b]]);
+}
+
+/* The congruences R^T F_i R of the kb variables k0.. of a block of order s stacked at Ft
+ * (kb s x s); P: scatter buffer (structure.congruence_stack). */
+static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double *R, double *P,
+                             double *Ft)
+{
+    int ws_ = kb * s, kk, q, j;
+    for (j = 0; j < kb * s * s; ++j) P[j] = 0.0;
+    for (kk = 0; kk < kb; ++kk) {
+        int k = k0 + kk;
+        for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
+            double val = L->ev[q];
+            double *prow = P + L->er[q] * ws_ + kk * s;
+            const double *rrow = R + L->ec[q] * s;
+            for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
+        }
+    }
+    gemm(P, 1, ws_, R, s, 1, Ft, ws_, s, s);      /* Ft = P^T R */
+}
+
+/* ===================================================================== IPM workspace */
+
+static double w_R[T2N], w_Rti[T2N], w_Ht[T2N], w_rzt[T2N], w_U[T2N], w_dzt[T2N], w_dst[T2N];
+static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[NFT], w_Tt[NFT];
+static double w_W[8 * SS], w_WN[6 * SS], w_td[SMAX], w_te[SMAX], w_tv[SMAX], w_tp[SMAX];
+static double w_tq[SMAX], w_vb[KMAX], w_vf[SS], w_Mb[KMAX * KMAX], w_M[NV * NV], w_LM[NV * NV];
+static double w_x[NV], w_rx[NV], w_hrx[NV], w_rhs[NV], w_dx[NV], w_x1[NV], w_xbest[NV];
+static double w_xrel[NV], w_xs[NV], w_Sm[T2N], w_Zm[T2N], w_info[9];
+
+typedef struct {
+    double feastol, dfeastol, abstol, reltol, redtol, subtol, vtol, step;
+    int max_iter, expon, centred_kappa;
+    double rdfeastol, rgaptol;
+} ipm_cfg_t;
+
+#ifndef CAMT_BUDGET_IPM
+#define CAMT_BUDGET_IPM 0
+#endif
+#ifndef CAMT_BUDGET_CENTRE
+#define CAMT_BUDGET_CENTRE 0
+#endif
+static int s_budget_ipm = CAMT_BUDGET_IPM, s_budget_ct = CAMT_BUDGET_CENTRE;
+static int s_left_ipm, s_left_ct;
+
+void camt_solver_set_budget(int ipm, int centre)
+{
+    s_budget_ipm = ipm;
+    s_budget_ct = centre;
+}
+
+void camt_solver_new_sample(void)
+{
+    s_left_ipm = s_budget_ipm;
+    s_left_ct = s_budget_ct;
+}
+
+/* ----------------------------------------------------------------- starting point */
+
+/* CVXOPT's primal start x0 (w_rhs), s0 (w_Sm); returns the shift (stages.cold_start). */
+static double cold_start(int a, const lmi_t *L, const double *H0)
+{
+    int i, b, k, q;
+    double ts = -INFINITY, nrms = 0.0;
+    for (i = 0; i < NV; ++i) w_rhs[i] = 0.0;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        const double *Hb = H0 + L->o2[b];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double acc = 0.0;
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) acc += L->ev[q] * Hb[L->er[q] * s + L->ec[q]];
+            w_rhs[L->kvar[k]] -= acc;
+        }
+    }
+    cholsolve(camt_ipm_L0[a], w_rhs, NV);
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        double *Sb = w_Sm + L->o2[b], *Ab = w_W, lo;
+        const double *Hb = H0 + L->o2[b];
+        for (i = 0; i < s * s; ++i) Sb[i] = Hb[i];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double xi = w_rhs[L->kvar[k]];
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) Sb[L->er[q] * s + L->ec[q]] += xi * L->ev[q];
+        }
+        for (i = 0; i < s * s; ++i) {
+            Ab[i] = Sb[i];
+            nrms += Sb[i] * Sb[i];
+        }
+        lo = lmin_bisect(Ab, s, w_td, w_te, w_tv, w_tp, 1e-6);
+        if (-lo > ts) ts = -lo;
+    }
+    nrms = sqrt(nrms);
+    return (ts >= -1e-8 * (nrms > 1.0 ? nrms : 1.0)) ? 1.0 + ts : 0.0;
+}
+
+static double start_point(int a, const lmi_t *L, const double *H0, double omega)
+{
+    if (omega > 0.0) {
+        memcpy(w_rhs, camt_ipm_x0c[a], sizeof(double) * NV);
+        memcpy(w_Sm, camt_ipm_S0c[a], sizeof(double) * T2N);
+        return 0.0;
+    }
+    return cold_start(a, L, H0);
+}
+
+/* ----------------------------------------------------------------- NT scaling */
+
+/* NT scaling of (Sp, Zp) composed into R, Rti, lam (scaling.nt_update); W >= 6 s^2. */
+static int nt_update(double *Sp, const double *Zp, int s, double *R, double *Rti, double *lam,
+                     double *W, double *d, double *e, double *v)
+{
+    double *Ls = W, *T1 = W + s * s, *T2 = W + 2 * s * s, *T3 = W + 3 * s * s;
+    double *T4 = W + 4 * s * s, *T5 = W + 5 * s * s;
+    int i, j;
+    if (!chol(Sp, Ls, s)) return 0;
+    NN(Zp, Ls, T1, s);
+    TN(Ls, T1, T2, s);
+    for (i = 0; i < s; ++i)
+        for (j = i + 1; j < s; ++j) {
+            double a = 0.5 * (T2[i * s + j] + T2[j * s + i]);
+            T2[i * s + j] = a;
+            T2[j * s + i] = a;
+        }
+    tridiag(T2, s, d, e, v, lam, T3, 1);
+    if (!tql(d, e, s, T3)) return 0;
+    for (j = 0; j < s; ++j) {
+        if (!(d[j] > 0.0)) return 0;
+        lam[j] = sqrt(d[j]);
+    }
+    transpose(T3, T5, s);
+    NN(Ls, T5, T2, s);
+    NN(T1, T5, T4, s);
+    for (j = 0; j < s; ++j) v[j] = sqrt(lam[j]);
+    for (i = 0; i < s; ++i)
+        for (j = 0; j < s; ++j) {
+            double sl = v[j];
+            T2[i * s + j] /= sl;
+            T4[i * s + j] /= sl * lam[j];
+        }
+    NN(R, T2, Ls, s);
+    NN(Rti, T4, T1, s);
+    memcpy(R, Ls, sizeof(double) * (size_t)(s * s));
+    memcpy(Rti, T1, sizeof(double) * (size_t)(s * s));
+    return 1;
+}
+
+static int initial_scaling(const lmi_t *L, double omega, double shift, const double *x_prev,
+                           const double *S_prev, const double *Z_prev, const double *Z0c)
+{
+    int i, b;
+    double om0 = 1.0 - omega;
+    for (i = 0; i < NV; ++i) w_x[i] = omega * x_prev[i] + om0 * w_rhs[i];
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], j;
+        double *Rb = w_R + a2, *Rtib = w_Rti + a2, *Ab = w_W;
+        for (i = 0; i < s; ++i) w_Sm[a2 + i * s + i] += shift;
+        for (i = 0; i < s * s; ++i) {
+            w_Sm[a2 + i] = omega * S_prev[a2 + i] + om0 * w_Sm[a2 + i];
+            w_Zm[a2 + i] = omega * Z_prev[a2 + i] + om0 * Z0c[a2 + i];
+        }
         for (i = 0; i < s; ++i)
             for (j = 0; j < s; ++j) {
-                tot += a[i * s + j] * a[i * s + j];
-                if (i != j) off += a[i * s + j] * a[i * s + j];
+                Rb[i * s + j] = (i == j) ? 1.0 : 0.0;
+                Rtib[i * s + j] = Rb[i * s + j];
             }
-        if (off <= 1e-32 * tot || off == 0.0) break;
-        for (p = 0; p < s - 1; ++p)
-            for (q = p + 1; q < s; ++q) {
-                double apq = a[p * s + q], th, t, c, sn;
-                if (apq == 0.0) continue;
-                th = (a[q * s + q] - a[p * s + p]) / (2.0 * apq);
-                t = (th >= 0.0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1.0));
-                c = 1.0 / sqrt(t * t + 1.0);
-                sn = t * c;
-                for (i = 0; i < s; ++i) {       /* columns p, q */
-                    double aip = a[i * s + p], aiq = a[i * s + q];
-                    a[i * s + p] = c * aip - sn * aiq;
-                    a[i * s + q] = sn * aip + c * aiq;
-                }
-                for (i = 0; i < s; ++i) {       /* rows p, q */
-                    double api = a[p * s + i], aqi = a[q * s + i];
-                    a[p * s + i] = c * api - sn * aqi;
-                    a[q * s + i] = sn * api + c * aqi;
-                }
-                a[p * s + q] = 0.0;
-                a[q * s + p] = 0.0;
-            }
-        s_flops += 8.0 * (double)s * s * (s - 1) / 2.0;
+        memcpy(Ab, w_Sm + a2, sizeof(double) * (size_t)(s * s));
+        if (!nt_update(Ab, w_Zm + a2, s, Rb, Rtib, w_lam + camt_ipm_o1[b], w_WN, w_td, w_te,
+                       w_tv))
+            return 0;
     }
-    for (i = 0; i < s; ++i) ev[i] = a[i * s + i];
-    for (i = 1; i < s; ++i) {                   /* insertion sort */
-        double x = ev[i];
-        j = i - 1;
-        while (j >= 0 && ev[j] > x) { ev[j + 1] = ev[j]; --j; }
-        ev[j + 1] = x;
+    return 1;
+}
+
+static double centred_kappa(void)
+{
+    double g = 0.0;
+    int i;
+    for (i = 0; i < N1; ++i) g += w_lam[i] * w_lam[i];
+    g /= CAMT_IPM_NU;
+    return g > 1e-300 ? g : 1e-300;
+}
+
+static int scaling_update(const lmi_t *L, double step)
+{
+    int b, r, q;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
+        double *B2 = w_W + SS, *B3 = w_W + 2 * SS;
+        for (r = 0; r < s; ++r)
+            for (q = 0; q < s; ++q) {
+                double base = (r == q) ? w_lam[a1 + r] : 0.0;
+                B2[r * s + q] = base + step * w_dst[a2 + r * s + q];
+                B3[r * s + q] = base + step * w_dzt[a2 + r * s + q];
+            }
+        if (!nt_update(B2, B3, s, w_R + a2, w_Rti + a2, w_lam + a1, w_WN, w_td, w_te, w_tv))
+            return 0;
+    }
+    return 1;
+}
+
+/* s = R (L / tau) R^T into w_Sm, z = Rti (L / tau) Rti^T into w_Zm (scaling.unscale). */
+static void unscale(const lmi_t *L, double tau)
+{
+    int b, i, j;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
+        double *B1 = w_W, *B2 = w_W + SS, *B3 = w_W + 2 * SS;
+        for (j = 0; j < s; ++j) w_tq[j] = sqrt(w_lam[a1 + j] / tau);
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) {
+                B1[i * s + j] = w_R[a2 + i * s + j] * w_tq[j];
+                B2[i * s + j] = w_Rti[a2 + i * s + j] * w_tq[j];
+            }
+        transpose(B1, B3, s);
+        NN(B1, B3, w_Sm + a2, s);
+        transpose(B2, B3, s);
+        NN(B2, B3, w_Zm + a2, s);
     }
 }
 
-/* ------------------------------------------------------------------ problem data */
+/* ----------------------------------------------------------------- residuals, scaled data */
 
-/* v_l = (Ab_l + Bb F(k-1)) x(k), scaled, into v (P x N). */
+typedef struct { double cx, hz, nhrx, nrx, nhrz, nrz; } resid_t;
+
+static void residuals(const lmi_t *L, const double *H0, const double *c, double tau,
+                      resid_t *r)
+{
+    int i, b, k, q;
+    double cx = 0.0, nhrx = 0.0, nrx = 0.0, hz = 0.0, nhrz = 0.0, nrz = 0.0;
+    for (i = 0; i < NV; ++i) w_hrx[i] = 0.0;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        const double *Zb = w_Zm + L->o2[b];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double acc = 0.0;
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) acc += L->ev[q] * Zb[L->er[q] * s + L->ec[q]];
+            w_hrx[L->kvar[k]] += acc;
+        }
+    }
+    for (i = 0; i < NV; ++i) {
+        w_rx[i] = c[i] * tau - w_hrx[i];
+        cx += c[i] * w_x[i];
+        nhrx += w_hrx[i] * w_hrx[i];
+        nrx += w_rx[i] * w_rx[i];
+    }
+    nhrx = sqrt(nhrx);
+    nrx = sqrt(nrx);
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        const double *Sb = w_Sm + a2, *Zb = w_Zm + a2, *Hb = H0 + a2;
+        double *B1 = w_rzt + a2;
+        for (i = 0; i < s * s; ++i) {
+            B1[i] = Sb[i];
+            hz += Hb[i] * Zb[i];
+        }
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double xi = w_x[L->kvar[k]];
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) B1[L->er[q] * s + L->ec[q]] -= xi * L->ev[q];
+        }
+        for (i = 0; i < s * s; ++i) {
+            double t;
+            nhrz += B1[i] * B1[i];
+            t = B1[i] - tau * Hb[i];
+            B1[i] = t;
+            nrz += t * t;
+        }
+    }
+    s_flops += 6.0 * T2N + 4.0 * camt_ipm_eptr[0][camt_ipm_kptr[0][NB]];
+    r->cx = cx;
+    r->hz = hz;
+    r->nhrx = nhrx;
+    r->nrx = nrx;
+    r->nhrz = sqrt(nhrz);
+    r->nrz = sqrt(nrz);
+}
+
+static void scaled_data(const lmi_t *L, const double *H0)
+{
+    int b;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        const double *Rtib = w_Rti + a2;
+        double *B2 = w_W + SS;
+        NN(w_rzt + a2, Rtib, B2, s);
+        TN(Rtib, B2, w_rzt + a2, s);
+        NN(H0 + a2, Rtib, B2, s);
+        TN(Rtib, B2, w_Ht + a2, s);
+        if (kb > 0)      /* the F~_i, scattered through Tt */
+            congruence_stack(L, k0, kb, s, Rtib, w_Tt + L->fo[k0], w_Ft + L->fo[k0]);
+    }
+}
+
+/* ----------------------------------------------------------------- Schur complement */
+
+static int schur_complement(const lmi_t *L)
+{
+    int i, j, b;
+    for (i = 0; i < NV * NV; ++i) w_M[i] = 0.0;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        const double *F2;
+        if (kb == 0) continue;
+        F2 = w_Ft + L->fo[k0];
+        gemm(F2, s * s, 1, F2, 1, s * s, w_Mb, kb, s * s, kb);   /* F2 F2^T */
+        for (i = 0; i < kb; ++i) {
+            int ii = L->kvar[k0 + i];
+            for (j = 0; j < kb; ++j) w_M[ii * NV + L->kvar[k0 + j]] += w_Mb[i * kb + j];
+        }
+    }
+    for (i = 0; i < NV; ++i)
+        for (j = i + 1; j < NV; ++j) {
+            double a = 0.5 * (w_M[i * NV + j] + w_M[j * NV + i]);
+            w_M[i * NV + j] = a;
+            w_M[j * NV + i] = a;
+        }
+    if (!chol(w_M, w_LM, NV)) {
+        double dmax = 0.0;
+        for (i = 0; i < NV; ++i) dmax = fmax(dmax, w_M[i * NV + i]);
+        for (i = 0; i < NV; ++i) w_M[i * NV + i] += 1e-13 * dmax + 1e-300;
+        if (!chol(w_M, w_LM, NV)) return 0;
+    }
+    return 1;
+}
+
+static double tau_column(const lmi_t *L, const double *c)
+{
+    int i, b;
+    double nz1 = 0.0;
+    for (i = 0; i < NV; ++i) w_x1[i] = -c[i];
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        if (kb == 0) continue;
+        gemv(w_Ft + L->fo[k0], w_Ht + L->o2[b], w_vb, kb, s * s);
+        for (i = 0; i < kb; ++i) w_x1[L->kvar[k0 + i]] -= w_vb[i];
+    }
+    cholsolve(w_LM, w_x1, NV);
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        if (kb > 0) {
+            for (i = 0; i < kb; ++i) w_vb[i] = w_x1[L->kvar[k0 + i]];
+            gevm(w_vb, w_Ft + L->fo[k0], w_vf, kb, s * s);
+        } else {
+            for (i = 0; i < s * s; ++i) w_vf[i] = 0.0;
+        }
+        for (i = 0; i < s * s; ++i) {
+            double t = -w_Ht[a2 + i] - w_vf[i];
+            w_z1[a2 + i] = t;
+            nz1 += t * t;
+        }
+    }
+    return nz1;
+}
+
+/* ----------------------------------------------------------------- search direction */
+
+static void complementarity_rhs(const lmi_t *L, int corrector, double sigma, double mu)
+{
+    int b, r, q;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
+        double *B1 = w_W, *Ub = w_U + a2;
+        if (corrector) NN(w_dsa + a2, w_dza + a2, B1, s);
+        for (r = 0; r < s; ++r)
+            for (q = 0; q < s; ++q) {
+                double rs = 0.0;
+                if (r == q) rs = -w_lam[a1 + r] * w_lam[a1 + r] + sigma * mu;
+                if (corrector) rs -= 0.5 * (B1[r * s + q] + B1[q * s + r]);
+                Ub[r * s + q] = 2.0 * rs / (w_lam[a1 + r] + w_lam[a1 + q]);
+            }
+    }
+}
+
+static void newton_direction(const lmi_t *L, const double *c, double om, double rk, double rt,
+                             double tau, double kappa, double nz1, double *dtau_o,
+                             double *dkap_o)
+{
+    int i, b, r, q;
+    double hdz = 0.0, cdx = 0.0, bt, dtau, dkap;
+    for (i = 0; i < NV; ++i) w_dx[i] = -om * w_rx[i];
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        for (i = 0; i < s * s; ++i) w_dst[a2 + i] = w_U[a2 + i] + om * w_rzt[a2 + i];
+        if (kb == 0) continue;
+        gemv(w_Ft + L->fo[k0], w_dst + a2, w_vb, kb, s * s);
+        for (i = 0; i < kb; ++i) w_dx[L->kvar[k0 + i]] += w_vb[i];
+    }
+    cholsolve(w_LM, w_dx, NV);
+    for (i = 0; i < NV; ++i) cdx += c[i] * w_dx[i];
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        if (kb > 0) {
+            for (i = 0; i < kb; ++i) w_vb[i] = w_dx[L->kvar[k0 + i]];
+            gevm(w_vb, w_Ft + L->fo[k0], w_vf, kb, s * s);
+        } else {
+            for (i = 0; i < s * s; ++i) w_vf[i] = 0.0;
+        }
+        for (i = 0; i < s * s; ++i) {
+            double t = w_dst[a2 + i] - w_vf[i];
+            w_dzt[a2 + i] = t;
+            hdz += w_Ht[a2 + i] * t;
+        }
+    }
+    bt = -om * rt;
+    dtau = -(bt - rk / tau - cdx - hdz) / (kappa / tau + nz1);
+    dkap = (rk - kappa * dtau) / tau;
+    for (i = 0; i < NV; ++i) w_dx[i] += dtau * w_x1[i];
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        double *Dz = w_dzt + a2, *Ds = w_dst + a2;
+        const double *Z1 = w_z1 + a2, *Ub = w_U + a2;
+        for (r = 0; r < s; ++r)
+            for (q = r; q < s; ++q) {
+                double a = 0.5 * (Dz[r * s + q] + Dz[q * s + r])
+                           + dtau * 0.5 * (Z1[r * s + q] + Z1[q * s + r]);
+                double a3;
+                Dz[r * s + q] = a;
+                Dz[q * s + r] = a;
+                a3 = 0.5 * (Ub[r * s + q] + Ub[q * s + r]) - a;
+                Ds[r * s + q] = a3;
+                Ds[q * s + r] = a3;
+            }
+    }
+    s_flops += 12.0 * T2N;
+    *dtau_o = dtau;
+    *dkap_o = dkap;
+}
+
+static double step_length(const lmi_t *L, double t, double rtol)
+{
+    int b, kk, r, q;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
+        double *B1 = w_W, *B4 = w_W + 3 * SS;
+        for (r = 0; r < s; ++r) w_tq[r] = 1.0 / sqrt(w_lam[a1 + r]);
+        for (kk = 0; kk < 2; ++kk) {
+            const double *D = (kk == 0) ? w_dst + a2 : w_dzt + a2;
+            double glo = INFINITY;
+            int ok;
+            for (r = 0; r < s; ++r) {
+                double acc = 0.0;
+                for (q = 0; q < s; ++q) {
+                    double a = D[r * s + q] * w_tq[r] * w_tq[q];
+                    B1[r * s + q] = a;
+                    if (q != r) acc += fabs(a);
+                }
+                if (B1[r * s + r] - acc < glo) glo = B1[r * s + r] - acc;
+            }
+            s_flops += 4.0 * s * s;
+            if (glo >= -t) continue;
+            for (r = 0; r < s; ++r) B1[r * s + r] += t;
+            ok = chol(B1, B4, s);
+            for (r = 0; r < s; ++r) B1[r * s + r] -= t;
+            if (ok) continue;
+            tridiag(B1, s, w_td, w_te, w_tv, w_tp, B1, 0);
+            t = neg_lmin(w_td, w_te, s, t, rtol);
+        }
+    }
+    return t;
+}
+
+static double predictor_corrector(const lmi_t *L, const ipm_cfg_t *cfg, const double *c,
+                                  double mu, double rt, double tau, double kappa, double nz1,
+                                  double *dtau_o, double *dkap_o)
+{
+    double sigma = 0.0, step = 0.0, dtau = 0.0, dkap = 0.0, dtau_a = 0.0, dkap_a = 0.0;
+    int ipass;
+    for (ipass = 0; ipass < 2; ++ipass) {
+        double om = 1.0 - sigma, rk, t;
+        complementarity_rhs(L, ipass == 1, sigma, mu);
+        rk = -tau * kappa + sigma * mu;
+        if (ipass == 1) rk -= dtau_a * dkap_a;
+        newton_direction(L, c, om, rk, rt, tau, kappa, nz1, &dtau, &dkap);
+        t = step_length(L, ipass == 0 ? 1.0 : cfg->step, ipass == 0 ? 3e-2 : 1e-3);
+        if (-dtau / tau > t) t = -dtau / tau;
+        if (-dkap / kappa > t) t = -dkap / kappa;
+        if (ipass == 0) {
+            step = (t <= 1.0) ? 1.0 : 1.0 / t;
+            sigma = pow(1.0 - step, (double)cfg->expon);
+            memcpy(w_dsa, w_dst, sizeof(w_dsa));
+            memcpy(w_dza, w_dzt, sizeof(w_dza));
+            dtau_a = dtau;
+            dkap_a = dkap;
+        } else {
+            step = (t <= cfg->step) ? 1.0 : cfg->step / t;
+        }
+    }
+    *dtau_o = dtau;
+    *dkap_o = dkap;
+    return step;
+}
+
+/* ----------------------------------------------------------------- termination */
+
+/* The acceptance test of verify() with the safety factor in vtol (termination.self_check). */
+static int self_check(const lmi_t *L, const double *xs, const double *H0, double vtol)
+{
+    double *A = w_W;
+    int b, i, j, k = 0, n = CAMT_N;
+    double nf = 0.0;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        double nd = 0.0, nrm;
+        nf = 0.0;
+        assemble_block(L, H0, b, xs, A);
+        for (i = 0; i < s; ++i) {
+            nd = fmax(nd, fabs(A[i * s + i]));
+            for (j = 0; j < s; ++j) nf += A[i * s + j] * A[i * s + j];
+        }
+        nrm = fmax(fmax(nd, sqrt(nf / s)), 1.0);
+        tridiag(A, s, w_td, w_te, w_tv, w_tp, A, 0);
+        if (sturm(w_td, w_te, s, -vtol * nrm) > 0) return 0;
+    }
+    nf = 0.0;
+    for (i = 0; i < n; ++i)
+        for (j = i; j < n; ++j) {
+            A[i * n + j] = xs[k];
+            A[j * n + i] = xs[k];
+            nf += xs[k] * xs[k] * (i == j ? 1.0 : 2.0);
+            ++k;
+        }
+    tridiag(A, n, w_td, w_te, w_tv, w_tp, A, 0);
+    if (sturm(w_td, w_te, n, 1e-12 * sqrt(nf)) > 0) return 0;
+    return 1;
+}
+
+typedef struct {
+    double pres, dres, gap, relgap, pinfres, pcost, mu, rt;
+} progress_t;
+
+static void progress(const resid_t *r, double tau, double kappa, double resx0, double resz0,
+                     progress_t *p)
+{
+    double gap = 0.0, dcost;
+    int i;
+    p->rt = kappa + r->cx + r->hz;
+    for (i = 0; i < N1; ++i) gap += w_lam[i] * w_lam[i];
+    p->mu = (gap + tau * kappa) / (CAMT_IPM_NU + 1);
+    gap = gap / (tau * tau);
+    p->pcost = r->cx / tau;
+    dcost = -r->hz / tau;
+    p->relgap = INFINITY;
+    if (p->pcost < 0.0) p->relgap = gap / -p->pcost;
+    else if (dcost > 0.0) p->relgap = gap / dcost;
+    p->pres = r->nrz / tau / resz0;
+    p->dres = r->nrx / tau / resx0;
+    p->pinfres = INFINITY;
+    if (r->hz < 0.0) p->pinfres = r->nhrx / resx0 / (-r->hz);
+    p->gap = gap;
+    w_info[0] = p->pres;
+    w_info[1] = p->dres;
+    w_info[2] = gap;
+    w_info[3] = p->relgap;
+    w_info[4] = p->pinfres;
+    w_info[5] = tau;
+    w_info[6] = kappa;
+}
+
+typedef struct { int have_best, have_rel; double best_meas, rel_meas; } best_t;
+
+static int termination(const lmi_t *L, const ipm_cfg_t *cfg, const double *H0, int it,
+                       const progress_t *p, const resid_t *r, double tau, double resz0,
+                       best_t *bs)
+{
+    double nxs = 0.0, sub;
+    int i;
+    if (!(isfinite(p->pres) && isfinite(p->dres) && isfinite(p->gap) && isfinite(tau)))
+        return CAMT_IPM_NONFINITE;
+    for (i = 0; i < NV; ++i) nxs += w_x[i] * w_x[i];
+    nxs = sqrt(nxs) / tau;
+    sub = (fmax(p->gap, 0.0) + r->nrx / tau * nxs) / fmax(fabs(p->pcost), 1e-300);
+    w_info[8] = sub;
+    if (p->pres <= cfg->redtol
+        && ((p->dres <= cfg->redtol && (p->gap <= cfg->abstol || p->relgap <= cfg->redtol))
+            || sub <= cfg->subtol)) {
+        double meas;
+        for (i = 0; i < NV; ++i) w_xs[i] = w_x[i] / tau;
+        if (p->pres <= cfg->feastol && p->dres <= cfg->dfeastol
+            && (p->gap <= cfg->abstol || p->relgap <= cfg->reltol))
+            if (self_check(L, w_xs, H0, cfg->vtol)) return CAMT_IPM_OPTIMAL;
+        meas = fmax(p->pres, fmin(fmax(p->dres, fmin(p->gap, p->relgap)), sub));
+        if (meas < bs->best_meas) {
+            bs->best_meas = meas;
+            bs->have_best = 1;
+            memcpy(w_xbest, w_xs, sizeof(w_xbest));
+        }
+    } else if (!bs->have_best && p->pres <= cfg->feastol && p->dres <= cfg->rdfeastol
+               && (p->gap <= cfg->abstol || p->relgap <= cfg->rgaptol)) {
+        double meas = fmax(p->dres, fmin(p->gap, p->relgap));
+        if (meas < bs->rel_meas) {
+            bs->rel_meas = meas;
+            bs->have_rel = 1;
+            for (i = 0; i < NV; ++i) w_xrel[i] = w_x[i] / tau;
+        }
+    }
+    if (bs->have_best && fmax(p->pres, p->dres) > 100.0 * bs->best_meas) return CAMT_IPM_STALL;
+    if (bs->have_rel && fmax(p->pres, p->dres) > 100.0 * fmax(bs->rel_meas, cfg->feastol))
+        return CAMT_IPM_STALL;
+    if (p->pinfres <= cfg->feastol) return CAMT_IPM_INFEASIBLE;
+    if (r->cx < 0.0 && r->nhrz / resz0 / (-r->cx) <= cfg->feastol) return CAMT_IPM_DUAL_INFEASIBLE;
+    if (it == cfg->max_iter) return CAMT_IPM_MAX_ITER;
+    return CAMT_IPM_RUNNING;
+}
+
+static int fallback(const lmi_t *L, const ipm_cfg_t *cfg, const double *H0, int code,
+                    const best_t *bs)
+{
+    if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_INFEASIBLE || code == CAMT_IPM_TIME_LIMIT
+        || code == CAMT_IPM_BUDGET)
+        return code;
+    if (bs->have_best && self_check(L, w_xbest, H0, cfg->vtol)) {
+        w_info[7] = 1.0;
+        memcpy(w_xs, w_xbest, sizeof(w_xs));
+        return CAMT_IPM_OPTIMAL;
+    }
+    if (bs->have_rel && self_check(L, w_xrel, H0, cfg->vtol)) {
+        w_info[7] = 2.0;
+        memcpy(w_xs, w_xrel, sizeof(w_xs));
+        return CAMT_IPM_OPTIMAL_INACCURATE;
+    }
+    return code;
+}
+
+/* ----------------------------------------------------------------- the kernel */
+
+/* kernel.ipm_kernel: the point into w_xs, the normalised iterates into w_Sm, w_Zm. */
+static int ipm_kernel(int a, const ipm_cfg_t *cfg, const double *H0, double omega,
+                      const double *x_prev, const double *S_prev, const double *Z_prev,
+                      int *iters)
+{
+    lmi_t L;
+    const double *c = camt_ipm_c[a];
+    double shift, tau = 1.0, kappa, resx0 = 0.0, resz0 = 0.0;
+    int i, it = 0, code = CAMT_IPM_MAX_ITER;
+    best_t bs = {0, 0, INFINITY, INFINITY};
+    ipm_lmi(a, &L);
+    for (i = 0; i < NV; ++i) w_xs[i] = 0.0;
+    for (i = 0; i < 9; ++i) w_info[i] = NAN;
+    w_info[7] = 0.0;
+    *iters = 0;
+    shift = start_point(a, &L, H0, omega);
+    if (!initial_scaling(&L, omega, shift, x_prev, S_prev, Z_prev, camt_ipm_Z0c[a]))
+        return CAMT_IPM_SCALING_FAILED;
+    kappa = (omega > 0.0 && cfg->centred_kappa) ? centred_kappa() : 1.0;
+    for (i = 0; i < NV; ++i) resx0 += c[i] * c[i];
+    resx0 = fmax(1.0, sqrt(resx0));
+    for (i = 0; i < T2N; ++i) resz0 += H0[i] * H0[i];
+    resz0 = fmax(1.0, sqrt(resz0));
+    for (it = 0; it <= cfg->max_iter; ++it) {
+        resid_t r;
+        progress_t p;
+        double nz1, step, dtau, dkap;
+        if (s_budget_ipm > 0 && s_left_ipm <= 0) {
+            code = CAMT_IPM_BUDGET;
+            break;
+        }
+        unscale(&L, 1.0);
+        residuals(&L, H0, c, tau, &r);
+        progress(&r, tau, kappa, resx0, resz0, &p);
+        code = termination(&L, cfg, H0, it, &p, &r, tau, resz0, &bs);
+        if (code != CAMT_IPM_RUNNING) break;
+        if (s_budget_ipm > 0) --s_left_ipm;
+        scaled_data(&L, H0);
+        if (!schur_complement(&L)) {
+            code = CAMT_IPM_SINGULAR_SCHUR;
+            break;
+        }
+        nz1 = tau_column(&L, c);
+        step = predictor_corrector(&L, cfg, c, p.mu, p.rt, tau, kappa, nz1, &dtau, &dkap);
+        if (!(step > 1e-10)) {
+            code = CAMT_IPM_STALL;
+            break;
+        }
+        for (i = 0; i < NV; ++i) w_x[i] += step * w_dx[i];
+        tau += step * dtau;
+        kappa += step * dkap;
+        if (!scaling_update(&L, step)) {
+            code = CAMT_IPM_SCALING_FAILED;
+            break;
+        }
+    }
+    if (it > cfg->max_iter) it = cfg->max_iter;
+    code = fallback(&L, cfg, H0, code, &bs);
+    unscale(&L, tau);
+    *iters = it;
+    return code;
+}
+
+/* ----------------------------------------------------------------- the front end */
+
+typedef struct {
+    double x[NV], S[T2N], Z[T2N], H0[T2N];
+    int iters, have;
+} ipm_prev_t;
+
+static ipm_prev_t s_prev[CAMT_NA];
+
+static void cfg_default(ipm_cfg_t *cfg)
+{
+    cfg->feastol = CAMT_IPM_FEASTOL;
+    cfg->dfeastol = CAMT_IPM_DFEASTOL;
+    cfg->abstol = CAMT_IPM_ABSTOL;
+    cfg->reltol = CAMT_IPM_RELTOL;
+    cfg->redtol = CAMT_IPM_REDTOL;
+    cfg->subtol = CAMT_IPM_SUBTOL;
+    cfg->vtol = CAMT_IPM_VTOL;
+    cfg->step = CAMT_IPM_STEP;
+    cfg->max_iter = CAMT_IPM_MAX_ITERATIONS;
+    cfg->expon = CAMT_IPM_EXPON;
+    cfg->centred_kappa = CAMT_IPM_CENTRED_KAPPA;
+    cfg->rdfeastol = CAMT_IPM_RDFEASTOL;
+    cfg->rgaptol = CAMT_IPM_RGAPTOL;
+}
+
+/* InteriorPointSolver.warm_weight_for */
+static double warm_weight_for(const ipm_prev_t *pv, const double *H0)
+{
+    double d2 = 0.0, h2 = 0.0, change;
+    int i;
+    if (!CAMT_IPM_WARM_ADAPTIVE) return CAMT_IPM_WARM_WEIGHT;
+    for (i = 0; i < T2N; ++i) {
+        double t = H0[i] - pv->H0[i];
+        d2 += t * t;
+        h2 += H0[i] * H0[i];
+    }
+    change = sqrt(d2) / fmax(1.0, sqrt(h2));
+    if (!(change < CAMT_IPM_WARM_JUMP_REL)) return CAMT_IPM_WARM_JUMP;
+    if (pv->iters <= CAMT_IPM_WARM_LIGHT_MAX_ITER) return CAMT_IPM_WARM_LIGHT;
+    return CAMT_IPM_WARM_WEIGHT;
+}
+
+static const double s_zeroT[T2N];
+static const double s_zeroN[NV];
+
+static int ipm_run(int a, const double *H0, int warm, int expon, int *iters)
+{
+    ipm_cfg_t cfg;
+    cfg_default(&cfg);
+    if (expon > 0) cfg.expon = expon;
+    if (warm) {
+        const ipm_prev_t *pv = &s_prev[a];
+        cfg.max_iter = CAMT_IPM_WARM_MAX_ITERATIONS;
+        return ipm_kernel(a, &cfg, H0, warm_weight_for(pv, H0), pv->x, pv->S, pv->Z, iters);
+    }
+    return ipm_kernel(a, &cfg, H0, 0.0, s_zeroN, s_zeroT, s_zeroT, iters);
+}
+
+static int is_final(int code)
+{
+    return code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_OPTIMAL_INACCURATE
+           || code == CAMT_IPM_INFEASIBLE || code == CAMT_IPM_TIME_LIMIT
+           || code == CAMT_IPM_BUDGET;
+}
+
+static int is_restart(int code)
+{
+    return code == CAMT_IPM_STALL || code == CAMT_IPM_SINGULAR_SCHUR
+           || code == CAMT_IPM_SCALING_FAILED || code == CAMT_IPM_NONFINITE;
+}
+
+/* InteriorPointSolver.solve without the numpy certificate checks: the kernel's infeasibility
+ * verdict is taken as it is (the controller goes to the next rung on either verdict). */
+int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
+{
+    static const int expons[2] = {2, 1};
+    int warm = CAMT_IPM_WARM && s_prev[a].have, it, code, e, total;
+    for (it = 0; it < T2N; ++it)
+        if (!isfinite(H0[it])) return CAMT_IPM_NONFINITE;
+    code = ipm_run(a, H0, warm, 0, &it);
+    total = it;
+    if (warm && !is_final(code)) {      /* a give-up: repeat cold */
+        code = ipm_run(a, H0, 0, 0, &it);
+        total += it;
+    }
+    for (e = 0; e < 2; ++e) {           /* restarts with another centring exponent */
+        if (!is_restart(code)) break;
+        code = ipm_run(a, H0, 0, expons[e], &it);
+        total += it;
+    }
+    *iters += total;
+    if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_OPTIMAL_INACCURATE) {
+        ipm_prev_t *pv = &s_prev[a];
+        memcpy(pv->x, w_xs, sizeof(pv->x));
+        memcpy(pv->S, w_Sm, sizeof(pv->S));
+        memcpy(pv->Z, w_Zm, sizeof(pv->Z));
+        memcpy(pv->H0, H0, sizeof(pv->H0));
+        pv->iters = total;
+        pv->have = 1;
+        memcpy(z, w_xs, sizeof(double) * NV);
+    }
+    return code;
+}
+
+/* ===================================================================== the tie-break */
+
+static double c_S[CT2N], c_dS[CT2N], c_Wall[CT2N], c_Mall[CT2N], c_Uall[CT2N];
+static double c_P[CKMAX * SS], c_Ft[CKMAX * SS], c_Hb[CKMAX * CKMAX];
+static double c_A[SS], c_L[SS], c_R[SS], c_T1[SS], c_H[NV * NV], c_LH[NV * NV];
+static double c_a[NV], c_dz[NV], c_z[NV], c_H0[CT2N];
+
+static int slacks_pd(const lmi_t *L, double t)
+{
+    int b, i;
+    for (b = 0; b < L->nb; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        for (i = 0; i < s * s; ++i) c_A[i] = c_S[a2 + i] + t * c_dS[a2 + i];
+        if (!chol(c_A, c_L, s)) return 0;
+    }
+    return 1;
+}
+
+static int initial_slacks(const lmi_t *L, const double *H0, const double *z)
+{
+    int feasible = 1, b, i, it;
+    for (b = 0; b < L->nb; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        double nrm = 0.0, shift = 0.0;
+        assemble_block(L, H0, b, z, c_A);
+        for (i = 0; i < s; ++i) nrm = fmax(nrm, fabs(c_A[i * s + i]));
+        for (it = 0; it < 60; ++it) {
+            for (i = 0; i < s * s; ++i) c_T1[i] = c_A[i];
+            for (i = 0; i < s; ++i) c_T1[i * s + i] += shift;
+            if (chol(c_T1, c_L, s)) break;
+            shift = (shift == 0.0) ? 1e-6 * fmax(nrm, 1e-12) : 4.0 * shift;
+        }
+        if (shift > 0.0) feasible = 0;
+        for (i = 0; i < s * s; ++i) c_S[a2 + i] = c_A[i];
+        for (i = 0; i < s; ++i) c_S[a2 + i * s + i] += shift;
+    }
+    return feasible;
+}
+
+static int inverse_slacks(const lmi_t *L, const double *H0, const double *z, int feasible)
+{
+    int b, i, j, k, q;
+    for (b = 0; b < L->nb; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        double *Ut = c_Uall + a2, *W = c_Wall + a2, *Mb = c_Mall + a2;
+        for (i = 0; i < s * s; ++i) c_A[i] = c_S[a2 + i];
+        if (!chol(c_A, c_L, s)) return 0;
+        for (j = 0; j < s; ++j) {
+            for (i = 0; i < j; ++i) Ut[j * s + i] = 0.0;
+            Ut[j * s + j] = 1.0 / c_L[j * s + j];
+            for (i = j + 1; i < s; ++i) {
+                double acc = 0.0;
+                for (k = j; k < i; ++k) acc += c_L[i * s + k] * Ut[j * s + k];
+                Ut[j * s + i] = -acc / c_L[i * s + i];
+            }
+        }
+        for (i = 0; i < s; ++i)
+            for (j = i; j < s; ++j) {
+                double acc = 0.0;
+                for (k = j; k < s; ++k) acc += Ut[i * s + k] * Ut[j * s + k];
+                W[i * s + j] = acc;
+                W[j * s + i] = acc;
+            }
+        s_flops += 2.0 * (double)s * s * s / 3.0;
+        for (i = 0; i < s * s; ++i) Mb[i] = W[i];
+        if (feasible) continue;
+        assemble_block(L, H0, b, z, c_A);
+        for (i = 0; i < s * s; ++i) c_R[i] = c_S[a2 + i] - c_A[i];
+        NN(W, c_R, c_T1, s);
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) {
+                double acc = 0.0;
+                for (q = 0; q < s; ++q) acc += c_T1[i * s + q] * W[q * s + j];
+                Mb[i * s + j] += acc;
+            }
+        s_flops += 2.0 * (double)s * s * s;
+    }
+    return 1;
+}
+
+static void hessian_block_dense(const lmi_t *L, int b)
+{
+    int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0, i, j;
+    congruence_stack(L, k0, kb, s, c_Uall + L->o2[b], c_P, c_Ft);
+    gemm(c_Ft, s * s, 1, c_Ft, 1, s * s, c_Hb, kb, s * s, kb);
+    for (i = 0; i < kb; ++i) {
+        int vi = L->kvar[k0 + i];
+        for (j = 0; j < kb; ++j) {
+            int vj = L->kvar[k0 + j];
+            if (vj >= vi) c_H[vi * NV + vj] += c_Hb[i * kb + j];
+        }
+    }
+}
+
+static void hessian_block_sparse(const lmi_t *L, int b)
+{
+    int s = L->bsz[b], a2 = L->o2[b], k, k2, q, q2;
+    for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+        int vi = L->kvar[k];
+        for (k2 = L->kptr[b]; k2 < L->kptr[b + 1]; ++k2) {
+            int vj = L->kvar[k2];
+            double acc = 0.0;
+            if (vj < vi) continue;
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
+                int p_ = L->er[q], q_ = L->ec[q];
+                double fv = L->ev[q];
+                for (q2 = L->eptr[k2]; q2 < L->eptr[k2 + 1]; ++q2)
+                    acc += fv * L->ev[q2] * c_Wall[a2 + q_ * s + L->er[q2]]
+                           * c_Wall[a2 + L->ec[q2] * s + p_];
+                s_flops += 4.0 * (L->eptr[k2 + 1] - L->eptr[k2]);
+            }
+            c_H[vi * NV + vj] += acc;
+        }
+    }
+}
+
+static void newton_system(const lmi_t *L, const int *dense)
+{
+    int i, j, b, k, q;
+    for (i = 0; i < NV; ++i) c_a[i] = 0.0;
+    for (i = 0; i < NV * NV; ++i) c_H[i] = 0.0;
+    for (b = 0; b < L->nb; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double acc = 0.0;
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q)
+                acc += L->ev[q] * c_Mall[a2 + L->ec[q] * s + L->er[q]];
+            c_a[L->kvar[k]] += acc;
+        }
+        if (L->kptr[b + 1] == L->kptr[b]) continue;
+        if (dense[b]) hessian_block_dense(L, b); else hessian_block_sparse(L, b);
+    }
+    for (i = 0; i < NV; ++i)
+        for (j = 0; j < i; ++j) c_H[i * NV + j] = c_H[j * NV + i];
+}
+
+static void slack_step(const lmi_t *L, const double *H0, const double *z)
+{
+    int b, i, k, q;
+    for (b = 0; b < L->nb; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        assemble_block(L, H0, b, z, c_A);
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k) {
+            double di = c_dz[L->kvar[k]];
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) c_A[L->er[q] * s + L->ec[q]] += di * L->ev[q];
+        }
+        for (i = 0; i < s * s; ++i) c_dS[a2 + i] = c_A[i] - c_S[a2 + i];
+    }
+}
+
+static void set_slacks_to_blocks(const lmi_t *L, const double *H0, const double *z)
+{
+    int b;
+    for (b = 0; b < L->nb; ++b) assemble_block(L, H0, b, z, c_S + L->o2[b]);
+}
+
+/* tiebreak._centre_kernel: 0 / 4 converged (decrement / self-concordance bound), 1 iteration
+ * limit, 2 singular Newton system, 3 no admissible step, 5 the sample's budget is spent. */
+static int centre_kernel(const lmi_t *L, const int *dense, const double *H0, const double *z0,
+                         int max_iter, double tol, double *z, int *iters)
+{
+    int feasible, it, code = 1, i, n;
+    double lam = INFINITY;
+    memcpy(z, z0, sizeof(double) * NV);
+    feasible = initial_slacks(L, H0, z);
+    *iters = 0;
+    for (it = 0; it < max_iter; ++it) {
+        double lam2 = 0.0, bound, t;
+        int ok = 0;
+        if (s_budget_ct > 0 && s_left_ct-- <= 0) {
+            *iters = it;
+            return 5;
+        }
+        if (!inverse_slacks(L, H0, z, feasible)) { *iters = it; return 3; }
+        newton_system(L, dense);
+        if (!chol(c_H, c_LH, NV)) { *iters = it; return 2; }
+        memcpy(c_dz, c_a, sizeof(c_dz));
+        cholsolve(c_LH, c_dz, NV);
+        for (i = 0; i < NV; ++i) lam2 += c_a[i] * c_dz[i];
+        lam = sqrt(fmax(lam2, 0.0));
+        if (feasible && lam <= tol) {
+            code = 0;
+            break;
+        }
+        slack_step(L, H0, z);
+        bound = (lam < 1.0) ? (lam / (1.0 - lam)) * (lam / (1.0 - lam)) : INFINITY;
+        if (feasible && bound <= tol && slacks_pd(L, 1.0)) {
+            for (i = 0; i < NV; ++i) z[i] += c_dz[i];
+            *iters = it + 1;
+            return 4;
+        }
+        t = (feasible && lam > 0.25) ? 1.0 / (1.0 + lam) : 1.0;
+        for (n = 0; n < 60; ++n) {
+            if (slacks_pd(L, t)) { ok = 1; break; }
+            t *= 0.5;
+        }
+        if (!ok) { *iters = it; return 3; }
+        for (i = 0; i < NV; ++i) z[i] += t * c_dz[i];
+        if (feasible || t == 1.0) {
+            feasible = 1;
+            set_slacks_to_blocks(L, H0, z);
+        } else {
+            for (i = 0; i < CT2N; ++i) c_S[i] += t * c_dS[i];
+        }
+    }
+    *iters = (it < max_iter) ? it + 1 : max_iter;
+    return code;
+}
+
+typedef struct { double prev[NV], home[NV]; int have_prev, have_home; } centre_state_t;
+static centre_state_t s_ct[CAMT_NA];
+
+/* AnalyticCentre.solve: starts warm (the previous centre, else hint, else home; at most
+ * CAMT_CT_WARM_NEWTON steps), blend, then the minimum-gamma point. */
+int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                      double *z, int *iters)
+{
+    lmi_t L;
+    centre_state_t *cs = &s_ct[a];
+    const double *warm = cs->have_prev ? cs->prev : hint ? hint : cs->have_home ? cs->home : NULL;
+    double z0[NV];
+    int kind, code = -1, i, it;
+    ct_lmi(a, &L);
+    memcpy(c_H0, H0, sizeof(double) * T2N);
+    c_H0[CAMT_CT_LEVEL] = (1.0 + CAMT_TIE_BREAK) * z_star[NV - 2];
+    for (kind = (warm != NULL) ? 0 : 2; kind < 3; ++kind) {
+        int cap = (kind == 0) ? CAMT_CT_WARM_NEWTON : CAMT_CT_MAX_NEWTON;
+        for (i = 0; i < NV; ++i)
+            z0[i] = (kind == 0) ? warm[i] : (kind == 2) ? z_star[i]
+                    : CAMT_CT_BLEND * warm[i] + (1.0 - CAMT_CT_BLEND) * z_star[i];
+        code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL, c_z, &it);
+        *iters += it;
+        if (code == 0 || code == 4 || code == 5) break;
+    }
+    if (code != 0 && code != 4) {
+        cs->have_prev = 0;
+        return 0;
+    }
+    memcpy(z, c_z, sizeof(c_z));
+    memcpy(cs->prev, c_z, sizeof(c_z));
+    cs->have_prev = 1;
+    return 1;
+}
+
+void camt_solver_reset(void)
+{
+    int a;
+    for (a = 0; a < CAMT_NA; ++a) {
+        s_prev[a].have = 0;
+        s_ct[a].have_prev = 0;
+    }
+}
+
+void camt_solver_keep_home(void)
+{
+    int a;
+    for (a = 0; a < CAMT_NA; ++a) {
+        s_ct[a].have_home = s_ct[a].have_prev;
+        if (s_ct[a].have_prev) memcpy(s_ct[a].home, s_ct[a].prev, sizeof(s_ct[a].home));
+    }
+}
+
+/* ===================================================================== data, verification */
+
 void camt_vertex_images(const double *xs, const double *Fs_prev, double *v)
 {
-    double bu[CAMT_N];
-    double fx[CAMT_M];
+    double bu[CAMT_N], fx[CAMT_M];
     int l, i, j;
     for (i = 0; i < CAMT_M; ++i) {
         fx[i] = 0.0;
@@ -178,293 +1474,93 @@ void camt_vertex_images(const double *xs, const double *Fs_prev, double *v)
     }
     for (l = 0; l < CAMT_P; ++l)
         for (i = 0; i < CAMT_N; ++i) {
-            double acc = bu[i];
+            double acc = 0.0;
             for (j = 0; j < CAMT_N; ++j) acc += camt_Ab[l][i][j] * xs[j];
-            v[l * CAMT_N + i] = acc;
+            v[l * CAMT_N + i] = acc + bu[i];
         }
 }
 
-/* G_b(z) of every block into G (variables 0 .. nv-1 of z). */
-static void assemble(int a, const double *v, const double *z, int nv, double *G)
+/* DataSlots.fill: the base F0 of rung a with the vertex images in place. */
+void camt_h0(int a, const double *v, double *H0)
 {
-    int b, i, k, e, l, j;
-    memcpy(G, camt_F0[a], sizeof(double) * CAMT_GLEN);
-    for (l = 0; l < CAMT_P; ++l) {
-        int bb = camt_v_block[l], s = camt_bsize[bb], o = camt_boff[bb];
-        for (j = 0; j < CAMT_N; ++j) {
-            G[o + 0 * s + (CAMT_V_COL + j)] += v[l * CAMT_N + j];
-            G[o + (CAMT_V_COL + j) * s + 0] += v[l * CAMT_N + j];
-        }
+    int k;
+    memcpy(H0, camt_ipm_H0[a], sizeof(double) * T2N);
+    for (k = 0; k < CAMT_IPM_NSLOT; ++k) {
+        H0[camt_ipm_rows[a][k]] = v[k];
+        H0[camt_ipm_cols[a][k]] = v[k];
     }
-    for (b = 0; b < CAMT_NB; ++b) {
-        int s = camt_bsize[b], o = camt_boff[b];
-        for (i = 0; i < nv; ++i) {
-            double zi = z[i];
-            int kb = camt_col_ptr[a][b * NVX + i], ke = camt_col_ptr[a][b * NVX + i + 1];
-            if (zi == 0.0) continue;
-            for (k = kb; k < ke; ++k) {
-                int c = camt_col_idx[a][k];
-                for (e = camt_ent_ptr[a][k]; e < camt_ent_ptr[a][k + 1]; ++e)
-                    G[o + camt_ent_row[a][e] * s + c] += zi * camt_ent_val[a][e];
+}
+
+/* Eigenvalues of the symmetric s x s matrix A (cyclic Jacobi), ascending in ev. */
+static void jacobi_eigs(const double *A, int s, double *ev)
+{
+    double a[SS];
+    int i, j, p, q, sweep;
+    memcpy(a, A, sizeof(double) * (size_t)(s * s));
+    for (sweep = 0; sweep < 60; ++sweep) {
+        double off = 0.0, tot = 0.0;
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) {
+                tot += a[i * s + j] * a[i * s + j];
+                if (i != j) off += a[i * s + j] * a[i * s + j];
             }
-        }
-        (void)s;
-    }
-    s_flops += 2.0 * CAMT_NENT_MAX;
-}
-
-/* The barrier part phi(z) = - sum log det G_b - log(level - gamma) (level > 0) of the Newton
- * objective t z[obj] + phi(z), with the phase-I shift when nv = NVX. Returns 0 outside the
- * domain. (The linear term is added by the caller as a difference, free of rounding.) */
-static int barrier_value(int a, const double *v, const double *z, int nv, double level,
-                         double *f)
-{
-    int b;
-    double acc = 0.0, ld;
-    assemble(a, v, z, nv, s_G);
-    for (b = 0; b < CAMT_NB; ++b) {
-        if (!chol(s_G + camt_boff[b], s_L + camt_boff[b], camt_bsize[b], &ld)) return 0;
-        acc -= ld;
-    }
-    if (level > 0.0) {
-        if (!(level - z[IG] > 0.0)) return 0;
-        acc -= log(level - z[IG]);
-    }
-    if (!isfinite(acc)) return 0;
-    *f = acc;
-    return 1;
-}
-
-/* Gradient and Hessian of the barrier at z (after barrier_value at the same z, which leaves
- * the Cholesky factors in s_L). */
-static void newton_system(int a, const double *z, int nv, double t, int obj, double level)
-{
-    int b, i, j, k, kk, e;
-    memset(s_H, 0, sizeof(s_H));
-    memset(s_g, 0, sizeof(s_g));
-    for (b = 0; b < CAMT_NB; ++b) {
-        int s = camt_bsize[b], o = camt_boff[b];
-        const double *W = s_W + o;
-        cholinv(s_L + o, s_W + o, s);
-        /* columns of M_i = W F_bi (only the columns where F_bi has entries) */
-        for (i = 0; i < nv; ++i) {
-            for (k = camt_col_ptr[a][b * NVX + i]; k < camt_col_ptr[a][b * NVX + i + 1]; ++k) {
-                double *mc = s_Mc + (size_t)k * CAMT_SMAX;
-                int x;
-                for (x = 0; x < s; ++x) mc[x] = 0.0;
-                for (e = camt_ent_ptr[a][k]; e < camt_ent_ptr[a][k + 1]; ++e) {
-                    int r = camt_ent_row[a][e];
-                    double f = camt_ent_val[a][e];
-                    for (x = 0; x < s; ++x) mc[x] += f * W[x * s + r];
+        if (off <= 1e-32 * tot || off == 0.0 || !isfinite(tot)) break;
+        for (p = 0; p < s - 1; ++p)
+            for (q = p + 1; q < s; ++q) {
+                double apq = a[p * s + q], th, t, c, sn;
+                if (apq == 0.0) continue;
+                th = (a[q * s + q] - a[p * s + p]) / (2.0 * apq);
+                t = (th >= 0.0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1.0));
+                c = 1.0 / sqrt(t * t + 1.0);
+                sn = t * c;
+                for (i = 0; i < s; ++i) {
+                    double aip = a[i * s + p], aiq = a[i * s + q];
+                    a[i * s + p] = c * aip - sn * aiq;
+                    a[i * s + q] = sn * aip + c * aiq;
                 }
-                s_flops += 2.0 * s * (camt_ent_ptr[a][k + 1] - camt_ent_ptr[a][k]);
-                s_g[i] -= mc[camt_col_idx[a][k]];
-            }
-        }
-        /* H_ij += tr(M_i M_j) = sum_{c in C_i} sum_{c' in C_j} M_i[c', c] M_j[c, c'] */
-        for (i = 0; i < nv; ++i)
-            for (j = i; j < nv; ++j) {
-                double acc = 0.0;
-                int ki0 = camt_col_ptr[a][b * NVX + i], ki1 = camt_col_ptr[a][b * NVX + i + 1];
-                int kj0 = camt_col_ptr[a][b * NVX + j], kj1 = camt_col_ptr[a][b * NVX + j + 1];
-                if (ki0 == ki1 || kj0 == kj1) continue;
-                for (k = ki0; k < ki1; ++k) {
-                    const double *mi = s_Mc + (size_t)k * CAMT_SMAX;
-                    int c = camt_col_idx[a][k];
-                    for (kk = kj0; kk < kj1; ++kk)
-                        acc += mi[camt_col_idx[a][kk]] * s_Mc[(size_t)kk * CAMT_SMAX + c];
+                for (i = 0; i < s; ++i) {
+                    double api = a[p * s + i], aqi = a[q * s + i];
+                    a[p * s + i] = c * api - sn * aqi;
+                    a[q * s + i] = sn * api + c * aqi;
                 }
-                s_flops += 2.0 * (ki1 - ki0) * (kj1 - kj0);
-                s_H[i * NVX + j] += acc;
+                a[p * s + q] = 0.0;
+                a[q * s + p] = 0.0;
             }
+        s_flops += 4.0 * (double)s * s * (s - 1);
     }
-    if (level > 0.0) {
-        double r = 1.0 / (level - z[IG]);
-        s_g[IG] += r;
-        s_H[IG * NVX + IG] += r * r;
+    for (i = 0; i < s; ++i) ev[i] = a[i * s + i];
+    for (i = 1; i < s; ++i) {
+        double x = ev[i];
+        j = i - 1;
+        while (j >= 0 && ev[j] > x) { ev[j + 1] = ev[j]; --j; }
+        ev[j + 1] = x;
     }
-    if (obj >= 0) s_g[obj] += t;
-    for (i = 0; i < nv; ++i)
-        for (j = 0; j < i; ++j) s_H[i * NVX + j] = s_H[j * NVX + i];
 }
 
-/* dz = -H^-1 g (dimension nv); returns lambda^2 = -g^T dz, or -1 if H is not PD. */
-static double newton_step(int nv)
+/* Verifier.check: every block's lambda_min >= -verify_rel_tol max(1, max |lambda|), Q > 0,
+ * z finite. 1 if accepted; *viol the largest relative violation. */
+int camt_verify(int a, const double *H0, const double *z, double *viol)
 {
-    int i, j;
-    double lam2 = 0.0;
-    double Hc[NVX * NVX];
-    for (i = 0; i < nv; ++i)
-        for (j = 0; j < nv; ++j) Hc[i * nv + j] = s_H[i * NVX + j];
-    if (!chol(Hc, s_HL, nv, NULL)) return -1.0;
-    for (i = 0; i < nv; ++i) s_dz[i] = -s_g[i];
-    cholsolve(s_HL, s_dz, nv);
-    for (i = 0; i < nv; ++i) lam2 -= s_g[i] * s_dz[i];
-    return lam2;
-}
-
-/* Minimise the barrier by Newton's method from z (in place, must be in the domain).
- * stop_below: in phase I, stop as soon as z[IS] < 0 after a step. Returns 1 when converged
- * (lambda^2 <= tol2), 2 when stopped by stop_below, 0 on failure. */
-static int centre_newton(int a, const double *v, double *z, int nv, double t, int obj,
-                         double level, double tol2, int max_it, int stop_below, int *iters)
-{
-    double f, fn, lam2_prev = INFINITY;
-    int it;
-    if (!barrier_value(a, v, z, nv, level, &f)) return 0;
-    for (it = 0; it < max_it; ++it) {
-        double lam2, step = 1.0;
-        int ls, ok = 0, i;
-        newton_system(a, z, nv, t, obj, level);
-        lam2 = newton_step(nv);
-        ++*iters;
-        if (!(lam2 >= 0.0) || !isfinite(lam2)) return 0;
-        if (lam2 <= tol2) return 1;
-        /* the rounding floor of grad (t c + grad phi cancel at large t): lambda^2 small and no
-         * longer decreasing quadratically */
-        if (lam2 < 1e-6 && lam2 > 0.25 * lam2_prev) return 1;
-        lam2_prev = lam2;
-        for (ls = 0; ls < 60; ++ls) {
-            for (i = 0; i < nv; ++i) s_zt[i] = z[i] + step * s_dz[i];
-            for (i = nv; i < NVX; ++i) s_zt[i] = 0.0;
-            if (barrier_value(a, v, s_zt, nv, level, &fn)) {
-                /* the decrease, its linear part as a difference (no rounding of t z);
-                 * in the quadratic region (lambda^2 < 0.05) the full step is taken */
-                double dec = (fn - f) + (obj >= 0 ? t * step * s_dz[obj] : 0.0);
-                if (lam2 < 0.05 || dec <= -0.01 * step * lam2) { ok = 1; break; }
-            }
-            step *= 0.5;
-        }
-        if (!ok) return 0;
-        memcpy(z, s_zt, sizeof(double) * (size_t)nv);
-        f = fn;
-        if (stop_below && z[IS] < 0.0) return 2;
-    }
-    return 0;
-}
-
-static double total_nu(void)
-{
-    int b;
-    double nu = 0.0;
-    for (b = 0; b < CAMT_NB; ++b) nu += camt_bsize[b];
-    return nu;
-}
-
-/* Whether every block of G(z) is positive definite (z without the phase-I variable). */
-static int strictly_feasible(int a, const double *v, const double *z)
-{
-    double f;
-    return barrier_value(a, v, z, CAMT_NV, 0.0, &f);
-}
-
-/* Phase I from z: a strictly feasible point (z in place). Returns 1 or 0 (infeasible/fail).
- * gamma alone makes the (16) blocks arbitrarily positive definite, so phase I bounds it:
- * gamma < PHASE1_GAMMA_MAX max(1, |gamma(z)|) (a barrier term). */
-#define PHASE1_GAMMA_MAX 1e6
-static int phase_one(int a, const double *v, double *z, int *iters)
-{
-    double zz[NVX], shift = 0.0, t = 1.0, nu = total_nu() + 1.0;
-    double gmax = PHASE1_GAMMA_MAX * fmax(1.0, fabs(z[IG]));
-    int b, i, j, r, outer;
-    assemble(a, v, z, CAMT_NV, s_G);
-    for (b = 0; b < CAMT_NB; ++b) {              /* Gershgorin bound of -lambda_min */
-        int s = camt_bsize[b], o = camt_boff[b];
-        for (i = 0; i < s; ++i) {
-            double rad = -s_G[o + i * s + i];
-            for (j = 0; j < s; ++j)
-                if (j != i) rad += fabs(s_G[o + i * s + j]);
-            if (rad > shift) shift = rad;
-        }
-    }
-    for (i = 0; i < CAMT_NV; ++i) zz[i] = z[i];
-    if (!(zz[IG] < gmax)) zz[IG] = 0.5 * gmax;
-    zz[IS] = shift + 1.0;
-    for (outer = 0; outer < 40; ++outer) {
-        r = centre_newton(a, v, zz, NVX, t, IS, gmax, 1e-6, CAMT_MAX_NEWTON, 1, iters);
-        if (r == 0) return 0;
-        if (zz[IS] < 0.0) break;
-        if (nu / t < 1e-9) return 0;             /* min s >= 0 to 1e-9: infeasible */
-        t *= 10.0;
-    }
-    if (!(zz[IS] < 0.0)) return 0;
-    for (i = 0; i < CAMT_NV; ++i) z[i] = zz[i];
-    return strictly_feasible(a, v, z);
-}
-
-/* Phase II: minimum gamma from a strictly feasible z (in place). gamma* into *gstar.
- * The central-path points are kept in s_path for the centre's start. */
-static int min_gamma(int a, const double *v, double *z, double *gstar, int *npath, int *iters)
-{
-    double nu = total_nu(), t, f, cHc, cHg;
-    int outer, i, r;
-    double tmp[NVX];
-    *npath = 0;
-    /* t0 = argmin_t || t c + grad phi ||_{H^-1} (Boyd & Vandenberghe 11.3.1) */
-    if (!barrier_value(a, v, z, CAMT_NV, 0.0, &f)) return 0;
-    newton_system(a, z, CAMT_NV, 0.0, -1, 0.0);
-    {
-        double Hc[NVX * NVX];
-        int j;
-        for (i = 0; i < CAMT_NV; ++i)
-            for (j = 0; j < CAMT_NV; ++j) Hc[i * CAMT_NV + j] = s_H[i * NVX + j];
-        if (!chol(Hc, s_HL, CAMT_NV, NULL)) return 0;
-    }
-    for (i = 0; i < CAMT_NV; ++i) tmp[i] = (i == IG) ? 1.0 : 0.0;
-    cholsolve(s_HL, tmp, CAMT_NV);
-    cHc = tmp[IG];
-    cHg = 0.0;
-    for (i = 0; i < CAMT_NV; ++i) cHg += tmp[i] * s_g[i];
-    t = (cHc > 0.0) ? -cHg / cHc : 0.0;
-    if (!(t > 0.0) || !isfinite(t)) t = nu / fmax(fabs(z[IG]), 1e-6);
-    if (t < 1e-3 * nu / fmax(fabs(z[IG]), 1e-6)) t = 1e-3 * nu / fmax(fabs(z[IG]), 1e-6);
-    for (outer = 0; outer < 60; ++outer) {
-        {
-            int last = nu / t <= CAMT_GAMMA_REL_TOL * fmax(fabs(z[IG]), 1e-12);
-            r = centre_newton(a, v, z, CAMT_NV, t, IG, 0.0, last ? 1e-10 : CAMT_PATH_TOL2,
-                              CAMT_MAX_NEWTON, 0, iters);
-        }
-        if (r != 1) return 0;
-        if (*npath < MAX_PATH) {
-            memcpy(s_path[*npath], z, sizeof(double) * CAMT_NV);
-            s_path_gap[*npath] = nu / t;
-            ++*npath;
-        }
-        if (nu / t <= CAMT_GAMMA_REL_TOL * fmax(fabs(z[IG]), 1e-12)) {
-            *gstar = z[IG];
-            return 1;
-        }
-        t *= CAMT_BARRIER_MU;
-    }
-    return 0;
-}
-
-/* ------------------------------------------------------------------ verification */
-
-/* The verdict of camt_mpc.online.verify.Verifier: finite z, Q positive definite, every block's
- * minimum eigenvalue >= -tol max(1, max |eig|). *viol = the largest relative violation. */
-int camt_verify(int a, const double *v, const double *z, double *viol)
-{
+    lmi_t L;
+    double ev[SMAX], worst = 0.0, Q[CAMT_N * CAMT_N], G[SS];
     int b, i;
-    double ev[CAMT_SMAX], worst = 0.0;
-    double Q[CAMT_N * CAMT_N], LQ[CAMT_N * CAMT_N];
     *viol = INFINITY;
-    for (i = 0; i < CAMT_NV; ++i)
+    for (i = 0; i < NV; ++i)
         if (!isfinite(z[i])) return 0;
-    assemble(a, v, z, CAMT_NV, s_G);
-    for (b = 0; b < CAMT_NB; ++b) {
-        int s = camt_bsize[b], o = camt_boff[b];
+    ipm_lmi(a, &L);
+    for (b = 0; b < NB; ++b) {
+        int s = L.bsz[b];
         double sc, rel;
-        jacobi_eigs(s_G + o, s, ev);
+        assemble_block(&L, H0, b, z, G);
+        jacobi_eigs(G, s, ev);
         sc = fmax(1.0, fmax(fabs(ev[0]), fabs(ev[s - 1])));
         rel = fmax(0.0, -ev[0]) / sc;
-        if (rel > worst) worst = rel;
+        if (!(rel <= worst)) worst = rel;
     }
     *viol = worst;
     camt_unpack_Q(z, Q);
     jacobi_eigs(Q, CAMT_N, ev);
     if (!(ev[0] > 0.0)) return 0;
-    if (!chol(Q, LQ, CAMT_N, NULL)) return 0;
     return worst <= CAMT_VERIFY_REL_TOL;
 }
 
@@ -485,7 +1581,7 @@ int camt_gain(const double *z, double *Fs)
     double Q[CAMT_N * CAMT_N], LQ[CAMT_N * CAMT_N], y[CAMT_N];
     int r, j, k = CAMT_N * (CAMT_N + 1) / 2;
     camt_unpack_Q(z, Q);
-    if (!chol(Q, LQ, CAMT_N, NULL)) return 0;
+    if (!chol(Q, LQ, CAMT_N)) return 0;
     for (r = 0; r < CAMT_M; ++r) {
         for (j = 0; j < CAMT_N; ++j) y[j] = z[k + r * CAMT_N + j];
         cholsolve(LQ, y, CAMT_N);
@@ -500,50 +1596,9 @@ double camt_ellipsoid(const double *z, const double *xs)
     double Q[CAMT_N * CAMT_N], LQ[CAMT_N * CAMT_N], y[CAMT_N], acc = 0.0;
     int j;
     camt_unpack_Q(z, Q);
-    if (!chol(Q, LQ, CAMT_N, NULL)) return INFINITY;
+    if (!chol(Q, LQ, CAMT_N)) return INFINITY;
     for (j = 0; j < CAMT_N; ++j) y[j] = xs[j];
     cholsolve(LQ, y, CAMT_N);
     for (j = 0; j < CAMT_N; ++j) acc += xs[j] * y[j];
     return acc;
-}
-
-/* ------------------------------------------------------------------ one attempt */
-
-/* Solve attempt a for data v from the start zs (any finite point; typically the previous
- * centre). On success z_min (minimum-gamma point), z_c (the centre, if centred) are written.
- * Returns a camt_solve_status_t. */
-int camt_solve(int a, const double *v, const double *zs, double *z_min, double *z_c,
-               double *gstar, camt_solve_stats_t *st)
-{
-    double z[NVX], level, f;
-    int npath = 0, i, r, best;
-    memset(st, 0, sizeof(*st));
-    for (i = 0; i < NVX; ++i) z[i] = (i < CAMT_NV) ? zs[i] : 0.0;
-    if (!strictly_feasible(a, v, z)) {
-        int ok = phase_one(a, v, z, &st->newton_phase1);
-        st->newton_min += st->newton_phase1;
-        if (!ok) return CAMT_SOLVE_INFEASIBLE;
-    }
-    if (!min_gamma(a, v, z, gstar, &npath, &st->newton_min)) return CAMT_SOLVE_FAILED;
-    memcpy(z_min, z, sizeof(double) * CAMT_NV);
-    if (CAMT_TIE_BREAK <= 0.0) return CAMT_SOLVE_MIN_ONLY;
-    level = (1.0 + CAMT_TIE_BREAK) * *gstar;
-    /* start of the centre: the previous centre if it is inside the new set, else the
-     * central-path point whose gap is closest below half the tie-break width */
-    for (i = 0; i < NVX; ++i) z[i] = (i < CAMT_NV) ? zs[i] : 0.0;
-    if (!barrier_value(a, v, z, CAMT_NV, level, &f)) {
-        best = -1;
-        for (i = 0; i < npath; ++i)
-            if (s_path[i][IG] < level && s_path_gap[i] <= 0.5 * CAMT_TIE_BREAK * *gstar) {
-                best = i;
-                break;
-            }
-        if (best < 0) best = npath - 1;
-        memcpy(z, s_path[best], sizeof(double) * CAMT_NV);
-    }
-    r = centre_newton(a, v, z, CAMT_NV, 0.0, -1, level, CAMT_CENTRE_TOL2, 200, 0,
-                      &st->newton_centre);
-    if (r != 1) return CAMT_SOLVE_CENTRE_FAILED;
-    memcpy(z_c, z, sizeof(double) * CAMT_NV);
-    return CAMT_SOLVE_OK;
 }

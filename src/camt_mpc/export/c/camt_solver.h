@@ -4,24 +4,42 @@
 
 #include "camt_data.h"
 
-typedef enum {
-    CAMT_SOLVE_OK = 0,            /* minimum gamma and the centre */
-    CAMT_SOLVE_MIN_ONLY = 1,      /* minimum gamma (tie-break off) */
-    CAMT_SOLVE_CENTRE_FAILED = 2, /* minimum gamma, the centre's Newton method failed */
-    CAMT_SOLVE_INFEASIBLE = 3,    /* phase I found no strictly feasible point */
-    CAMT_SOLVE_FAILED = 4         /* the barrier method failed */
-} camt_solve_status_t;
+/* Return codes of the interior-point kernel (camt_mpc.online.solvers.ipm.codes). */
+#define CAMT_IPM_OPTIMAL 0
+#define CAMT_IPM_INFEASIBLE 1
+#define CAMT_IPM_MAX_ITER 2
+#define CAMT_IPM_TIME_LIMIT 3
+#define CAMT_IPM_SINGULAR_SCHUR 4
+#define CAMT_IPM_STALL 5
+#define CAMT_IPM_DUAL_INFEASIBLE 6
+#define CAMT_IPM_NONFINITE 7
+#define CAMT_IPM_SCALING_FAILED 8
+#define CAMT_IPM_BUDGET 11          /* the per-sample iteration budget is spent (MCU option) */
+#define CAMT_IPM_OPTIMAL_INACCURATE 10
+#define CAMT_IPM_RUNNING (-1)
 
-typedef struct {
-    int newton_min;       /* Newton steps of phase I and II */
-    int newton_centre;    /* Newton steps of the centre */
-    int newton_phase1;    /* Newton steps of phase I (included in newton_min) */
-} camt_solve_stats_t;
+/* The flat F0 data H0 of rung a for the vertex images v (CAMT_P x CAMT_N). */
+void camt_h0(int a, const double *v, double *H0);
+/* Minimum gamma (InteriorPointSolver.solve, warm start of rung a); the point into z; the
+ * kernel iterations of all runs added to *iters. Returns a CAMT_IPM_* code. */
+int camt_ipm_solve(int a, const double *H0, double *z, int *iters);
+/* The analytic centre (AnalyticCentre.solve of rung a) at the level (1 + delta) z_star[gamma],
+ * hint = the last applied centre or NULL; 1 on success (z), 0 on failure. */
+int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                      double *z, int *iters);
+/* Forget the warm starts (solver.reset(), centre.reset()); keep_home: the centre of the last
+ * solve of each rung becomes its warm start of last resort (AnalyticCentre.keep_as_home). */
+void camt_solver_reset(void);
+void camt_solver_keep_home(void);
+/* The MCU option: at most ipm interior-point iterations (all rungs) and centre Newton steps
+ * per sample from the next camt_solver_new_sample() on (<= 0: no limit). A solve that reaches
+ * the budget ends with CAMT_IPM_BUDGET (the controller keeps F(k-1)); a centring that reaches
+ * it fails (the verified minimum-gamma point is applied). */
+void camt_solver_set_budget(int ipm, int centre);
+void camt_solver_new_sample(void);
 
 void camt_vertex_images(const double *xs, const double *Fs_prev, double *v);
-int camt_solve(int a, const double *v, const double *zs, double *z_min, double *z_c,
-               double *gstar, camt_solve_stats_t *st);
-int camt_verify(int a, const double *v, const double *z, double *viol);
+int camt_verify(int a, const double *H0, const double *z, double *viol);
 int camt_gain(const double *z, double *Fs);
 void camt_unpack_Q(const double *z, double *Q);
 double camt_ellipsoid(const double *z, const double *xs);
