@@ -6,11 +6,13 @@ alternating per problem between
 
 * ``numba`` -- the Python controller's whole per-sample computation (``_solve``: minimum gamma
   by the tailored IPM, tie-break, verification, gain), warm-started as in the loop;
-* ``C``     -- ``camt_solve_problem`` of the exported C (phase I if needed, barrier method,
-  centre, Jacobi verification, gain), warm-started from its previous centre;
+* ``C``     -- ``camt_solve_problem`` of the exported C (the port of the same IPM with the same
+  warm starts, the tie-break's Newton method, Jacobi verification, gain);
 
 and prints, per scenario and over all: the per-sample time (median, p99, max) of both and their
-ratio, the C's Newton steps and the numba IPM iterations (p99, worst), the C's counted flops per
+ratio, the iterations (interior-point iterations of the accepted rung plus the tie-break's
+Newton steps; p99, worst) of both and the C's interior-point iterations over all rungs, the C's
+counted flops per
 sample, the static RAM and code size of the C (binutils ``size`` of the -O2 objects), and the
 estimate of the sample time on a 300 MHz Cortex-R5F (double-precision VFPv3-D16 FPU) at an
 assumed 4 cycles per double-precision flop. Usage::
@@ -80,7 +82,7 @@ def _scenario(name: str, udds_s: float) -> dict:
     cc.lib.camt_solve_problem.argtypes = [dp, dp, dp, ctypes.POINTER(cc.Info)]
     cc.reset()
     ctrl.reset()
-    t_c, t_n, it_c, it_n, flops = [], [], [], [], []
+    t_c, t_n, it_c, it_n, it_all, flops = [], [], [], [], [], []
     Fs = np.zeros((setup.model.m, setup.model.n))
     z1 = np.zeros(1)
     for k, (xs, Fp) in enumerate(log):
@@ -93,12 +95,13 @@ def _scenario(name: str, udds_s: float) -> dict:
         t2 = time.perf_counter()
         t_c.append(t1 - t0)
         t_n.append(t2 - t1)
-        it_c.append(cc.info.newton_min + cc.info.newton_centre)
+        it_c.append(cc.info.ipm_last + cc.info.newton_centre)
+        it_all.append(cc.info.newton_min)
         r = ctrl.records[-1]
         it_n.append(r.iterations + r.tie_break_iterations)
         flops.append(cc.info.flops)
     return {"files": files, "t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
-            "flops": flops}
+            "it_all": it_all, "flops": flops}
 
 
 def _summary(d: dict) -> dict:
@@ -110,7 +113,10 @@ def _summary(d: dict) -> dict:
             "numba_ms": [float(np.median(tn)), float(np.percentile(tn, 99)), float(tn.max())],
             "ratio_numba_over_C_median": float(np.median(tn) / np.median(tc)),
             "ratio_numba_over_C_p99": float(np.percentile(tn, 99) / np.percentile(tc, 99)),
-            "C_newton_p99_max": [float(np.percentile(d["it_c"], 99)), int(max(d["it_c"]))],
+            "C_iterations_p99_max": [float(np.percentile(d["it_c"], 99)), int(max(d["it_c"]))],
+            "C_ipm_all_rungs_p99_max": [float(np.percentile(d["it_all"], 99)),
+                                        int(max(d["it_all"]))],
+            "iterations_equal": float(np.mean(np.array(d["it_c"]) == np.array(d["it_n"]))),
             "numba_iterations_p99_max": [float(np.percentile(d["it_n"], 99)),
                                          int(max(d["it_n"]))],
             "C_flops_median_p99_max": [float(np.median(fl)), float(np.percentile(fl, 99)),
@@ -124,7 +130,7 @@ def main() -> None:
     ap.add_argument("--udds-seconds", type=float, default=60.0)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "flops": []}
+    out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "it_all": [], "flops": []}
     size = None
     for name in ("scenario1", "scenario2", "udds"):
         d = _scenario(name, a.udds_seconds)
@@ -146,8 +152,9 @@ def main() -> None:
               f"{'/'.join(f'{x:.3f}' for x in s['C_ms'])}  numba "
               f"{'/'.join(f'{x:.3f}' for x in s['numba_ms'])}  numba/C med "
               f"{s['ratio_numba_over_C_median']:.2f} p99 {s['ratio_numba_over_C_p99']:.2f}  "
-              f"C Newton p99/max {s['C_newton_p99_max']}  numba it p99/max "
-              f"{s['numba_iterations_p99_max']}  kflop med/p99/max "
+              f"it p99/max C {s['C_iterations_p99_max']} numba "
+              f"{s['numba_iterations_p99_max']} equal {s['iterations_equal']:.3f}  C IPM all "
+              f"rungs {s['C_ipm_all_rungs_p99_max']}  kflop med/p99/max "
               f"{'/'.join(f'{x / 1e3:.0f}' for x in s['C_flops_median_p99_max'])}  R5F ms "
               f"{'/'.join(f'{x:.1f}' for x in s['mcu_ms_median_p99_max'])}")
     print("memory (bytes):", size)

@@ -17,11 +17,8 @@ from camt_mpc.sim.config import load_scenario
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
-TIGHT = replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-9, newton_tol=1e-10,
-                ipm=replace(DEFAULT_TOLERANCES.ipm, gap_tol=1e-9, reduced_tol=1e-9,
-                            subopt_tol=1e-9))
-"""The Python reference with gamma* to 1e-9: the default gamma* (1e-5) moves the applied
-torque by up to 1.3e-6 relative by itself (docs/deploy.md), more than the tolerance."""
+MAX_REL = 1e-6
+"""Issue 24: the torque of proposed-c equals that of the default proposed to 1e-6 relative."""
 
 U_FLOOR = 1e-3
 """Relative torque differences are taken against max(|u|, U_FLOOR u_max) (0.1 N m here)."""
@@ -73,37 +70,69 @@ def test_package_data_shipped():
         assert (src / name).is_file()
 
 
-def test_sil_equals_proposed_scenario1(scenario1):
-    u_p, _ = _torques(scenario1, "proposed", TIGHT)
+def _same_iterations(c, p) -> float:
+    """Fraction of samples at which the C and the Python record the same interior-point and
+    tie-break iteration counts (the same iterates up to rounding)."""
+    same = [(a.iterations, a.tie_break_iterations) == (b.iterations, b.tie_break_iterations)
+            for a, b in zip(c.records, p.records, strict=True)]
+    return float(np.mean(same))
+
+
+def test_sil_equals_default_proposed_scenario1(scenario1):
+    """proposed-c follows the iterates of the default proposed: same iteration counts, torque
+    equal to 1e-6 relative at every sample."""
+    u_p, p = _torques(scenario1, "proposed")
     u_c, c = _torques(scenario1, "proposed-c")
     assert len(u_c) == len(u_p) == 500
-    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+    assert _max_rel(u_c, u_p, 100.0) <= MAX_REL
     assert all(r.branch == "solved" for r in c.records[1:])
+    assert [r.branch for r in c.records] == [r.branch for r in p.records]
+    assert _same_iterations(c, p) >= 0.99
 
 
-def test_sil_default_proposed_within_its_own_accuracy(scenario1):
-    """Against the default proposed (gamma* to 1e-5) the distance is that of the default run
-    to the tight one: bounded by 5e-6 here."""
-    u_p, _ = _torques(scenario1, "proposed")
-    u_c, _ = _torques(scenario1, "proposed-c")
-    assert _max_rel(u_c, u_p, 100.0) <= 5e-6
-
-
-@pytest.mark.parametrize("vehicle", [dict(m_v=1500.0, J_w=6.0), dict(k_f=4500.0, c_f=60.0)])
-def test_sil_equals_proposed_other_vehicles(vehicle):
+@pytest.mark.parametrize("vehicle", [dict(m_v=1500.0, J_w=6.0), dict(k_f=4500.0, c_f=60.0),
+                                     dict(r_w=0.3, i_g=3.2)])
+def test_sil_equals_default_proposed_other_vehicles(vehicle):
     setup = _short("scenario2", 3.0, **vehicle)
-    u_p, _ = _torques(setup, "proposed", TIGHT)
-    u_c, _ = _torques(setup, "proposed-c")
-    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+    u_p, p = _torques(setup, "proposed")
+    u_c, c = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= MAX_REL
+    assert [r.branch for r in c.records] == [r.branch for r in p.records]
+    assert _same_iterations(c, p) >= 0.98
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["scenario2", "udds"])
-def test_sil_equals_proposed_shipped(name):
-    setup = _short(name, 40.0 if name == "udds" else None)
-    u_p, _ = _torques(setup, "proposed", TIGHT)
-    u_c, _ = _torques(setup, "proposed-c")
-    assert _max_rel(u_c, u_p, 100.0) <= 1e-6
+def test_sil_equals_default_proposed_shipped(name):
+    setup = _short(name, 20.0 if name == "udds" else None)
+    u_p, p = _torques(setup, "proposed")
+    u_c, c = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= MAX_REL
+    assert _same_iterations(c, p) >= 0.98
+
+
+def test_iteration_budget_falls_back_to_the_last_verified_gain(scenario1):
+    """The MCU option: with a budget of 3 interior-point iterations per sample most solves
+    stop early; those samples keep F(k-1) (status fallback), every torque stays finite and
+    saturated."""
+    from camt_mpc.export.binding import CController
+    from camt_mpc.export.package import build_shared, package_files
+    from camt_mpc.export.sil import _private_copy
+
+    c = CController(_private_copy(build_shared(package_files(scenario1))), 3, 1)
+    c.reset()
+    c.lib.camt_set_budget(3, 0)
+    F_prev = None
+    n_fb = 0
+    for k in range(30):
+        u, st = c.mpc_step(np.array([-40.0 + k, -4.0, -0.005]))
+        assert np.isfinite(u).all() and abs(u[0]) <= 100.0
+        if st & 2:
+            n_fb += 1
+            assert F_prev is not None and np.array_equal(c.gain(), F_prev)
+        F_prev = c.gain()
+    assert n_fb > 0
+    c.lib.camt_set_budget(0, 0)
 
 
 def test_bad_measurement_gives_status_and_safe_torque(scenario1):

@@ -18,7 +18,7 @@ def _info_type(n: int, m: int) -> type:
     class Info(ctypes.Structure):
         _fields_ = [("branch", ctypes.c_int), ("attempts", ctypes.c_int),
                     ("newton_min", ctypes.c_int), ("newton_centre", ctypes.c_int),
-                    ("newton_phase1", ctypes.c_int),
+                    ("ipm_last", ctypes.c_int),
                     ("gamma_min", ctypes.c_double), ("gamma", ctypes.c_double),
                     ("beta", ctypes.c_double), ("max_violation", ctypes.c_double),
                     ("u_unsat", ctypes.c_double), ("flops", ctypes.c_double),

@@ -92,7 +92,7 @@ class CMPCController:
         solved = branch is Branch.SOLVED
         self.records.append(MPCStepRecord(
             k=k, t=t, branch=branch, status=status_text(status),
-            attempts=int(info.attempts), alpha=np.nan, iterations=int(info.newton_min),
+            attempts=int(info.attempts), alpha=np.nan, iterations=int(info.ipm_last),
             solve_time_ms=1e3 * dt, gamma=info.gamma if solved else np.nan,
             beta=info.beta if solved else np.nan,
             max_violation=info.max_violation, coupling_active=False, u_unsat=info.u_unsat,

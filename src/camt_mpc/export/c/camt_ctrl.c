@@ -50,9 +50,11 @@ static int solve_ladder(const double *xs, const double *Fs_prev, camt_info_t *in
     camt_solver_new_sample();
     for (a = 0; a < CAMT_NA; ++a) {
         const double *zap = NULL;
-        int tb_failed = 0, code;
+        int tb_failed = 0, code, its = 0;
         camt_h0(a, v, H0);
-        code = camt_ipm_solve(a, H0, zmin, &info->newton_min);
+        code = camt_ipm_solve(a, H0, zmin, &its);
+        info->newton_min += its;
+        info->ipm_last = its;
         info->attempts = a + 1;
         if (code == CAMT_IPM_BUDGET || code == CAMT_IPM_TIME_LIMIT) break;
         if (code != CAMT_IPM_OPTIMAL && code != CAMT_IPM_OPTIMAL_INACCURATE) continue;

@@ -53,7 +53,8 @@ typedef struct {
     int newton_min;         /* interior-point iterations of the minimum-gamma solves (all
                                rungs, cold retries and restarts) */
     int newton_centre;      /* Newton steps of the tie-break (analytic centre), all starts */
-    int newton_phase1;      /* unused (0; kept for the layout) */
+    int ipm_last;           /* interior-point iterations of the last attempt's solve (the
+                               Python record's iterations) */
     double gamma_min;       /* minimum gamma (physical cost bound) */
     double gamma;           /* gamma of the applied point (physical) */
     double beta;            /* beta of the applied point */
