@@ -95,6 +95,7 @@ def ipm_export(probs: list[OnlineProblem], tol: Tolerances, tie_break: float | N
         "CAMT_IPM_RDFEASTOL": float(ipm.relaxed_dfeas_tol),
         "CAMT_IPM_RGAPTOL": float(ipm.relaxed_gap_tol),
         "CAMT_IPM_CENTRED_KAPPA": int(bool(ipm.warm_centred_kappa)),
+        "CAMT_IPM_PLAIN_RADIUS": float(ipm.plain_radius),
         "CAMT_IPM_WARM": 1, "CAMT_IPM_WARM_ADAPTIVE": int(bool(ipm.warm_adaptive)),
         "CAMT_IPM_WARM_WEIGHT": float(ipm.warm_weight),
         "CAMT_IPM_WARM_LIGHT": float(ipm.warm_weight_light),

@@ -1163,26 +1163,157 @@ static int is_restart(int code)
            || code == CAMT_IPM_SCALING_FAILED || code == CAMT_IPM_NONFINITE;
 }
 
-/* InteriorPointSolver.solve without the numpy certificate checks: the kernel's infeasibility
- * verdict is taken as it is (the controller goes to the next rung on either verdict). */
+/* ----------------------------------------------------------------- Farkas certificates */
+
+/* CertificateChecker (camt_mpc.online.solvers.certificate): W_b >= 0 with sum <F0_b, W_b> =
+ * -1 excludes every z with ||z|| < 1 / ||g||, g_i = sum_b <F_bi, W_b>. */
+static double k_W[T2N], k_W2[T2N], k_g[NV], k_eg[NV];
+static double s_cert[CAMT_NA][T2N];
+static int s_have_cert[CAMT_NA];
+
+/* _evaluate: Wn = W / -<H0, W>; the radius (>= 0), or -1 when W is not a certificate. */
+static double cert_evaluate(const lmi_t *L, const double *H0, const double *W, double *Wn)
+{
+    const double eps = 2.220446049250313e-16;
+    double h = 0.0, ah = 0.0, eh, res = 0.0;
+    int i, b, k, q;
+    for (i = 0; i < T2N; ++i) h += H0[i] * W[i];
+    if (!(isfinite(h) && h < 0.0)) return -1.0;
+    for (i = 0; i < T2N; ++i) {
+        Wn[i] = W[i] / -h;
+        ah += fabs(H0[i]) * fabs(Wn[i]);
+    }
+    for (i = 0; i < NV; ++i) k_g[i] = k_eg[i] = 0.0;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        const double *Wb = Wn + L->o2[b];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k)
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
+                double w = Wb[L->er[q] * s + L->ec[q]];
+                k_g[L->kvar[k]] += L->ev[q] * w;
+                k_eg[L->kvar[k]] += fabs(L->ev[q]) * fabs(w);
+            }
+    }
+    eh = 4.0 * T2N * eps * ah;
+    for (i = 0; i < NV; ++i) {
+        double t = fabs(k_g[i]) + 4.0 * T2N * eps * k_eg[i];
+        res += t * t;
+    }
+    res = sqrt(res);
+    s_flops += 8.0 * T2N;
+    if (!(isfinite(res) && eh < 0.5)) return -1.0;
+    return res > 0.0 ? (1.0 - eh) / res : INFINITY;
+}
+
+/* _clip: every block projected onto the PSD cone (eigenvalues clipped at 0); 0 on failure. */
+static int cert_clip(const lmi_t *L, const double *W, double *out)
+{
+    int b, i, j, r;
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b], a2 = L->o2[b];
+        double *A = w_W, *Q = w_W + SS;
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) A[i * s + j] = 0.5 * (W[a2 + i * s + j] + W[a2 + j * s + i]);
+        tridiag(A, s, w_td, w_te, w_tv, w_tp, Q, 1);
+        if (!tql(w_td, w_te, s, Q)) return 0;
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) {
+                double acc = 0.0;
+                for (r = 0; r < s; ++r)
+                    if (w_td[r] > 0.0) acc += w_td[r] * Q[r * s + i] * Q[r * s + j];
+                out[a2 + i * s + j] = acc;
+            }
+        s_flops += 3.0 * (double)s * s * s;
+    }
+    return 1;
+}
+
+/* check (polish on): the certificate of the dual matrix Z into s_cert-compatible Wout; its
+ * radius, or -1 when Z is not one. */
+static double cert_check(int a, const lmi_t *L, const double *H0, const double *Z,
+                         double *Wout)
+{
+    double rad, rad2, y[NV];
+    int i, b, k, q;
+    for (i = 0; i < T2N; ++i)
+        if (!isfinite(Z[i])) return -1.0;
+    if (!cert_clip(L, Z, k_W2)) return -1.0;
+    rad = cert_evaluate(L, H0, k_W2, Wout);
+    if (rad < 0.0) return rad;
+    for (i = 0; i < NV; ++i) y[i] = k_g[i];      /* G Wn of the evaluation */
+    cholsolve(camt_ipm_L0[a], y, NV);            /* the Gram matrix G G^T = L0 L0^T */
+    memcpy(k_W, Wout, sizeof(k_W));
+    for (b = 0; b < NB; ++b) {
+        int s = L->bsz[b];
+        double *Wb = k_W + L->o2[b];
+        for (k = L->kptr[b]; k < L->kptr[b + 1]; ++k)
+            for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q)
+                Wb[L->er[q] * s + L->ec[q]] -= L->ev[q] * y[L->kvar[k]];
+    }
+    if (!cert_clip(L, k_W, k_W2)) return rad;
+    rad2 = cert_evaluate(L, H0, k_W2, k_W);
+    if (rad2 > rad) {
+        memcpy(Wout, k_W, sizeof(k_W));
+        rad = rad2;
+    }
+    return rad;
+}
+
+/* InteriorPointSolver.solve: the previous sample's plain certificate re-checked first, the
+ * kernel's infeasibility verdicts checked as in numpy (a rejected one is a stall: restart),
+ * a warm give-up repeated cold, stalls restarted with the centring exponents 2 and 1. The
+ * certificate of the data xs = 0 (global_certificate) is not used: the kernel finds the
+ * verdict itself then. Returns a CAMT_IPM_* code; INFEASIBLE also for a within-radius one. */
 int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
 {
     static const int expons[2] = {2, 1};
+    static double Wc[T2N], Wbest[T2N];
     int warm = CAMT_IPM_WARM && s_prev[a].have, it, code, e, total;
+    double rad = -1.0, r;
+    lmi_t L;
+    ipm_lmi(a, &L);
     for (it = 0; it < T2N; ++it)
         if (!isfinite(H0[it])) return CAMT_IPM_NONFINITE;
+    if (s_have_cert[a]) {                /* _reuse_certificate */
+        r = cert_evaluate(&L, H0, s_cert[a], Wc);
+        if (r >= CAMT_IPM_PLAIN_RADIUS) {
+            memcpy(s_cert[a], Wc, sizeof(Wc));
+            return CAMT_IPM_INFEASIBLE;
+        }
+    }
     code = ipm_run(a, H0, warm, 0, &it);
     total = it;
+    if (code == CAMT_IPM_INFEASIBLE) {
+        rad = cert_check(a, &L, H0, w_Zm, Wbest);
+        if (rad < 0.0) code = CAMT_IPM_STALL;
+    }
     if (warm && !is_final(code)) {      /* a give-up: repeat cold */
         code = ipm_run(a, H0, 0, 0, &it);
         total += it;
+        if (code == CAMT_IPM_INFEASIBLE) {
+            r = cert_check(a, &L, H0, w_Zm, Wc);
+            if (r >= 0.0 && (rad < 0.0 || r > rad)) {
+                rad = r;
+                memcpy(Wbest, Wc, sizeof(Wc));
+            }
+            if (rad < 0.0) code = CAMT_IPM_STALL;
+        }
     }
     for (e = 0; e < 2; ++e) {           /* restarts with another centring exponent */
         if (!is_restart(code)) break;
         code = ipm_run(a, H0, 0, expons[e], &it);
         total += it;
+        if (code == CAMT_IPM_INFEASIBLE) {
+            rad = cert_check(a, &L, H0, w_Zm, Wbest);
+            if (rad < 0.0) code = CAMT_IPM_STALL;
+        }
     }
     *iters += total;
+    s_have_cert[a] = 0;
+    if (code == CAMT_IPM_INFEASIBLE && rad >= CAMT_IPM_PLAIN_RADIUS) {
+        memcpy(s_cert[a], Wbest, sizeof(Wbest));
+        s_have_cert[a] = 1;
+    }
     if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_OPTIMAL_INACCURATE) {
         ipm_prev_t *pv = &s_prev[a];
         memcpy(pv->x, w_xs, sizeof(pv->x));
@@ -1445,6 +1576,7 @@ void camt_solver_reset(void)
     int a;
     for (a = 0; a < CAMT_NA; ++a) {
         s_prev[a].have = 0;
+        s_have_cert[a] = 0;
         s_ct[a].have_prev = 0;
     }
 }
