@@ -1,15 +1,24 @@
-"""Largest relative torque difference of ``proposed-c`` against ``proposed`` (default and with
-gamma* to 1e-9) and of the default against the tight Python run, per sample, in the closed
-loop of a scenario (docs/deploy.md). Differences are taken against ``max(|u|, 1e-3 u_max)``.
-Usage::
+"""Largest relative torque difference of ``proposed-c`` against the default ``proposed`` in the
+closed loop of a scenario, per sample (against ``max(|u|, 1e-3 u_max)``), the fraction of
+samples with the same interior-point and tie-break iteration counts, and the reproducibility
+floor of ``proposed`` itself (docs/deploy.md).
 
-    python benchmarks/sil_equality.py scenario1 [--t-end 30]
+The floor: the numba kernels call BLAS (``np.dot``) for products of at least
+``linalg.BLAS_MIN`` multiply-adds, the C uses plain loops. With ``--floor`` a second Python
+process runs ``proposed`` with ``BLAS_MIN`` raised above every product (loops everywhere, its
+own numba cache in a temporary directory) -- the same algorithm, rounded differently -- and its
+distance to the default run is printed next to the C's. Usage::
+
+    python benchmarks/sil_equality.py scenario1 [--t-end 30] [--vehicle k_f=4500,c_f=60] [--floor]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,31 +27,70 @@ import numpy as np
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_export import TIGHT, U_FLOOR  # noqa: E402
+U_FLOOR = 1e-3
+
+
+def _setup(a):
+    cfg = load_scenario(a.scenario)
+    if a.t_end is not None:
+        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=a.t_end))
+    if a.vehicle:
+        kw = {k: float(v) for k, v in (p.split("=") for p in a.vehicle.split(","))}
+        cfg = replace(cfg, vehicle=replace(cfg.vehicle, **kw))
+    return cfg, build(cfg)
+
+
+def _run(setup, kind: str):
+    ctrl = setup.make_controller(kind)
+    simulate(setup, ctrl)
+    return (np.array([r.u for r in ctrl.records]),
+            np.array([(r.iterations, r.tie_break_iterations) for r in ctrl.records]))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("scenario")
     ap.add_argument("--t-end", type=float, default=None)
+    ap.add_argument("--vehicle", default="", help="vehicle overrides, e.g. k_f=4500,c_f=60")
+    ap.add_argument("--floor", action="store_true", help="also run proposed without BLAS")
+    ap.add_argument("--loops-out", default="", help=argparse.SUPPRESS)
     a = ap.parse_args()
-    cfg = load_scenario(a.scenario)
-    if a.t_end is not None:
-        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=a.t_end))
-    setup = build(cfg)
-    u = {}
-    for lab, kind, tol in (("default", "proposed", None), ("tight", "proposed", TIGHT),
-                           ("C", "proposed-c", None)):
-        ctrl = setup.make_controller(kind) if tol is None else setup.make_controller(kind,
-                                                                                     tol=tol)
-        simulate(setup, ctrl)
-        u[lab] = np.array([r.u for r in ctrl.records])
+    if a.loops_out:                      # the child process of --floor
+        import camt_mpc.online.solvers.ipm.linalg as la
+
+        la.BLAS_MIN = 1 << 60
+        _cfg, setup = _setup(a)
+        u, it = _run(setup, "proposed")
+        np.savez(a.loops_out, u=u, it=it)
+        return
+    cfg, setup = _setup(a)
+    u_p, it_p = _run(setup, "proposed")
+    u_c, it_c = _run(setup, "proposed-c")
+    runs = {"C": (u_c, it_c)}
+    if a.floor:
+        with tempfile.TemporaryDirectory() as d:
+            out = str(Path(d) / "loops.npz")
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(d) / "numba"))
+            args = [sys.executable, __file__, a.scenario, "--loops-out", out]
+            if a.t_end is not None:
+                args += ["--t-end", str(a.t_end)]
+            if a.vehicle:
+                args += ["--vehicle", a.vehicle]
+            subprocess.run(args, env=env, check=True)
+            f = np.load(out)
+            runs["python-loops"] = (f["u"], f["it"])
     floor = U_FLOOR * cfg.controller.u_max
-    for x, y in (("C", "tight"), ("C", "default"), ("default", "tight")):
-        rel = np.abs(u[x] - u[y]) / np.maximum(np.abs(u[y]), floor)
-        print(f"{a.scenario}: {x} vs {y}: max relative torque difference {rel.max():.2e} "
-              f"over {len(rel)} samples")
+    tag = f"{a.scenario}{' ' + a.vehicle if a.vehicle else ''}"
+    for lab, (u, it) in runs.items():
+        rel = np.abs(u - u_p) / np.maximum(np.abs(u_p), floor)
+        same = np.mean(np.all(it == it_p, axis=1))
+        print(f"{tag}: {lab} vs default proposed: max relative torque difference "
+              f"{rel.max():.2e}, samples above 1e-6: {int(np.sum(rel > 1e-6))} of {len(rel)}, "
+              f"same iteration counts: {same:.4f}")
+    if a.floor:
+        u, _ = runs["python-loops"]
+        rel = np.abs(u_c - u) / np.maximum(np.abs(u), floor)
+        print(f"{tag}: C vs python-loops: max relative torque difference {rel.max():.2e}")
 
 
 if __name__ == "__main__":

@@ -428,7 +428,10 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
 /* ===================================================================== IPM workspace */
 
 static double w_R[T2N], w_Rti[T2N], w_Ht[T2N], w_rzt[T2N], w_U[T2N], w_dzt[T2N], w_dst[T2N];
-static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[NFT], w_Tt[NFT];
+/* the scaled F_i and their scatter buffer; shared with the tie-break's dense route */
+#define FT_LEN (NFT > CKMAX * SS ? NFT : CKMAX * SS)
+#define TT_LEN ((KMAX > CKMAX ? KMAX : CKMAX) * SS)
+static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN], w_Tt[TT_LEN];
 static double w_W[8 * SS], w_WN[6 * SS], w_td[SMAX], w_te[SMAX], w_tv[SMAX], w_tp[SMAX];
 static double w_tq[SMAX], w_vb[KMAX], w_vf[SS], w_Mb[KMAX * KMAX], w_M[NV * NV], w_LM[NV * NV];
 static double w_x[NV], w_rx[NV], w_hrx[NV], w_rhs[NV], w_dx[NV], w_x1[NV], w_xbest[NV];
@@ -692,7 +695,7 @@ static void scaled_data(const lmi_t *L, const double *H0)
         NN(H0 + a2, Rtib, B2, s);
         TN(Rtib, B2, w_Ht + a2, s);
         if (kb > 0)      /* the F~_i, scattered through Tt */
-            congruence_stack(L, k0, kb, s, Rtib, w_Tt + L->fo[k0], w_Ft + L->fo[k0]);
+            congruence_stack(L, k0, kb, s, Rtib, w_Tt, w_Ft + L->fo[k0]);
     }
 }
 
@@ -1330,7 +1333,9 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
 /* ===================================================================== the tie-break */
 
 static double c_S[CT2N], c_dS[CT2N], c_Wall[CT2N], c_Mall[CT2N], c_Uall[CT2N];
-static double c_P[CKMAX * SS], c_Ft[CKMAX * SS], c_Hb[CKMAX * CKMAX];
+#define c_P w_Tt      /* the IPM and the centre never run at the same time */
+#define c_Ft w_Ft
+static double c_Hb[CKMAX * CKMAX];
 static double c_A[SS], c_L[SS], c_R[SS], c_T1[SS], c_H[NV * NV], c_LH[NV * NV];
 static double c_a[NV], c_dz[NV], c_z[NV], c_H0[CT2N];
 
