@@ -79,7 +79,7 @@ def main() -> None:
             ref = ref or r
             lab = "none" if b == (0, 0) else f"{b[0]}:{b[1]}"
             print(f"{name:10s} budget {lab:6s} samples {len(r['u'])} fallbacks {r['fallbacks']:4d}"
-                  f" tie-break failed {r['tb_failed']:4d}  IAE x2 {r['iae']:.5f} rad "
+                  f" tie-break failed {r['tb_failed']:4d}  IAE x2 {r['iae']:.4g} rad "
                   f"({100 * (r['iae'] / ref['iae'] - 1):+.2f} %)  max |du| "
                   f"{np.max(np.abs(r['u'] - ref['u'])):.3f} N m  R5F ms p99/worst "
                   f"{r['p99_ms']:.1f}/{r['worst_ms']:.1f}")

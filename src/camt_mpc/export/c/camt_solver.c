@@ -451,6 +451,7 @@ typedef struct {
 #endif
 static int s_budget_ipm = CAMT_BUDGET_IPM, s_budget_ct = CAMT_BUDGET_CENTRE;
 static int s_left_ipm, s_left_ct;
+static double s_last_tau = 1.0;      /* tau of the kernel's last iterate */
 
 void camt_solver_set_budget(int ipm, int centre)
 {
@@ -1090,6 +1091,7 @@ static int ipm_kernel(int a, const ipm_cfg_t *cfg, const double *H0, double omeg
     if (it > cfg->max_iter) it = cfg->max_iter;
     code = fallback(&L, cfg, H0, code, &bs);
     unscale(&L, tau);
+    s_last_tau = tau;
     *iters = it;
     return code;
 }
@@ -1316,6 +1318,18 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
     if (code == CAMT_IPM_INFEASIBLE && rad >= CAMT_IPM_PLAIN_RADIUS) {
         memcpy(s_cert[a], Wbest, sizeof(Wbest));
         s_have_cert[a] = 1;
+    }
+    if (code == CAMT_IPM_BUDGET && total > 0 && isfinite(s_last_tau) && s_last_tau > 0.0) {
+        /* MCU option: the interrupted iterate (x / tau, s / tau, z / tau, interior) is the
+         * next sample's warm start, so a solve spread over several samples still converges
+         * while the data change slowly; its point is not used (F(k-1) is kept) */
+        ipm_prev_t *pv = &s_prev[a];
+        for (it = 0; it < NV; ++it) pv->x[it] = w_x[it] / s_last_tau;
+        memcpy(pv->S, w_Sm, sizeof(pv->S));
+        memcpy(pv->Z, w_Zm, sizeof(pv->Z));
+        memcpy(pv->H0, H0, sizeof(pv->H0));
+        pv->iters = total;
+        pv->have = 1;
     }
     if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_OPTIMAL_INACCURATE) {
         ipm_prev_t *pv = &s_prev[a];
