@@ -9,10 +9,11 @@ alternating per problem between
 * ``C``     -- ``camt_solve_problem`` of the exported C (the port of the same IPM with the same
   warm starts, the tie-break's Newton method, Jacobi verification, gain);
 
-and prints, per scenario and over all: the per-sample time (median, p99, max) of both and their
-ratio, the iterations (interior-point iterations of the accepted rung plus the tie-break's
-Newton steps; p99, worst) of both and the C's interior-point iterations over all rungs, the C's
-counted flops per
+and prints, per scenario and over all: the per-sample wall time and thread CPU time (median,
+p99, max; the CPU time excludes the time a sample waits for a core on a shared machine) of both
+and their ratios, the iterations (interior-point iterations of the accepted rung plus the
+tie-break's Newton steps; p99, worst) of both and the C's interior-point iterations over all
+rungs, the C's counted flops per
 sample, the static RAM and code size of the C (binutils ``size`` of the -O2 objects), and the
 estimate of the sample time on a 300 MHz Cortex-R5F (double-precision VFPv3-D16 FPU) at an
 assumed 4 cycles per double-precision flop. Usage::
@@ -83,34 +84,43 @@ def _scenario(name: str, udds_s: float) -> dict:
     cc.reset()
     ctrl.reset()
     t_c, t_n, it_c, it_n, it_all, flops = [], [], [], [], [], []
+    u_c, u_n = [], []      # thread CPU time (the time the sample ran, not waited: shared machine)
     Fs = np.zeros((setup.model.m, setup.model.n))
     z1 = np.zeros(1)
     for k, (xs, Fp) in enumerate(log):
         xs, Fp = np.ascontiguousarray(xs), np.ascontiguousarray(Fp)
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         cc.lib.camt_solve_problem(xs.ctypes.data_as(dp), Fp.ctypes.data_as(dp),
                                   Fs.ctypes.data_as(dp), ctypes.byref(cc.info))
-        t1 = time.perf_counter()
+        c1, t1 = time.thread_time(), time.perf_counter()
         ctrl._solve(k, 0.0, xs, Fp, z1, z1)
-        t2 = time.perf_counter()
+        c2, t2 = time.thread_time(), time.perf_counter()
         t_c.append(t1 - t0)
         t_n.append(t2 - t1)
+        u_c.append(c1 - c0)
+        u_n.append(c2 - c1)
         it_c.append(cc.info.ipm_last + cc.info.newton_centre)
         it_all.append(cc.info.newton_min)
         r = ctrl.records[-1]
         it_n.append(r.iterations + r.tie_break_iterations)
         flops.append(cc.info.flops)
     return {"files": files, "t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
-            "it_all": it_all, "flops": flops}
+            "it_all": it_all, "flops": flops, "u_c": u_c, "u_n": u_n}
 
 
 def _summary(d: dict) -> dict:
     tc, tn = 1e3 * np.array(d["t_c"]), 1e3 * np.array(d["t_n"])
+    uc, un = 1e3 * np.array(d["u_c"]), 1e3 * np.array(d["u_n"])
     fl = np.array(d["flops"])
     cyc = MCU["cycles_per_flop"] / MCU["clock_hz"] * 1e3
     return {"problems": len(tc),
             "C_ms": [float(np.median(tc)), float(np.percentile(tc, 99)), float(tc.max())],
             "numba_ms": [float(np.median(tn)), float(np.percentile(tn, 99)), float(tn.max())],
+            "C_cpu_ms": [float(np.median(uc)), float(np.percentile(uc, 99)), float(uc.max())],
+            "numba_cpu_ms": [float(np.median(un)), float(np.percentile(un, 99)),
+                             float(un.max())],
+            "ratio_cpu_numba_over_C_median": float(np.median(un) / np.median(uc)),
+            "ratio_cpu_numba_over_C_p99": float(np.percentile(un, 99) / np.percentile(uc, 99)),
             "ratio_numba_over_C_median": float(np.median(tn) / np.median(tc)),
             "ratio_numba_over_C_p99": float(np.percentile(tn, 99) / np.percentile(tc, 99)),
             "C_iterations_p99_max": [float(np.percentile(d["it_c"], 99)), int(max(d["it_c"]))],
@@ -130,7 +140,8 @@ def main() -> None:
     ap.add_argument("--udds-seconds", type=float, default=60.0)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "it_all": [], "flops": []}
+    out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "it_all": [], "flops": [],
+                     "u_c": [], "u_n": []}
     size = None
     for name in ("scenario1", "scenario2", "udds"):
         d = _scenario(name, a.udds_seconds)
@@ -152,6 +163,10 @@ def main() -> None:
               f"{'/'.join(f'{x:.3f}' for x in s['C_ms'])}  numba "
               f"{'/'.join(f'{x:.3f}' for x in s['numba_ms'])}  numba/C med "
               f"{s['ratio_numba_over_C_median']:.2f} p99 {s['ratio_numba_over_C_p99']:.2f}  "
+              f"CPU ms C {'/'.join(f'{x:.3f}' for x in s['C_cpu_ms'])} numba "
+              f"{'/'.join(f'{x:.3f}' for x in s['numba_cpu_ms'])} numba/C med "
+              f"{s['ratio_cpu_numba_over_C_median']:.2f} p99 "
+              f"{s['ratio_cpu_numba_over_C_p99']:.2f}  "
               f"it p99/max C {s['C_iterations_p99_max']} numba "
               f"{s['numba_iterations_p99_max']} equal {s['iterations_equal']:.3f}  C IPM all "
               f"rungs {s['C_ipm_all_rungs_p99_max']}  kflop med/p99/max "
