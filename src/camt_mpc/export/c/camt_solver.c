@@ -72,9 +72,10 @@ static void cholsolve(const double *L, double *y, int n)
     s_flops += 2.0 * n * n;
 }
 
-/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B likewise. */
-static void gemm(const double *A, int ar, int ac, const double *B, int br, int bc, double *C,
-                 int m, int k, int n)
+/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B row-major with
+ * row stride br (contiguous rows: the inner loop vectorises). */
+static void gemm(const double *A, int ar, int ac, const double *B, int br, double *C, int m,
+                 int k, int n)
 {
     int i, j, q;
     for (i = 0; i < m; ++i) {
@@ -83,13 +84,29 @@ static void gemm(const double *A, int ar, int ac, const double *B, int br, int b
         for (q = 0; q < k; ++q) {
             double a = A[i * ar + q * ac];
             const double *Bq = B + q * br;
-            for (j = 0; j < n; ++j) Ci[j] += a * Bq[j * bc];
+            for (j = 0; j < n; ++j) Ci[j] += a * Bq[j];
         }
     }
     s_flops += 2.0 * m * k * n;
 }
-#define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), 1, (C), (s), (s), (s))
-#define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), 1, (C), (s), (s), (s))
+#define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), (C), (s), (s), (s))
+#define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), (C), (s), (s), (s))
+
+/* C (m x m) = A A^T for A (m x k) row-major: the upper triangle by dot products, mirrored
+ * (C[j][i] would be the same products in the same order). */
+static void syrk(const double *A, int m, int k, double *C)
+{
+    int i, j, q;
+    for (i = 0; i < m; ++i)
+        for (j = i; j < m; ++j) {
+            const double *Ai = A + i * k, *Aj = A + j * k;
+            double acc = 0.0;
+            for (q = 0; q < k; ++q) acc += Ai[q] * Aj[q];
+            C[i * m + j] = acc;
+            C[j * m + i] = acc;
+        }
+    s_flops += (double)m * (m + 1) * k;
+}
 
 /* y = A x (A m x k). */
 static void gemv(const double *A, const double *x, double *y, int m, int k)
@@ -422,7 +439,7 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
             for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
         }
     }
-    gemm(P, 1, ws_, R, s, 1, Ft, ws_, s, s);      /* Ft = P^T R */
+    gemm(P, 1, ws_, R, s, Ft, ws_, s, s);      /* Ft = P^T R */
 }
 
 /* ===================================================================== IPM workspace */
@@ -711,7 +728,7 @@ static int schur_complement(const lmi_t *L)
         const double *F2;
         if (kb == 0) continue;
         F2 = w_Ft + L->fo[k0];
-        gemm(F2, s * s, 1, F2, 1, s * s, w_Mb, kb, s * s, kb);   /* F2 F2^T */
+        syrk(F2, kb, s * s, w_Mb);       /* F2 F2^T */
         for (i = 0; i < kb; ++i) {
             int ii = L->kvar[k0 + i];
             for (j = 0; j < kb; ++j) w_M[ii * NV + L->kvar[k0 + j]] += w_Mb[i * kb + j];
@@ -1430,7 +1447,7 @@ static void hessian_block_dense(const lmi_t *L, int b)
 {
     int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0, i, j;
     congruence_stack(L, k0, kb, s, c_Uall + L->o2[b], c_P, c_Ft);
-    gemm(c_Ft, s * s, 1, c_Ft, 1, s * s, c_Hb, kb, s * s, kb);
+    syrk(c_Ft, kb, s * s, c_Hb);
     for (i = 0; i < kb; ++i) {
         int vi = L->kvar[k0 + i];
         for (j = 0; j < kb; ++j) {
