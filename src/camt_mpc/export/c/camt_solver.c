@@ -74,16 +74,28 @@ static void cholsolve(const double *L, double *y, int n)
 
 /* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B row-major with
  * row stride br (contiguous rows: the inner loop vectorises). */
-static void gemm(const double *A, int ar, int ac, const double *B, int br, double *C, int m,
-                 int k, int n)
+static void gemm(const double *restrict A, int ar, int ac, const double *restrict B, int br,
+                 double *restrict C, int m, int k, int n)
 {
     int i, j, q;
-    for (i = 0; i < m; ++i) {
-        double *Ci = C + i * n;
+    for (i = 0; i + 1 < m; i += 2) {        /* two rows of C per pass over B */
+        double *restrict C0 = C + i * n, *restrict C1 = C0 + n;
+        for (j = 0; j < n; ++j) C0[j] = C1[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            double a0 = A[i * ar + q * ac], a1 = A[(i + 1) * ar + q * ac];
+            const double *restrict Bq = B + q * br;
+            for (j = 0; j < n; ++j) {
+                C0[j] += a0 * Bq[j];
+                C1[j] += a1 * Bq[j];
+            }
+        }
+    }
+    for (; i < m; ++i) {
+        double *restrict Ci = C + i * n;
         for (j = 0; j < n; ++j) Ci[j] = 0.0;
         for (q = 0; q < k; ++q) {
             double a = A[i * ar + q * ac];
-            const double *Bq = B + q * br;
+            const double *restrict Bq = B + q * br;
             for (j = 0; j < n; ++j) Ci[j] += a * Bq[j];
         }
     }
