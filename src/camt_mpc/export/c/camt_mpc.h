@@ -97,7 +97,8 @@ int camt_step(const camt_input_t *in, camt_output_t *out, camt_info_t *info);
 int camt_solve_problem(const double *xs, const double *Fs_prev, double *Fs, camt_info_t *info);
 
 /* The MCU option: at most ipm_iterations interior-point iterations and centre_iterations
- * tie-break Newton steps per sample (<= 0: no limit; default CAMT_BUDGET_IPM and
+ * tie-break Newton steps per sample (0: no limit; centre_iterations < 0: no tie-break, the
+ * verified minimum-gamma point is applied; default CAMT_BUDGET_IPM and
  * CAMT_BUDGET_CENTRE, 0 unless defined at compile time). A sample whose minimum-gamma solve
  * reaches the budget keeps the last verified gain (status CAMT_FALLBACK); a centring that
  * reaches it applies the verified minimum-gamma point (CAMT_TIE_BREAK_FAILED). */

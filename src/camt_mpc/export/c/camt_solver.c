@@ -1043,8 +1043,8 @@ static int termination(const lmi_t *L, const ipm_cfg_t *cfg, const double *H0, i
 static int fallback(const lmi_t *L, const ipm_cfg_t *cfg, const double *H0, int code,
                     const best_t *bs)
 {
-    if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_INFEASIBLE || code == CAMT_IPM_TIME_LIMIT
-        || code == CAMT_IPM_BUDGET)
+    /* a spent budget (MCU option) still returns the best verified reduced-accuracy iterate */
+    if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_INFEASIBLE || code == CAMT_IPM_TIME_LIMIT)
         return code;
     if (bs->have_best && self_check(L, w_xbest, H0, cfg->vtol)) {
         w_info[7] = 1.0;
@@ -1088,16 +1088,15 @@ static int ipm_kernel(int a, const ipm_cfg_t *cfg, const double *H0, double omeg
         resid_t r;
         progress_t p;
         double nz1, step, dtau, dkap;
-        if (s_budget_ipm > 0 && s_left_ipm <= 0) {
-            code = CAMT_IPM_BUDGET;
-            break;
-        }
         unscale(&L, 1.0);
         residuals(&L, H0, c, tau, &r);
         progress(&r, tau, kappa, resx0, resz0, &p);
         code = termination(&L, cfg, H0, it, &p, &r, tau, resz0, &bs);
         if (code != CAMT_IPM_RUNNING) break;
-        if (s_budget_ipm > 0) --s_left_ipm;
+        if (s_budget_ipm > 0 && s_left_ipm-- <= 0) {    /* MCU option: no step left */
+            code = CAMT_IPM_BUDGET;
+            break;
+        }
         scaled_data(&L, H0);
         if (!schur_complement(&L)) {
             code = CAMT_IPM_SINGULAR_SCHUR;
@@ -1597,6 +1596,7 @@ int camt_centre_solve(int a, const double *H0, const double *z_star, const doubl
     const double *warm = cs->have_prev ? cs->prev : hint ? hint : cs->have_home ? cs->home : NULL;
     double z0[NV];
     int kind, code = -1, i, it;
+    if (s_budget_ct < 0) return 0;   /* MCU option: no tie-break (the minimum-gamma point) */
     ct_lmi(a, &L);
     memcpy(c_H0, H0, sizeof(double) * T2N);
     c_H0[CAMT_CT_LEVEL] = (1.0 + CAMT_TIE_BREAK) * z_star[NV - 2];

@@ -32,7 +32,8 @@ int camt_centre_solve(int a, const double *H0, const double *z_star, const doubl
 void camt_solver_reset(void);
 void camt_solver_keep_home(void);
 /* The MCU option: at most ipm interior-point iterations (all rungs) and centre Newton steps
- * per sample from the next camt_solver_new_sample() on (<= 0: no limit). A solve that reaches
+ * per sample from the next camt_solver_new_sample() on (0: no limit; centre < 0: no
+ * tie-break, the verified minimum-gamma point is applied). A solve that reaches
  * the budget ends with CAMT_IPM_BUDGET (the controller keeps F(k-1)); a centring that reaches
  * it fails (the verified minimum-gamma point is applied). */
 void camt_solver_set_budget(int ipm, int centre);
