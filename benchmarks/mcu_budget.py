@@ -4,13 +4,14 @@ per sample with the certified fallback, and what it costs in control quality.
 For every shipped scenario (udds: its first ``--udds-seconds``) the closed loop of
 ``proposed-c`` runs without a budget and with ``camt_set_budget(IPM, CENTRE)`` (at most IPM
 interior-point iterations over all rungs and CENTRE tie-break Newton steps per sample; a
-minimum-gamma solve that reaches the budget keeps the last verified gain, a centring that
-reaches it applies the verified minimum-gamma point). Printed per scenario and budget: the
+minimum-gamma solve that reaches the budget keeps the last verified gain and leaves its iterate
+as the next sample's warm start, a centring that reaches it applies the verified minimum-gamma
+point; CENTRE < 0: no tie-break). Printed per scenario and budget: the
 fallback and failed-tie-break counts, the IAE of the wheel-speed error x2 (rad), its change
 against no budget, the largest torque difference (N m), and the worst counted flops of a sample
 with the Cortex-R5F estimate of ``bench_export.MCU``. Usage::
 
-    python benchmarks/mcu_budget.py [--udds-seconds 60] [--budgets 30:40,20:30,12:20]
+    python benchmarks/mcu_budget.py [--udds-seconds 60] [--budgets 8:10,3:4,2:-1,1:-1]
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def run(setup, budget: tuple[int, int]) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--udds-seconds", type=float, default=60.0)
-    ap.add_argument("--budgets", default="30:40,20:30,12:20")
+    ap.add_argument("--budgets", default="8:10,3:4,2:-1,1:-1")
     a = ap.parse_args()
     budgets = [(0, 0)] + [tuple(int(v) for v in b.split(":")) for b in a.budgets.split(",")]
     for name in ("scenario1", "scenario2", "udds"):
