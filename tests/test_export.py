@@ -99,6 +99,18 @@ def test_sil_equals_default_proposed_other_vehicle():
     assert _same_iterations(c, p) >= 0.98
 
 
+def test_sil_equals_default_proposed_without_tie_break():
+    """tie_break = none: the applied point is the minimum-gamma point of the same iterates."""
+    cfg = load_scenario("scenario1")
+    cfg = replace(cfg, controller=replace(cfg.controller, tie_break=None),
+                  simulation=replace(cfg.simulation, t_end_s=2.0))
+    setup = build(cfg)
+    u_p, p = _torques(setup, "proposed")
+    u_c, c = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= MAX_REL
+    assert [r.iterations for r in c.records] == [r.iterations for r in p.records]
+
+
 def _first_divergence(c, p) -> int:
     """The first sample at which the C and the Python took a different discrete decision:
     another iteration count of the minimum-gamma solve or the tie-break, or the tie-break

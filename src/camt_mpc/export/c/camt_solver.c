@@ -3,7 +3,8 @@
  * the project's tailored interior-point method (camt_mpc.online.solvers.ipm: homogeneous
  * self-dual embedding, Nesterov-Todd scaling, Mehrotra predictor-corrector, dense Schur
  * complement from the sparse F_i, the same termination tests, fallback iterates, in-kernel
- * acceptance test, warm-start blends and cold retries), of the tie-break's Newton method
+ * acceptance test, warm-start blends, cold retries, restarts and the Farkas-certificate checks
+ * of camt_mpc.online.solvers.certificate), of the tie-break's Newton method
  * (camt_mpc.online.tiebreak.AnalyticCentre: infeasible-start Newton with the self-concordance
  * stop, dense/sparse Newton-system routes, the warm/blend/star starts) and of the a posteriori
  * verification (every block's eigenvalues, Q positive definite).
