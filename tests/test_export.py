@@ -153,6 +153,65 @@ def test_sil_equals_default_proposed_shipped(name):
     assert _same_iterations(c, p) >= 0.98
 
 
+_SANITIZE_MAIN = r"""
+#include <math.h>
+#include <stdio.h>
+#include "camt_mpc.h"
+int main(void)
+{
+    double x[3] = {-40.0, -4.0, -0.005}, u[1];
+    camt_info_t info;
+    int k, st, bad = 0;
+    st = camt_init();
+    for (k = 0; k < 60; ++k) {
+        x[0] = -40.0 + k; x[1] = -4.0 + 0.05 * k;
+        if (k == 20) x[0] = NAN;
+        if (k == 21) x[1] = INFINITY;
+        if (k == 22) { x[0] = 1e300; x[1] = -1e300; x[2] = 1e300; }
+        if (k == 30) camt_set_budget(2, -1);
+        if (k == 45) camt_set_budget(0, 0);
+        st = camt_mpc_step(x, u, &info);
+        if (!isfinite(u[0]) || fabs(u[0]) > 100.0) bad = 1;
+        x[2] = -0.005;
+    }
+    {
+        camt_input_t in = {13.0, 18.0, 0.0};
+        camt_output_t out;
+        camt_reset();
+        for (k = 0; k < 30; ++k) {
+            in.omega_w = (k == 5) ? NAN : 13.0 + 0.1 * k;
+            in.omega_w_ref = (k == 7) ? 1e9 : 18.0;
+            st = camt_step(&in, &out, &info);
+            if (!isfinite(out.T_m)) bad = 1;
+        }
+    }
+    printf("done status %d bad %d\n", st, bad);
+    return bad;
+}
+"""
+
+
+def test_no_undefined_behaviour_under_sanitizers(scenario1, tmp_path):
+    """The package under gcc's AddressSanitizer and UndefinedBehaviorSanitizer (abort on the
+    first report): MPC steps with NaN, Inf and 1e300 estimates, a budget switched on and off,
+    ECU steps with a NaN measurement and an out-of-range reference; every torque finite."""
+    import subprocess
+
+    from camt_mpc.export.package import package_files, write_package
+
+    out = write_package(package_files(scenario1), tmp_path / "pkg")
+    (out / "asan_main.c").write_text(_SANITIZE_MAIN)
+    exe = out / "asan_main"
+    cmd = ["gcc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined",
+           "-fno-sanitize-recover=all", *sorted(str(p) for p in out.glob("*.c")), "-o",
+           str(exe), "-lm"]
+    if subprocess.run(cmd, capture_output=True, check=False).returncode != 0:
+        pytest.skip("gcc without the address/undefined sanitizers")
+    res = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "bad 0" in res.stdout
+
+
 def test_iteration_budget_falls_back_to_the_last_verified_gain(scenario1):
     """The MCU option: with a budget of 3 interior-point iterations per sample most solves
     stop early; those samples keep F(k-1) (status fallback), every torque stays finite and
