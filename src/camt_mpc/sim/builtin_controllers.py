@@ -98,6 +98,6 @@ def nmpc(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES)
         c.T, c.u_max, c.state_scale, _decay_rate(setup), np.array(cfg.initial.estimate),
         ekf_covariances=default_covariances(c.T, cfg.simulation.noise_std))
 
+from camt_mpc.export import sil as _sil  # noqa: E402,F401  (registers proposed-c, issue 24)
 from camt_mpc.sim import delay_controllers as _delay_controllers  # noqa: E402,F401  (issue 21)
 from camt_mpc.sim import shift_controllers as _shift_controllers  # noqa: E402,F401  (issue 22)
-from camt_mpc.export import sil as _sil  # noqa: E402,F401  (registers proposed-c, issue 24)
