@@ -154,6 +154,37 @@ class ShiftSupervisor:
         self._dw_prev: float | None = None
         self._dw_rate = 0.0
         self._sync_timeouts = 0
+        self.tokens = float(getattr(self, "dwell_chatter", 1))
+        self._t_tok = 0.0
+        self.held = ""
+        self.holds = 0
+        self.pending_cmd: int | None = None
+
+    def configure_guard(self, tau_a: float, chatter: int, allowed: set[int] | None = None
+                        ) -> None:
+        """Enforce the average dwell time ``tau_a`` (s, 0: off) with chatter bound ``chatter``
+        (at most ``chatter + t / tau_a`` shifts start in any window of length t: a token bucket
+        of ``chatter`` tokens refilled at ``1 / tau_a``) and shift only into ``allowed`` gears
+        (the gears with a certified design; ``None``: all). Call before the run."""
+        self.tau_a, self.dwell_chatter = float(tau_a), int(chatter)
+        self.allowed = allowed
+        self.tokens = float(chatter)
+        self._t_tok = 0.0
+
+    def _guard(self, t: float, target: int) -> str:
+        """Why a shift to ``target`` may not start now ('' if it may); refills the tokens."""
+        tau = getattr(self, "tau_a", 0.0)
+        n0 = getattr(self, "dwell_chatter", 1)
+        if tau > 0:
+            self.tokens = min(float(n0), self.tokens + (t - self._t_tok) / tau)
+        self._t_tok = t
+        allowed = getattr(self, "allowed", None)
+        if allowed is not None and target not in allowed:
+            return f"gear {target} has no certified design"
+        if tau > 0 and self.tokens < 1.0 - 1e-12:
+            wait = (1.0 - self.tokens) * tau
+            return f"average dwell time {tau:.3g} s (next shift allowed in {wait:.3g} s)"
+        return ""
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -194,7 +225,17 @@ class ShiftSupervisor:
         ph = self.phase
         if ph is Phase.IN_GEAR:
             self.gear = m.mode if m.mode > 0 else self.gear
-            if m.map_gear != self.gear:
+            if self.pending_cmd == self.gear:
+                self.pending_cmd = None
+            why = self._guard(t, m.map_gear) if m.map_gear != self.gear else ""
+            if why and why.split(" (")[0] != self.held.split(" (")[0]:
+                self.holds += 1
+                self.log.append(Transition(t, ph.value, ph.value, self.gear, m.map_gear,
+                                           f"held: {why}", -1))
+            self.held = why
+            if m.map_gear != self.gear and not why:
+                self.tokens -= 1.0
+                self.pending_cmd = None
                 self.target = m.map_gear
                 self.shifts.append(ShiftRecord(len(self.shifts), t, self.gear, self.target,
                                                m.demand))

@@ -60,6 +60,10 @@ class ShiftSetup:
     gears: list[GearSetup]
     shift_map: ShiftMap | None
     tol: Tolerances = field(default=DEFAULT_TOLERANCES)
+    certificates: list = field(default_factory=list)
+    dwell: dict = field(default_factory=dict)
+    tau_a: float = 0.0
+    allowed_gears: set[int] | None = None
 
 
 def gearbox_params(vehicle, tr) -> GearboxParams:
@@ -81,17 +85,38 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
     if config.simulation.noise_std != 0:
         raise ConfigError("simulation.noise_std", config.simulation.noise_std,
                           "0 in a shift scenario (the shift loop has no noise model yet)")
-    box = ParameterBox(*config.observer.theta_bounds)
+    from camt_mpc.sim.shift_design import dwell_time, gear_certificates
+
+    certs = gear_certificates(config, tol)
+    per_gear = config.observer.gains == "design"
     k_a_nom = config.vehicle.k_a(config.road.nominal)
     gears = []
     for g, ratio in enumerate(tr.gear_ratios, start=1):
         veh = gear_vehicle(config.vehicle, ratio, tr.J_in)
-        model = PolytopicErrorModel.from_vehicle(veh, box)
-        L, eps = gear_design(config, g, veh, model, tol)
+        cert = certs[g - 1]
+        if per_gear and cert.certified:     # the gear's certified design on its own box
+            model = PolytopicErrorModel.from_vehicle(veh, ParameterBox(*cert.box))
+            L, eps = np.asarray(cert.L), cert.eps
+        else:
+            model = PolytopicErrorModel.from_vehicle(
+                veh, ParameterBox(*(cert.box if per_gear else config.observer.theta_bounds)))
+            try:
+                L, eps = gear_design(config, g, veh, model, tol)
+            except CamtMpcError:
+                if g == tr.initial_gear:
+                    raise
+                L, eps = np.zeros_like(np.asarray(PAPER_L)), config.controller.eps  # never used
         gears.append(GearSetup(g, veh, model, LPVObserver(model, L, k_a_nom), eps))
     smap = None if tr.map is None else ShiftMap(tr.map, tr.n_gears)
+    dw = dwell_time(certs)
+    if tr.dwell_time_s is not None:
+        tau_a = tr.dwell_time_s
+    else:
+        tau_a = tr.dwell_factor * dw["tau_d_s"] if dw["tau_d_s"] is not None else 0.0
+    allowed = {c.gear for c in certs if c.certified} | {tr.initial_gear}
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
-                      gearbox_params(config.true_vehicle, tr), gears, smap, tol)
+                      gearbox_params(config.true_vehicle, tr), gears, smap, tol, certs, dw,
+                      float(tau_a), allowed)
 
 
 def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances
@@ -202,7 +227,9 @@ def _map_gear(setup, sup, cmds, t, gear, v_kmh, d) -> int:
     """The gear the map or a pending command asks for (reversal logic during a shift)."""
     if sup.phase is Phase.IN_GEAR:
         if cmds and cmds[0][0] <= t + 1e-12:
-            return cmds.pop(0)[1]
+            sup.pending_cmd = cmds.pop(0)[1]
+        if sup.pending_cmd is not None:     # a command held by the guard stays pending
+            return sup.pending_cmd
         if setup.shift_map is None:
             return gear
         return setup.shift_map.target(gear, v_kmh, d, t - sup.t_gear)
@@ -260,6 +287,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     r_w = cfg.true_vehicle.r_w
     torque_rate = tr.jerk_margin * tr.jerk_limit_m_s3 * setup.gb.J_v / cfg.vehicle.r_w
     sup = ShiftSupervisor(tr, setup.gb)
+    sup.configure_guard(setup.tau_a, tr.dwell_chatter, setup.allowed_gears)
     ctrl.reset()
     drv = Driver(cfg)
     cmds = list(tr.shift_commands)
@@ -361,7 +389,10 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "observer_L": {g.gear: np.asarray(g.observer.L)[:, :, 0].tolist()
                            for g in setup.gears},
             "eps": {g.gear: g.eps for g in setup.gears},
-            "mpc_fallbacks": _fallbacks(ctrl)}
+            "mpc_fallbacks": _fallbacks(ctrl),
+            "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
+                          holds=sup.holds),
+            "gears_certified": sorted(c.gear for c in setup.certificates if c.certified)}
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 

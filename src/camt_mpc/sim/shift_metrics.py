@@ -98,6 +98,9 @@ def run_metrics(run) -> dict[str, Any]:
         "compute_per_phase_ms": run.info["compute_per_phase_ms"],
         "mpc_fallbacks": run.info["mpc_fallbacks"],
         "mpc_fallback_fraction": _fallback_fraction(run.info["mpc_fallbacks"]),
+        "dwell": run.info.get("dwell"),
+        "shifts_held": (run.info.get("dwell") or {}).get("holds", 0),
+        "gears_certified": run.info.get("gears_certified"),
         "shifts": rows,
     }
 

@@ -147,6 +147,15 @@ class TransmissionConfig:
     map : ShiftMapConfig or None
         Shift map; ``None`` (``map = false`` in a file): only ``shift_commands`` shift. While
         a commanded shift runs, a map that asks for the other gear is a demand reversal.
+    dwell_time_s : float or None
+        Average dwell time the supervisor enforces (s): ``None`` (``"certified"`` in a file,
+        the default) ``dwell_factor`` times the certified ``ln(mu)/lambda``
+        (:func:`camt_mpc.sim.shift_design.dwell_time`); 0 switches the guard off.
+    dwell_chatter : int
+        Chatter bound N0 of the average-dwell-time condition: at most ``N0 + t / tau_a`` shifts
+        start in any window of length t (a burst of N0 shifts is allowed).
+    dwell_factor : float
+        ``tau_a / tau_d`` (> 1: the bound then decays at ``lambda (1 - 1/dwell_factor)``).
     """
 
     gear_ratios: tuple[float, ...] = (3.778, 1.889)
@@ -179,9 +188,13 @@ class TransmissionConfig:
     accel_profile: tuple[tuple[float, float], ...] | None = None
     sensor_fault_at_s: float | None = None
     map: ShiftMapConfig | None = field(default_factory=ShiftMapConfig)
+    dwell_time_s: float | None = None
+    dwell_chatter: int = 2
+    dwell_factor: float = 1.1
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        _check_dwell(self)
         set_(self, "gear_ratios", _ratios(self.gear_ratios))
         n = len(self.gear_ratios)
         ig = self.initial_gear
@@ -240,6 +253,21 @@ class TransmissionConfig:
         d = asdict(self)
         d["map"] = None if self.map is None else asdict(self.map)
         return _plain(d)
+
+
+def _check_dwell(tr: TransmissionConfig) -> None:
+    """Validate (and normalise) the dwell-time fields of ``tr`` (issue 23)."""
+    set_ = object.__setattr__
+    if tr.dwell_time_s == "certified":
+        set_(tr, "dwell_time_s", None)
+    if tr.dwell_time_s is not None:
+        set_(tr, "dwell_time_s", check_real(f"{_S}.dwell_time_s", tr.dwell_time_s, lo=0.0,
+                                            hi=3600.0, unit="s"))
+    n0 = tr.dwell_chatter
+    if isinstance(n0, bool) or not isinstance(n0, int) or not 1 <= n0 <= 100:
+        raise ConfigError(f"{_S}.dwell_chatter", n0, "an integer in [1, 100]")
+    set_(tr, "dwell_factor", check_real(f"{_S}.dwell_factor", tr.dwell_factor, lo=1.0,
+                                        hi=100.0, lo_open=True))
 
 
 def _plain(v: Any) -> Any:
