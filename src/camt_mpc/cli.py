@@ -138,6 +138,9 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--config", metavar="FILE.toml", default=None,
                    help="scenario TOML file ([vehicle], [[road]], [observer]); default None: "
                    "the paper's vehicle and box")
+    d.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
+                   help="a scenario (file or shipped name; same as --config); a shift scenario "
+                   "gets per-gear designs, the dwell time and the synchroniser certificate")
     d.add_argument("--json", action="store_true", help="print exactly one JSON object")
     _common(d, writes=False)
 
@@ -158,7 +161,7 @@ def _parser() -> argparse.ArgumentParser:
                        epilog=_EPILOG_OUT, **kw)
     s.add_argument("scenario", metavar="SCENARIO",
                    help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds, "
-                   "upshift, downshift, kickdown-downshift, wltc3b-shift")
+                   "upshift, downshift, kickdown-downshift, wltc3b-shift, busy-shift")
     s.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default None: {DEFAULT_SIMULATE_ROOT}/<scenario name>)")
     _solver_opt(s)
@@ -317,7 +320,12 @@ def _design(args: argparse.Namespace) -> int:
     from camt_mpc.sim.config import ScenarioConfig, load_scenario
     from camt_mpc.sim.design_inputs import design_input_error
 
+    args.config = args.config or args.scenario
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
+    if cfg.transmission is not None:    # per-gear designs (docs/shift.md, section 10)
+        from camt_mpc.cli_shift import design_cli
+
+        return design_cli(args, cfg)
     try:
         report = design_report(cfg)
     except CamtMpcError as err:

@@ -38,3 +38,76 @@ def simulate_cli(args, cfg) -> int:
                              "engagement(s) outside the speed window\n")
     args.wrote = _wrote(out, len(runs))
     return code
+
+
+def design_report_shift(cfg) -> dict:
+    """Per-gear certified designs, dwell time and synchroniser certificate of a shift scenario
+    (JSON-serialisable; docs/shift.md sections 10-12)."""
+    import math
+
+    from camt_mpc.sim.shift_loop import build_shift
+    from camt_mpc.sim.sync_certificate import sync_certificate
+
+    setup = build_shift(cfg)
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return None if isinstance(v, float) and not math.isfinite(v) else v
+
+    gears = [c.to_dict() for c in setup.certificates]
+    return clean({"scenario": cfg.name, "gears": gears,
+                  "certified": all(g["certified"] for g in gears),
+                  "gears_certified": sorted(setup.allowed_gears or ()),
+                  "dwell": dict(setup.dwell, tau_a_s=setup.tau_a,
+                                chatter=cfg.transmission.dwell_chatter,
+                                factor=cfg.transmission.dwell_factor),
+                  "synchroniser": sync_certificate(setup)})
+
+
+def format_shift_design(rep: dict) -> str:
+    """The shift design report as text."""
+    def g(v, fmt=".4g"):
+        return "-" if v is None else format(v, fmt)
+
+    lines = [f"camt-mpc design: per-gear certified designs of {rep['scenario']}", "",
+             "gear  ratio  speeds (km/h)   theta box (N m s/rad)  certified  eps      "
+             "min margin  decay (1/s)  online"]
+    for c in rep["gears"]:
+        lo, hi = c["speed_kmh"]
+        blo, bhi = c["theta_box"]
+        lines.append(f"{c['gear']:>4}  {c['ratio']:<5g}  [{lo:5.1f}, {hi:5.1f}]  "
+                     f"[{blo:.4g}, {bhi:.4g}]{'':<8}{'yes' if c['certified'] else 'NO':<10} "
+                     f"{g(c['epsilon']):<8} {g(c['min_margin'], '.3g'):<11} "
+                     f"{g(c['decay_rate_1_s']):<12} {'yes' if c['online_verified'] else 'no'}")
+        if not c["certified"]:
+            lines.append(f"      not used: {c['reason']}")
+    d = rep["dwell"]
+    lines += ["", f"dwell time         : mu = {g(d['mu'])}, lambda = {g(d['lambda_1_s'])} 1/s, "
+              f"tau_d = ln(mu)/lambda = {g(d['tau_d_s'])} s; enforced tau_a = {g(d['tau_a_s'])}"
+              f" s with chatter bound N0 = {d['chatter']}"]
+    s = rep["synchroniser"]
+    lines.append(f"synchroniser       : {'certified' if s['certified'] else 'NOT certified'}, "
+                 f"rho = {s['rho']:g} for F in [{s['certified_F'][0]:.4g}, "
+                 f"{s['certified_F'][1]:.4g}] N m s/rad, J_n in [{s['J_n_range'][0]:.4g}, "
+                 f"{s['J_n_range'][1]:.4g}] kg m^2, c_m in [{s['c_m_range'][0]:.4g}, "
+                 f"{s['c_m_range'][1]:.4g}] N m s/rad")
+    for k, p in s["pairs"].items():
+        lines.append(f"  sync {k}: window reached within {g(p['bound_s'])} s from a step of "
+                     f"{p['delta_omega0_rad_s']:.4g} rad/s (tolerance "
+                     f"{p['tolerance_motor_rad_s']:.3g} rad/s at the motor; steady torque "
+                     f"{p['steady_torque_bound_Nm']:.3g} of "
+                     f"{p['steady_torque_tolerated_Nm']:.3g} N m tolerated)")
+    return "\n".join(lines)
+
+
+def design_cli(args, cfg) -> int:
+    """``camt-mpc design`` of a shift scenario (called from :mod:`camt_mpc.cli`): exit 1 when a
+    gear or the synchroniser is not certified."""
+    import json
+
+    rep = design_report_shift(cfg)
+    print(json.dumps(rep, allow_nan=False) if args.json else format_shift_design(rep))
+    return 0 if rep["certified"] and rep["synchroniser"]["certified"] else 1

@@ -47,7 +47,7 @@ from camt_mpc.sim.config import (
 from camt_mpc.sim.transmission import split_transmission
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
-                     "wltc3b-shift")
+                     "wltc3b-shift", "busy-shift")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",

@@ -190,7 +190,7 @@ def certify_gear(config, g: int, tol=None) -> GearCertificate:
     w_lo, w_hi = gear_speed_range(config, g)
     kmh = (3.6 * config.vehicle.r_w * w_lo, 3.6 * config.vehicle.r_w * w_hi)
     c = config.controller
-    key = (tuple(sorted(config.vehicle.to_dict().items())), ratio, tr.J_in, box,
+    key = (g, tuple(sorted(config.vehicle.to_dict().items())), ratio, tr.J_in, box,
            config.observer.refine_gain, c.T, c.u_max, c.w_max, tuple(c.L_weight_diag), c.alpha,
            c.eps, c.R_weight, c.q_min, tuple(c.state_scale or ()))
     if key in _CACHE:

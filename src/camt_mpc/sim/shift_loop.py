@@ -392,7 +392,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "mpc_fallbacks": _fallbacks(ctrl),
             "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
                           holds=sup.holds),
-            "gears_certified": sorted(c.gear for c in setup.certificates if c.certified)}
+            "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
+            "sync_F_range": _sync_gains(ctrl)}
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 
@@ -425,6 +426,15 @@ def _fallbacks(ctrl) -> dict[str, list[int]]:
     for name, mpc in mpcs:
         out[name] = [sum(r.branch == "fallback" for r in mpc.records), len(mpc.records)]
     return out
+
+
+def _sync_gains(ctrl) -> list[float] | None:
+    """(min, max) of the synchroniser MPC's applied gains F(k-1) (None without one)."""
+    mpc = getattr(ctrl, "sync_mpc", None)
+    if mpc is None or not mpc.records:
+        return None
+    F = [float(mpc.F_init[0, 0])] + [r.F[0] for r in mpc.records[:-1]]
+    return [min(F), max(F)]
 
 
 def _event(t: float, kind: str, gear: int, ev: np.ndarray, tr) -> dict[str, float]:

@@ -101,8 +101,20 @@ def run_metrics(run) -> dict[str, Any]:
         "dwell": run.info.get("dwell"),
         "shifts_held": (run.info.get("dwell") or {}).get("holds", 0),
         "gears_certified": run.info.get("gears_certified"),
+        "sync_certificate": _sync_summary(run),
         "shifts": rows,
     }
+
+
+def _sync_summary(run) -> dict[str, Any]:
+    """The synchroniser certificate's bound and whether the applied gains were certified."""
+    from camt_mpc.sim.sync_certificate import sync_certificate
+
+    c = sync_certificate(run.setup, run.info.get("sync_F_range"))
+    syncs = [r.phase_times.get("sync", 0.0) for r in run.shifts]
+    return {"bound_s": c["bound_s"] if math.isfinite(c["bound_s"]) else None,
+            "certified": c["certified"],
+            "gains_inside": c.get("mpc_F_inside"), "max_sync_time_s": max(syncs, default=None)}
 
 
 def _fallback_fraction(fb: dict[str, list[int]]) -> float | None:
