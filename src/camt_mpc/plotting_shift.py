@@ -19,7 +19,7 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     t1 = rec.t_end if np.isfinite(rec.t_end) else t[-1]
     sel = (t >= rec.t_start - margin_s) & (t <= t1 + margin_s)
     ts = t[sel]
-    fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     ax[0].plot(ts, d["omega_m"][sel], label="motor speed")
     ax[0].plot(ts, d["omega_sync"][sel], "--", label=f"synchronous speed, gear {rec.gear_to}")
     ax[0].set_ylabel("rad/s")
@@ -36,7 +36,11 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     ax[3].axhspan(-w, w, color="0.6", alpha=0.35, zorder=3, label="window")
     ax[3].set_ylim(-5 * w, 5 * w)
     ax[3].set_ylabel("rad/s")
-    ax[3].set_xlabel("t (s)")
+    if "phi_hat" in d:      # the estimate through the phases (docs/shift.md, section 13)
+        ax[4].plot(ts, 1e3 * (d["phi_hat"][sel] - d["phi"][sel]),
+                   label="twist estimation error (in gear: observer (28); neutral: shaft observer)")
+    ax[4].set_ylabel("mrad")
+    ax[4].set_xlabel("t (s)")
     ph = d["phase"][sel].astype(int)
     for a in ax:
         start = 0

@@ -30,9 +30,11 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
 
+_XHAT3 = PLANT_FIELDS.index("xhat3")
+
 RECORD = ("t", "phase", "mode", "sel", "omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s",
           "x_ref", "T_m", "T_f", "T_road", "accel", "omega_sync", "d_omega", "omega_w_ref",
-          "T_f_ref", "T_demand", "demand", "xhat1", "xhat2", "xhat3")
+          "T_f_ref", "T_demand", "demand", "xhat1", "xhat2", "xhat3", "phi_hat")
 """Recorded fields per integration step (units in docs/shift.md; phase as
 :data:`~camt_mpc.control.shift_supervisor.PHASE_CODE`)."""
 
@@ -64,6 +66,7 @@ class ShiftSetup:
     dwell: dict = field(default_factory=dict)
     tau_a: float = 0.0
     allowed_gears: set[int] | None = None
+    neutral_observer: Any = None
 
 
 def gearbox_params(vehicle, tr) -> GearboxParams:
@@ -114,9 +117,17 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
     else:
         tau_a = tr.dwell_factor * dw["tau_d_s"] if dw["tau_d_s"] is not None else 0.0
     allowed = {c.gear for c in certs if c.certified} | {tr.initial_gear}
+    from camt_mpc.control.neutral_observer import NeutralObserver
+
+    gbn = gearbox_params(config.vehicle, tr)
+    try:
+        nobs = NeutralObserver.design(gbn.k_f, gbn.c_f, gbn.J_g, config.simulation.dt_s)
+    except CamtMpcError as err:
+        raise ConfigError("simulation.dt_s", config.simulation.dt_s,
+                          f"a step the neutral observer is certified for ({err})") from None
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
                       gearbox_params(config.true_vehicle, tr), gears, smap, tol, certs, dw,
-                      float(tau_a), allowed)
+                      float(tau_a), allowed, nobs)
 
 
 def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances
@@ -267,6 +278,7 @@ class _Loop:
     next_n: int = 0
     phi_est: float = 0.0
     w_o_hat: float = 0.0
+    nx: Any = None
 
 
 def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
@@ -301,6 +313,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
+    rec["phi_hat"][:] = math.nan
     events: list[dict[str, float]] = []
     ev = np.zeros(5)
     u_arr = np.zeros(1)
@@ -354,8 +367,13 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         n_new, new_mode = run_batch(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
-        if mode0 == 0 and sensor_ok:
-            lp.phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the speed sensors
+        if mode0 == 0:
+            rec["phi_hat"][n] = lp.phi_est
+        elif ctrl.ss is not None:   # in gear: the observer's twist estimate (28)
+            rec["phi_hat"][n:n_new] = rec_p[_XHAT3, n:n_new] + ctrl.ss.z[2]
+        if mode0 == 0 and sensor_ok:    # neutral: the certified shaft observer
+            lp.nx = setup.neutral_observer.step(lp.nx, w_o_meas, s[1])
+            lp.phi_est = float(lp.nx[0])
         elif mode0 == 0:            # sensor fault: the shaft model driven by the wheel speed
             T_hat = setup.gb.c_f * (lp.w_o_hat - s[1]) + setup.gb.k_f * lp.phi_est
             lp.w_o_hat -= T_hat / setup.gb.J_g * dt
@@ -363,6 +381,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         t_ev = (n_new - 1 + ev[1]) * dt
         if ev[0] == EV_DISENGAGE:
             lp.phi_est = float(s[8] + ctrl.ss.z[2])
+            lp.nx = np.array([lp.phi_est, s[3]])
             events.append(_event(t_ev, "disengage", mode0, ev, tr))
             lp.next_n = n_new
         elif ev[0] == EV_ENGAGE:

@@ -70,6 +70,12 @@ def shift_metrics(run) -> list[dict[str, Any]]:
                "engagement_inside_window": all(e["inside_window"] for e in eng),
                "peak_jerk_m_s3": float(np.max(np.abs(jk[jsel]))) if np.any(jsel) else math.nan,
                "speed_lost_kmh": lost}
+        err = np.abs(d["phi_hat"] - d["phi"]) if "phi_hat" in d else np.full(t.size, math.nan)
+        ie = int(np.searchsorted(t, e_last["t"])) if e_last else -1
+        row["twist_estimate_err_max_rad"] = float(np.nanmax(err[sel])) if np.any(
+            np.isfinite(err[sel])) else math.nan
+        row["twist_estimate_err_engage_rad"] = (float(err[min(ie, t.size - 1)])
+                                                if e_last else math.nan)
         for p in PHASES:
             row[f"time_{p.value}_s"] = rec.phase_times.get(p.value, 0.0)
         rows.append(row)
