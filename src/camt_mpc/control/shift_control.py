@@ -74,6 +74,8 @@ class _Base:
         self.phase = Phase.IN_GEAR
         self.xhat = np.zeros(3)
         self.last = None
+        self.unload_ramped = False
+        self.T_hat_last = math.nan
 
     def a_coast(self, gear: int, w: float) -> float:
         """Coasting wheel acceleration (rad/s^2) at wheel speed ``w``: zero shaft torque."""
@@ -95,10 +97,18 @@ class _Base:
         if self.ss is None or math.isnan(self.w_ref):
             self.w_ref, self.a_ref = w_drv, a_drv
         unload = reload = False
+        if phase is not Phase.UNLOAD and phase is not Phase.DISENGAGE:
+            self.unload_ramped = False
         if phase is Phase.IN_GEAR:
             self.w_ref, self.a_ref = w_drv, a_drv
         elif phase in (Phase.UNLOAD, Phase.DISENGAGE):
-            unload = self._ramp(self.a_coast(gear, self.w_ref))
+            a_to = self.a_coast(gear, self.w_ref)
+            if self.unload_ramped and math.isfinite(self.T_hat_last):
+                # the nominal coasting value did not unload the shaft (road or mass unlike
+                # the model): aim at the acceleration of zero *estimated* shaft torque
+                a_to = self.a_ref - self.T_hat_last / self.J_v
+            unload = self._ramp(a_to)
+            self.unload_ramped = self.unload_ramped or unload
             self.w_ref += self.a_ref * self.T
         elif phase is Phase.RELOAD:
             reload = self._ramp(a_drv)
@@ -160,6 +170,7 @@ class ProposedShiftController(_Base):
         u = float(mpc.step(k, t, xhat)[0])
         T_m = min(max(self.ss.T_m + u, -self.T_max), self.T_max)
         That = self.shaft_torque_hat(gear, xhat)
+        self.T_hat_last = That
         self.w_r = math.nan
         return PhaseOutput(T_m, T_m - self.ss.T_m, True, self.ss.omega_w, unload, reload, That,
                            self.gb.k_f * self.ss.phi), xhat

@@ -79,8 +79,11 @@ def gearbox_params(vehicle, tr) -> GearboxParams:
         r_d=tr.dog_radius_m)
 
 
-def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
-    """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``)."""
+def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None
+                ) -> ShiftSetup:
+    """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``);
+    ``certs``: the per-gear certificates to use (default: computed for ``config``; a campaign
+    passes its base scenario's, the nominal design every draw keeps)."""
     tr = config.transmission
     if tr is None:
         raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
@@ -90,7 +93,7 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
                           "0 in a shift scenario (the shift loop has no noise model yet)")
     from camt_mpc.sim.shift_design import dwell_time, gear_certificates
 
-    certs = gear_certificates(config, tol)
+    certs = gear_certificates(config, tol) if certs is None else certs
     per_gear = config.observer.gains == "design"
     k_a_nom = config.vehicle.k_a(config.road.nominal)
     gears = []

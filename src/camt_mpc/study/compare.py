@@ -166,6 +166,10 @@ def _cell_md(v: Any, digits: int) -> str:
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as a Markdown table, rounded; columns empty in every row are left out."""
+    if rows and "shift" in rows[0]:     # a shift comparison (study/compare_shift.py)
+        from camt_mpc.study.compare_shift import shift_markdown
+
+        return shift_markdown(rows)
     cols = [c for c in COLUMNS if any(r.get(c.key) is not None for r in rows)]
     head = ["scenario", "controller", *(c.header for c in cols)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 2 + "---:|" * len(cols)]
@@ -266,6 +270,10 @@ def compare(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
     if not kinds:
         raise ConfigError("--controllers", "", "at least one controller")
     check_controller_names(kinds)
+    if scenarios and load_scenario(scenarios[0]).transmission is not None:   # shift scenarios
+        from camt_mpc.study.compare_shift import compare_shift
+
+        return compare_shift(scenarios, kinds, out_dir, solver, report, force, command)
     if isinstance(campaign_runs, bool) or not isinstance(campaign_runs, int) or campaign_runs < 0:
         raise ConfigError("--campaign-runs", campaign_runs, "an integer >= 0")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
