@@ -171,3 +171,40 @@ def test_design_command_reports_every_gear(capsys):
     assert [g["gear"] for g in rep["gears"]] == [1, 2]
     assert all(g["certified"] and g["min_margin"] > 0 for g in rep["gears"])
     assert rep["dwell"]["tau_d_s"] > 0 and rep["synchroniser"]["bound_s"] > 0
+
+
+def test_verdicts_count_wins_and_ratios():
+    from camt_mpc.study.compare_shift import verdicts
+
+    base = {"scenario": "s", "gears": "1->2", "completed": True, "aborted": False}
+    rows = [dict(base, controller="proposed-shift", shift=0, shift_duration_s=0.4),
+            dict(base, controller="conventional-shift", shift=0, shift_duration_s=0.6),
+            dict(base, controller="proposed-shift", shift=1, shift_duration_s=0.5),
+            dict(base, controller="conventional-shift", shift=1, shift_duration_s=0.25)]
+    for r in rows:
+        for k in ("torque_gap_s", "engagement_speed_diff_rad_s", "engagement_impact_Nms",
+                  "peak_jerk_m_s3", "speed_lost_kmh", "twist_estimate_err_max_rad"):
+            r[k] = None
+    v = [x for x in verdicts(rows) if x["metric"] == "shift_duration_s"][0]
+    assert v["proposed-shift_wins"] == 1 and v["other_wins"] == 1
+    assert v["mean_ratio_other_over_reference"] == pytest.approx((1.5 + 0.5) / 2)
+
+
+def test_shift_campaign_draws_are_deterministic_and_resumable(tmp_path):
+    from camt_mpc.study.shift_campaign import (
+        ShiftCampaignSpec,
+        draw_shift,
+        run_shift_campaign,
+        summarise_shifts,
+    )
+
+    spec = ShiftCampaignSpec(runs=2, controllers=("conventional-shift",), t_end_s=1.2)
+    base = load_scenario("upshift")
+    assert draw_shift(spec, base, 1)[1] == draw_shift(spec, base, 1)[1]
+    rows = run_shift_campaign(spec, out_dir=tmp_path / "c")
+    assert len(rows) == 2 and (tmp_path / "c" / "campaign.parquet").exists()
+    again = run_shift_campaign(spec, out_dir=tmp_path / "c")    # all pairs stored: no rerun
+    assert [r["shift_duration_s"] for r in again] == [r["shift_duration_s"] for r in rows]
+    s = summarise_shifts(rows)["conventional-shift"]
+    assert s["runs"] == 2 and 0 <= s["abort_rate"] <= 1
+    assert s["inside_window_share"] in (None, 1.0)

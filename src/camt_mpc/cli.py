@@ -461,6 +461,10 @@ def _campaign(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")
     if args.scheduler is not None and args.executor != "dask":
         raise ConfigError("--scheduler", args.scheduler, "only with --executor dask")
+    if load_scenario(args.base).transmission is not None:   # a shift campaign (docs/shift.md)
+        from camt_mpc.cli_shift import campaign_cli
+
+        return campaign_cli(args)
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
                         controllers=_controllers(args.controllers))
     from camt_mpc.sim.stepcheck import check_scenario_step

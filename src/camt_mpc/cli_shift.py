@@ -111,3 +111,53 @@ def design_cli(args, cfg) -> int:
     rep = design_report_shift(cfg)
     print(json.dumps(rep, allow_nan=False) if args.json else format_shift_design(rep))
     return 0 if rep["certified"] and rep["synchroniser"]["certified"] else 1
+
+
+def campaign_cli(args) -> int:
+    """``camt-mpc campaign --base SHIFT_SCENARIO``: the shift campaign
+    (:mod:`camt_mpc.study.shift_campaign`), resumable into ``--out``."""
+    import time
+    from pathlib import Path
+
+    from camt_mpc.cli import _bars, _wrote
+    from camt_mpc.outputs import is_camt_result, write_manifest
+    from camt_mpc.serialize import atomic_write_text
+    from camt_mpc.study.compare_shift import shift_controller_names
+    from camt_mpc.study.shift_campaign import (
+        ShiftCampaignSpec,
+        format_shift_summary,
+        run_shift_campaign,
+        summarise_shifts,
+    )
+
+    kinds = shift_controller_names(tuple(k.strip() for k in args.controllers.split(",")
+                                         if k.strip()))
+    spec = ShiftCampaignSpec(base=args.base, runs=args.runs, seed=args.seed,
+                             controllers=kinds, **({"t_end_s": args.t_end} if args.t_end
+                                                   else {}))
+    out = check_output_dir(args.out, args.force)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not is_camt_result(out):
+        write_manifest(out, extra={"status": "running"})
+    bars = _bars(args)
+    t0 = time.perf_counter()
+    try:
+        rows = run_shift_campaign(spec, solver=args.solver, jobs=args.jobs, out_dir=out,
+                                  progress=bars.counter("shift campaign", unit="run"))
+    finally:
+        bars.close()
+    elapsed = time.perf_counter() - t0
+    text = format_shift_summary(summarise_shifts(rows))
+    atomic_write_text(out / "summary.txt", text + "\n")
+    if not args.no_figures:
+        from camt_mpc.plotting import save_figure
+        from camt_mpc.plotting_shift import shift_campaign_figure
+
+        save_figure(shift_campaign_figure(rows), out, "shift_campaign")
+    write_manifest(out, wall_time_s=elapsed, extra={"status": "complete", "runs": spec.runs})
+    print(text)
+    print(f"{len(rows)} shift runs ({spec.runs} draws x {len(kinds)} controllers) in "
+          f"{elapsed:.1f} s")
+    args.wrote = _wrote(out, len(rows))
+    return 0

@@ -58,4 +58,30 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     return fig
 
 
-__all__ = ["shift_figure"]
+__all__ = ["shift_campaign_figure", "shift_figure"]
+
+
+def shift_campaign_figure(rows, metrics=None):
+    """Distribution of every per-shift metric of a shift campaign, one histogram per metric,
+    one colour per controller (completed shifts only)."""
+    from camt_mpc.study.shift_campaign import SUMMARY_KEYS
+
+    metrics = metrics or SUMMARY_KEYS
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    n = len(metrics)
+    cols = 2
+    fig, axes = plt.subplots((n + 1) // cols, cols, figsize=(10, 2.4 * ((n + 1) // cols)))
+    for ax, key in zip(np.ravel(axes), metrics, strict=False):
+        vals = {c: np.array([r[key] for r in rows if r["controller"] == c and r["completed"]
+                             and r[key] is not None], dtype=float) for c in ctrls}
+        allv = np.concatenate([v for v in vals.values() if v.size] or [np.zeros(1)])
+        bins = np.linspace(np.min(allv), np.max(allv) + 1e-12, 30)
+        for c, v in vals.items():
+            ax.hist(v, bins=bins, alpha=0.55, label=f"{c} (n={v.size})")
+        ax.set_title(key, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in np.ravel(axes)[n:]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    return fig

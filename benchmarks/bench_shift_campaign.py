@@ -1,0 +1,54 @@
+"""Shift campaign throughput: N shift runs (pairs of a draw and a controller) on J workers.
+
+    PYTHONPATH=src python benchmarks/bench_shift_campaign.py [--runs 50] [--jobs 2]
+
+``--runs`` draws, each run by proposed-shift and conventional-shift (2 x runs shift runs), into a
+fresh temporary folder (the resumable store of the campaign). Prints the wall time, the
+per-controller mean wall time of one run, the 1-minute load average before and after (the
+machine is shared) and the extrapolation to 1,000 shift runs at the measured mix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+
+from camt_mpc.study.shift_campaign import (
+    ShiftCampaignSpec,
+    format_shift_summary,
+    run_shift_campaign,
+    summarise_shifts,
+)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=50)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="keep the campaign folder here (fresh)")
+    a = p.parse_args()
+    spec = ShiftCampaignSpec(runs=a.runs, seed=a.seed)
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        rows = run_shift_campaign(spec, jobs=a.jobs, out_dir=a.out or tmp)
+        wall = time.perf_counter() - t0
+    load1 = os.getloadavg()[0]
+    n = len(rows)
+    per = {c: sum(r["wall_time_s"] for r in rows if r["controller"] == c)
+           / max(1, sum(r["controller"] == c for r in rows)) for c in spec.controllers}
+    out = {"shift_runs": n, "jobs": a.jobs, "wall_s": wall, "per_run_wall_s": per,
+           "load_1min_before": load0, "load_1min_after": load1, "cpus": os.cpu_count(),
+           "extrapolated_1000_runs_s": wall / n * 1000}
+    fb = [r["mpc_fallback_fraction"] for r in rows if r["mpc_fallback_fraction"] is not None]
+    out["max_mpc_fallback_fraction"] = max(fb, default=None)
+    print(json.dumps(out, indent=1))
+    print(format_shift_summary(summarise_shifts(rows)))
+
+
+if __name__ == "__main__":
+    main()
