@@ -31,7 +31,7 @@ from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 SHIFT_COLUMNS: tuple[tuple[str, str, int], ...] = (
     ("shift_duration_s", "duration (s)", 3),
     ("torque_gap_s", "torque gap (s)", 3),
-    ("engagement_speed_diff_rad_s", "|d_omega| engage (rad/s)", 3),
+    ("engagement_speed_diff_rad_s", "speed diff. at engagement (rad/s)", 3),
     ("engagement_impact_Nms", "impact (N m s)", 3),
     ("peak_jerk_m_s3", "peak jerk (m/s^3)", 3),
     ("speed_lost_kmh", "speed lost (km/h)", 3),
