@@ -208,3 +208,27 @@ def test_shift_campaign_draws_are_deterministic_and_resumable(tmp_path):
     s = summarise_shifts(rows)["conventional-shift"]
     assert s["runs"] == 2 and 0 <= s["abort_rate"] <= 1
     assert s["inside_window_share"] in (None, 1.0)
+
+
+def test_theta_outside_the_gear_box_is_reported():
+    cfg = load_scenario("busy-shift")
+    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.5))
+    setup = build_shift(cfg)
+    from camt_mpc.sim.registry import get_controller
+
+    run = simulate_shift(setup, get_controller("conventional-shift").factory(setup))
+    assert run_metrics(run)["theta_outside_gear_box_s"] == 0.0
+    run.setup.certificates = [replace(c, box=(10.0, 11.0)) for c in setup.certificates]
+    assert run_metrics(run)["theta_outside_gear_box_s"] == pytest.approx(0.5, abs=2e-3)
+
+
+def test_compare_on_shift_scenarios_writes_one_row_per_shift(tmp_path, capsys):
+    from camt_mpc.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", "--scenarios", "busy-shift", "--controllers", "baseline",
+                 "--out", str(out), "--quiet"]) == 0
+    rows = json.loads((out / "comparison.json").read_text())["rows"]
+    assert [r["shift"] for r in rows] == [0, 1]
+    assert {r["controller"] for r in rows} == {"conventional-shift"}
+    assert "speed diff. at engagement" in capsys.readouterr().out

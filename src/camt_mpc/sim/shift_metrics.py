@@ -108,8 +108,26 @@ def run_metrics(run) -> dict[str, Any]:
         "shifts_held": (run.info.get("dwell") or {}).get("holds", 0),
         "gears_certified": run.info.get("gears_certified"),
         "sync_certificate": _sync_summary(run),
+        "theta_outside_gear_box_s": _theta_outside(run),
         "shifts": rows,
     }
+
+
+def _theta_outside(run) -> float | None:
+    """Time (s) in gear with ``theta = k_a (omega_w + omega_w*)`` (nominal k_a) outside the
+    engaged gear's certified box (docs/shift.md, section 10); None without certificates."""
+    certs = getattr(run.setup, "certificates", None)
+    if not certs:
+        return None
+    d = run.data
+    t = d["t"]
+    k_a = run.setup.config.vehicle.k_a(run.setup.config.road.nominal)
+    theta = k_a * (d["omega_w"] + np.nan_to_num(d["omega_w_ref"], nan=0.0))
+    out = np.zeros(t.size, dtype=bool)
+    for c in certs:
+        sel = d["mode"] == c.gear
+        out |= sel & ((theta < c.box[0]) | (theta > c.box[1]))
+    return float(np.sum(out[:-1]) * (t[1] - t[0])) if t.size > 1 else 0.0
 
 
 def _sync_summary(run) -> dict[str, Any]:
