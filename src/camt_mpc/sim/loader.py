@@ -19,8 +19,8 @@ scenario can be a base; a user file cannot be one (no chains of user files).
 Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
 ``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
 cycle, an extension; itself based on ``scenario1``); the two-speed shift scenarios ``upshift``,
-``downshift``, ``kickdown-downshift`` and ``wltc3b-shift`` (``[vehicle] gear_ratios`` and
-``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md).
+``downshift``, ``kickdown-downshift``, ``wltc3b-shift`` and ``busy-shift`` (``[vehicle]
+gear_ratios`` and ``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md).
 """
 
 from __future__ import annotations
