@@ -232,3 +232,13 @@ def test_compare_on_shift_scenarios_writes_one_row_per_shift(tmp_path, capsys):
     assert [r["shift"] for r in rows] == [0, 1]
     assert {r["controller"] for r in rows} == {"conventional-shift"}
     assert "speed diff. at engagement" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_busy_shifting_with_the_proposed_controller_is_held_and_bounded():
+    cfg = load_scenario("busy-shift")
+    run = _run(cfg, "proposed-shift")
+    m = run_metrics(run)
+    assert m["shifts_started"] == cfg.transmission.dwell_chatter and m["shifts_held"] >= 1
+    assert m["engagements_outside_window"] == 0 and m["mpc_fallback_fraction"] == 0
+    assert np.max(np.abs(run.data["phi"])) < 0.2
