@@ -140,6 +140,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="scenario TOML file ([vehicle], [[road]], [observer]); default None: "
                    "the paper's vehicle, the box computed from the "
                    "default scenario")
+    d.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
+                   help="a scenario (file or shipped name; same as --config); a shift scenario "
+                   "gets per-gear designs, the dwell time and the synchroniser certificate")
     d.add_argument("--json", action="store_true", help="print exactly one JSON object")
     _common(d, writes=False)
 
@@ -160,7 +163,7 @@ def _parser() -> argparse.ArgumentParser:
                        epilog=_EPILOG_OUT, **kw)
     s.add_argument("scenario", metavar="SCENARIO",
                    help="scenario TOML file, or a shipped scenario: scenario1, scenario2, udds, "
-                   "upshift, downshift, kickdown-downshift, wltc3b-shift")
+                   "upshift, downshift, kickdown-downshift, wltc3b-shift, busy-shift")
     s.add_argument("--out", default=None, metavar="DIR",
                    help=f"output folder (default None: {DEFAULT_SIMULATE_ROOT}/<scenario name>)")
     _solver_opt(s)
@@ -339,7 +342,12 @@ def _design(args: argparse.Namespace) -> int:
     from camt_mpc.sim.config import ScenarioConfig, load_scenario
     from camt_mpc.sim.design_inputs import design_input_error
 
+    args.config = args.config or args.scenario
     cfg = load_scenario(args.config) if args.config else ScenarioConfig()
+    if cfg.transmission is not None:    # per-gear designs (docs/shift.md, section 10)
+        from camt_mpc.cli_shift import design_cli
+
+        return design_cli(args, cfg)
     try:
         report = design_report(cfg)
     except CamtMpcError as err:
@@ -476,6 +484,10 @@ def _campaign(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")
     if args.scheduler is not None and args.executor != "dask":
         raise ConfigError("--scheduler", args.scheduler, "only with --executor dask")
+    if load_scenario(args.base).transmission is not None:   # a shift campaign (docs/shift.md)
+        from camt_mpc.cli_shift import campaign_cli
+
+        return campaign_cli(args)
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,
                         controllers=_controllers(args.controllers))
     from camt_mpc.sim.stepcheck import check_scenario_step

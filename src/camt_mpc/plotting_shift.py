@@ -19,7 +19,7 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     t1 = rec.t_end if np.isfinite(rec.t_end) else t[-1]
     sel = (t >= rec.t_start - margin_s) & (t <= t1 + margin_s)
     ts = t[sel]
-    fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     ax[0].plot(ts, d["omega_m"][sel], label="motor speed")
     ax[0].plot(ts, d["omega_sync"][sel], "--", label=f"synchronous speed, gear {rec.gear_to}")
     ax[0].set_ylabel("rad/s")
@@ -36,7 +36,11 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     ax[3].axhspan(-w, w, color="0.6", alpha=0.35, zorder=3, label="window")
     ax[3].set_ylim(-5 * w, 5 * w)
     ax[3].set_ylabel("rad/s")
-    ax[3].set_xlabel("t (s)")
+    if "phi_hat" in d:      # the estimate through the phases (docs/shift.md, section 13)
+        ax[4].plot(ts, 1e3 * (d["phi_hat"][sel] - d["phi"][sel]),
+                   label="twist estimation error (in gear: observer (28); neutral: shaft observer)")
+    ax[4].set_ylabel("mrad")
+    ax[4].set_xlabel("t (s)")
     ph = d["phase"][sel].astype(int)
     for a in ax:
         start = 0
@@ -54,4 +58,30 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     return fig
 
 
-__all__ = ["shift_figure"]
+__all__ = ["shift_campaign_figure", "shift_figure"]
+
+
+def shift_campaign_figure(rows, metrics=None):
+    """Distribution of every per-shift metric of a shift campaign, one histogram per metric,
+    one colour per controller (completed shifts only)."""
+    from camt_mpc.study.shift_campaign import SUMMARY_KEYS
+
+    metrics = metrics or SUMMARY_KEYS
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    n = len(metrics)
+    cols = 2
+    fig, axes = plt.subplots((n + 1) // cols, cols, figsize=(10, 2.4 * ((n + 1) // cols)))
+    for ax, key in zip(np.ravel(axes), metrics, strict=False):
+        vals = {c: np.array([r[key] for r in rows if r["controller"] == c and r["completed"]
+                             and r[key] is not None], dtype=float) for c in ctrls}
+        allv = np.concatenate([v for v in vals.values() if v.size] or [np.zeros(1)])
+        bins = np.linspace(np.min(allv), np.max(allv) + 1e-12, 30)
+        for c, v in vals.items():
+            ax.hist(v, bins=bins, alpha=0.55, label=f"{c} (n={v.size})")
+        ax.set_title(key, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in np.ravel(axes)[n:]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    return fig

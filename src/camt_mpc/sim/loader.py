@@ -19,10 +19,10 @@ scenario can be a base; a user file cannot be one (no chains of user files).
 Shipped scenarios live in ``camt_mpc/data/scenarios``: ``scenario1`` (cruise at 18 rad/s),
 ``scenario2`` (step 18 -> 25 rad/s at t = 2 s) and ``udds`` (first 300 s of the UDDS drive
 cycle, an extension; itself based on ``scenario1``); the two-speed shift scenarios ``upshift``,
-``downshift``, ``kickdown-downshift`` and ``wltc3b-shift`` (``[vehicle] gear_ratios`` and
-``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md); ``tipin`` (tip-out /
-tip-in with the ``[driveline]`` of docs/driveline.md) and ``tipin-can`` (the same over a
-CAN-like link).
+``downshift``, ``kickdown-downshift``, ``wltc3b-shift`` and ``busy-shift`` (``[vehicle]
+gear_ratios`` and ``[transmission]``: :mod:`camt_mpc.sim.transmission`, docs/shift.md);
+``tipin`` (tip-out / tip-in with the ``[driveline]`` of docs/driveline.md) and ``tipin-can``
+(the same over a CAN-like link).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ from camt_mpc.sim.driveline_config import DrivelineConfig
 from camt_mpc.sim.transmission import split_transmission
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
-                     "wltc3b-shift", "tipin", "tipin-can")
+                     "wltc3b-shift", "busy-shift", "tipin", "tipin-can")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",

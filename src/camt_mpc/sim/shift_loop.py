@@ -30,9 +30,11 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
 
+_XHAT3 = PLANT_FIELDS.index("xhat3")
+
 RECORD = ("t", "phase", "mode", "sel", "omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s",
           "x_ref", "T_m", "T_f", "T_road", "accel", "omega_sync", "d_omega", "omega_w_ref",
-          "T_f_ref", "T_demand", "demand", "xhat1", "xhat2", "xhat3")
+          "T_f_ref", "T_demand", "demand", "xhat1", "xhat2", "xhat3", "phi_hat")
 """Recorded fields per integration step (units in docs/shift.md; phase as
 :data:`~camt_mpc.control.shift_supervisor.PHASE_CODE`)."""
 
@@ -60,6 +62,11 @@ class ShiftSetup:
     gears: list[GearSetup]
     shift_map: ShiftMap | None
     tol: Tolerances = field(default=DEFAULT_TOLERANCES)
+    certificates: list = field(default_factory=list)
+    dwell: dict = field(default_factory=dict)
+    tau_a: float = 0.0
+    allowed_gears: set[int] | None = None
+    neutral_observer: Any = None
 
 
 def gearbox_params(vehicle, tr) -> GearboxParams:
@@ -72,8 +79,11 @@ def gearbox_params(vehicle, tr) -> GearboxParams:
         r_d=tr.dog_radius_m)
 
 
-def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
-    """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``)."""
+def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None
+                ) -> ShiftSetup:
+    """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``);
+    ``certs``: the per-gear certificates to use (default: computed for ``config``; a campaign
+    passes its base scenario's, the nominal design every draw keeps)."""
     tr = config.transmission
     if tr is None:
         raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
@@ -81,17 +91,46 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
     if config.simulation.noise_std != 0:
         raise ConfigError("simulation.noise_std", config.simulation.noise_std,
                           "0 in a shift scenario (the shift loop has no noise model yet)")
-    box = ParameterBox(*config.observer.theta_bounds)
+    from camt_mpc.sim.shift_design import dwell_time, gear_certificates
+
+    certs = gear_certificates(config, tol) if certs is None else certs
+    per_gear = config.observer.gains == "design"
     k_a_nom = config.vehicle.k_a(config.road.nominal)
     gears = []
     for g, ratio in enumerate(tr.gear_ratios, start=1):
         veh = gear_vehicle(config.vehicle, ratio, tr.J_in)
-        model = PolytopicErrorModel.from_vehicle(veh, box)
-        L, eps = gear_design(config, g, veh, model, tol)
+        cert = certs[g - 1]
+        if per_gear and cert.certified:     # the gear's certified design on its own box
+            model = PolytopicErrorModel.from_vehicle(veh, ParameterBox(*cert.box))
+            L, eps = np.asarray(cert.L), cert.eps
+        else:
+            model = PolytopicErrorModel.from_vehicle(
+                veh, ParameterBox(*(cert.box if per_gear else config.observer.theta_bounds)))
+            try:
+                L, eps = gear_design(config, g, veh, model, tol)
+            except CamtMpcError:
+                if g == tr.initial_gear:
+                    raise
+                L, eps = np.zeros_like(np.asarray(PAPER_L)), config.controller.eps  # never used
         gears.append(GearSetup(g, veh, model, LPVObserver(model, L, k_a_nom), eps))
     smap = None if tr.map is None else ShiftMap(tr.map, tr.n_gears)
+    dw = dwell_time(certs)
+    if tr.dwell_time_s is not None:
+        tau_a = tr.dwell_time_s
+    else:
+        tau_a = tr.dwell_factor * dw["tau_d_s"] if dw["tau_d_s"] is not None else 0.0
+    allowed = {c.gear for c in certs if c.certified} | {tr.initial_gear}
+    from camt_mpc.control.neutral_observer import NeutralObserver
+
+    gbn = gearbox_params(config.vehicle, tr)
+    try:
+        nobs = NeutralObserver.design(gbn.k_f, gbn.c_f, gbn.J_g, config.simulation.dt_s)
+    except CamtMpcError as err:
+        raise ConfigError("simulation.dt_s", config.simulation.dt_s,
+                          f"a step the neutral observer is certified for ({err})") from None
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
-                      gearbox_params(config.true_vehicle, tr), gears, smap, tol)
+                      gearbox_params(config.true_vehicle, tr), gears, smap, tol, certs, dw,
+                      float(tau_a), allowed, nobs)
 
 
 def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances
@@ -202,7 +241,9 @@ def _map_gear(setup, sup, cmds, t, gear, v_kmh, d) -> int:
     """The gear the map or a pending command asks for (reversal logic during a shift)."""
     if sup.phase is Phase.IN_GEAR:
         if cmds and cmds[0][0] <= t + 1e-12:
-            return cmds.pop(0)[1]
+            sup.pending_cmd = cmds.pop(0)[1]
+        if sup.pending_cmd is not None:     # a command held by the guard stays pending
+            return sup.pending_cmd
         if setup.shift_map is None:
             return gear
         return setup.shift_map.target(gear, v_kmh, d, t - sup.t_gear)
@@ -240,6 +281,7 @@ class _Loop:
     next_n: int = 0
     phi_est: float = 0.0
     w_o_hat: float = 0.0
+    nx: Any = None
 
 
 def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
@@ -260,6 +302,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     r_w = cfg.true_vehicle.r_w
     torque_rate = tr.jerk_margin * tr.jerk_limit_m_s3 * setup.gb.J_v / cfg.vehicle.r_w
     sup = ShiftSupervisor(tr, setup.gb)
+    sup.configure_guard(setup.tau_a, tr.dwell_chatter, setup.allowed_gears)
     ctrl.reset()
     drv = Driver(cfg)
     cmds = list(tr.shift_commands)
@@ -273,6 +316,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
+    rec["phi_hat"][:] = math.nan
     events: list[dict[str, float]] = []
     ev = np.zeros(5)
     u_arr = np.zeros(1)
@@ -326,8 +370,13 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         n_new, new_mode = run_batch(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
-        if mode0 == 0 and sensor_ok:
-            lp.phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the speed sensors
+        if mode0 == 0:
+            rec["phi_hat"][n] = lp.phi_est
+        elif ctrl.ss is not None:   # in gear: the observer's twist estimate (28)
+            rec["phi_hat"][n:n_new] = rec_p[_XHAT3, n:n_new] + ctrl.ss.z[2]
+        if mode0 == 0 and sensor_ok:    # neutral: the certified shaft observer
+            lp.nx = setup.neutral_observer.step(lp.nx, w_o_meas, s[1])
+            lp.phi_est = float(lp.nx[0])
         elif mode0 == 0:            # sensor fault: the shaft model driven by the wheel speed
             T_hat = setup.gb.c_f * (lp.w_o_hat - s[1]) + setup.gb.k_f * lp.phi_est
             lp.w_o_hat -= T_hat / setup.gb.J_g * dt
@@ -335,6 +384,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         t_ev = (n_new - 1 + ev[1]) * dt
         if ev[0] == EV_DISENGAGE:
             lp.phi_est = float(s[8] + ctrl.ss.z[2])
+            lp.nx = np.array([lp.phi_est, s[3]])
             events.append(_event(t_ev, "disengage", mode0, ev, tr))
             lp.next_n = n_new
         elif ev[0] == EV_ENGAGE:
@@ -361,7 +411,11 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "observer_L": {g.gear: np.asarray(g.observer.L)[:, :, 0].tolist()
                            for g in setup.gears},
             "eps": {g.gear: g.eps for g in setup.gears},
-            "mpc_fallbacks": _fallbacks(ctrl)}
+            "mpc_fallbacks": _fallbacks(ctrl),
+            "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
+                          holds=sup.holds),
+            "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
+            "sync_F_range": _sync_gains(ctrl)}
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 
@@ -394,6 +448,15 @@ def _fallbacks(ctrl) -> dict[str, list[int]]:
     for name, mpc in mpcs:
         out[name] = [sum(r.branch == "fallback" for r in mpc.records), len(mpc.records)]
     return out
+
+
+def _sync_gains(ctrl) -> list[float] | None:
+    """(min, max) of the synchroniser MPC's applied gains F(k-1) (None without one)."""
+    mpc = getattr(ctrl, "sync_mpc", None)
+    if mpc is None or not mpc.records:
+        return None
+    F = [float(mpc.F_init[0, 0])] + [r.F[0] for r in mpc.records[:-1]]
+    return [min(F), max(F)]
 
 
 def _event(t: float, kind: str, gear: int, ev: np.ndarray, tr) -> dict[str, float]:

@@ -70,6 +70,12 @@ def shift_metrics(run) -> list[dict[str, Any]]:
                "engagement_inside_window": all(e["inside_window"] for e in eng),
                "peak_jerk_m_s3": float(np.max(np.abs(jk[jsel]))) if np.any(jsel) else math.nan,
                "speed_lost_kmh": lost}
+        err = np.abs(d["phi_hat"] - d["phi"]) if "phi_hat" in d else np.full(t.size, math.nan)
+        ie = int(np.searchsorted(t, e_last["t"])) if e_last else -1
+        row["twist_estimate_err_max_rad"] = float(np.nanmax(err[sel])) if np.any(
+            np.isfinite(err[sel])) else math.nan
+        row["twist_estimate_err_engage_rad"] = (float(err[min(ie, t.size - 1)])
+                                                if e_last else math.nan)
         for p in PHASES:
             row[f"time_{p.value}_s"] = rec.phase_times.get(p.value, 0.0)
         rows.append(row)
@@ -98,8 +104,41 @@ def run_metrics(run) -> dict[str, Any]:
         "compute_per_phase_ms": run.info["compute_per_phase_ms"],
         "mpc_fallbacks": run.info["mpc_fallbacks"],
         "mpc_fallback_fraction": _fallback_fraction(run.info["mpc_fallbacks"]),
+        "dwell": run.info.get("dwell"),
+        "shifts_held": (run.info.get("dwell") or {}).get("holds", 0),
+        "gears_certified": run.info.get("gears_certified"),
+        "sync_certificate": _sync_summary(run),
+        "theta_outside_gear_box_s": _theta_outside(run),
         "shifts": rows,
     }
+
+
+def _theta_outside(run) -> float | None:
+    """Time (s) in gear with ``theta = k_a (omega_w + omega_w*)`` (nominal k_a) outside the
+    engaged gear's certified box (docs/shift.md, section 10); None without certificates."""
+    certs = getattr(run.setup, "certificates", None)
+    if not certs:
+        return None
+    d = run.data
+    t = d["t"]
+    k_a = run.setup.config.vehicle.k_a(run.setup.config.road.nominal)
+    theta = k_a * (d["omega_w"] + np.nan_to_num(d["omega_w_ref"], nan=0.0))
+    out = np.zeros(t.size, dtype=bool)
+    for c in certs:
+        sel = d["mode"] == c.gear
+        out |= sel & ((theta < c.box[0]) | (theta > c.box[1]))
+    return float(np.sum(out[:-1]) * (t[1] - t[0])) if t.size > 1 else 0.0
+
+
+def _sync_summary(run) -> dict[str, Any]:
+    """The synchroniser certificate's bound and whether the applied gains were certified."""
+    from camt_mpc.sim.sync_certificate import sync_certificate
+
+    c = sync_certificate(run.setup, run.info.get("sync_F_range"))
+    syncs = [r.phase_times.get("sync", 0.0) for r in run.shifts]
+    return {"bound_s": c["bound_s"] if math.isfinite(c["bound_s"]) else None,
+            "certified": c["certified"],
+            "gains_inside": c.get("mpc_F_inside"), "max_sync_time_s": max(syncs, default=None)}
 
 
 def _fallback_fraction(fb: dict[str, list[int]]) -> float | None:
