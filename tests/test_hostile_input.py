@@ -14,8 +14,6 @@ import signal
 import stat
 import subprocess
 import sys
-import threading
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -256,12 +254,21 @@ def test_derived_folder_names_are_slugs_and_long_values_are_truncated(tmp_path, 
 
 
 # ----------------------------------------------------------------------------- output folders
-def test_unwritable_out_is_refused_before_any_work(tmp_path):
+def test_unwritable_out_is_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    import camt_mpc.sim.closed_loop as closed_loop
+    import camt_mpc.study.reproduce as reproduce
+
     with pytest.raises(ConfigError, match="a folder camt-mpc can write"):
         check_output_dir("/proc/camt-mpc-test/out")
-    t0 = time.perf_counter()
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("work started before the output folder was checked")
+
+    for mod, name in ((reproduce, "simulate_file"), (reproduce, "build"),
+                      (closed_loop, "build")):
+        monkeypatch.setattr(mod, name, no_work)
     assert main(["simulate", "scenario1", "--out", "/proc/camt-mpc-test/out"]) == 2
-    assert time.perf_counter() - t0 < 5.0  # refused before the 5 s simulation
+    assert "a folder camt-mpc can write" in capsys.readouterr().err
 
 
 def test_failed_swap_is_all_or_nothing_and_stale_folders_are_swept(tmp_path, monkeypatch):
@@ -308,39 +315,52 @@ def test_sigterm_in_the_write_phase_leaves_no_staging_and_umask_is_respected(tmp
     assert stat.S_IMODE(out.stat().st_mode) == 0o750
 
 
+_SIGINT_DRIVER = """
+import os, signal, sys
+import camt_mpc.design as design
+from camt_mpc.control.mpc import LPVMPCController
+from camt_mpc.cli import main
+
+phase = sys.argv[1]
+if phase == "design":
+    real = design.theorem2
+
+    def theorem2(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)   # Ctrl-C during the offline design
+        return real(*args, **kwargs)
+    design.theorem2 = theorem2
+else:
+    real = LPVMPCController.control
+    calls = []
+
+    def control(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:   # the third sample: the signal lands where compiled code
+            try:              # would swallow its exception (the loop must re-raise it)
+                os.kill(os.getpid(), signal.SIGINT)
+            except KeyboardInterrupt:
+                pass
+        return real(self, *args, **kwargs)
+    LPVMPCController.control = control
+raise SystemExit(main(sys.argv[2:]))
+"""
+
+
 @pytest.mark.parametrize("phase", ["design", "loop"])
 def test_sigint_during_simulate_exits_130_with_one_line(tmp_path, phase):
     """Ctrl-C in the offline design or inside the MPC loop (where the exception can land in a
-    numba callback that swallows it: the loop re-raises it) exits 130 with one line."""
-    scen = tmp_path / "long.toml"  # 200 s of MPC (tens of seconds): running when the signal comes
-    scen.write_text('[scenario]\nbase = "scenario1"\nname = "long"\n[simulation]\n'
-                    't_end_s = 200.0\n')
+    numba callback that swallows it: the loop re-raises it) exits 130 with one line. The
+    signal is sent by the process itself at a chosen point (the design call, the third MPC
+    sample), so the outcome does not depend on how fast the machine is."""
+    scen = tmp_path / "theorem2.toml"
+    scen.write_text('[scenario]\nbase = "scenario1"\nname = "t2"\n[simulation]\n'
+                    't_end_s = 0.1\n[observer]\ngains = "design"\n')
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "camt_mpc.cli", "simulate", str(scen),
-                             "--out", str(out), "--no-figures", "--progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # wait for the first progress output (the imports are over, the handler is installed);
-    # "loop": until the proposed run is under way
-    seen: list[str] = []
-    started = threading.Event()
-
-    def reader() -> None:
-        for chunk in iter(lambda: proc.stderr.read(1), ""):
-            seen.append(chunk)
-            text = "".join(seen[-400:])
-            if phase == "design" or "proposed" in text:
-                started.set()
-    t = threading.Thread(target=reader, daemon=True)
-    t.start()
-    assert started.wait(60), "no progress output"
-    if phase == "loop":
-        time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=120)
-    t.join(10)
-    err = "".join(seen)
+    proc = subprocess.run([sys.executable, "-c", _SIGINT_DRIVER, phase, "simulate", str(scen),
+                           "--out", str(out), "--no-figures", "--controllers", "proposed"],
+                          capture_output=True, text=True, timeout=300)
+    err = proc.stderr
     assert proc.returncode == 130, err[-2000:]
-    # the message is the last line (after a progress bar's unfinished line, if any)
-    assert err.strip().splitlines()[-1].endswith("camt-mpc: interrupted (SIGINT); no partial "
-                                                 "result and no staging folder were left")
-    assert [p.name for p in tmp_path.iterdir()] == ["long.toml"]
+    assert err.strip().splitlines()[-1] == ("camt-mpc: interrupted (SIGINT); no partial "
+                                            "result and no staging folder were left")
+    assert [p.name for p in tmp_path.iterdir()] == ["theorem2.toml"]

@@ -111,7 +111,9 @@ def test_nominal_instance(prob, ipm):
     ipm.reset()
     r, rr = _check_against_reference(prob, ipm, xs, np.zeros((1, 3)))
     assert prob.scaling.gamma_to_physical(r.z[-2]) == pytest.approx(79857, rel=1e-4)
-    assert r.solve_time_s < 0.5
+    # a cold solve of the nominal instance converges well inside the iteration limit
+    # (timings are benchmarks/bench_ipm_kernels.py's, not a test's)
+    assert 0 < r.iterations < ipm.tol.ipm.max_iter
 
 
 def test_random_feasible_instances_cold_and_warm(prob):
@@ -183,12 +185,37 @@ def test_hard_instances_never_return_unverified_points(model, case):
                                 "numerical_error")
 
 
+class FakeClock:
+    """A clock for :attr:`InteriorPointSolver.clock`: starts at ``start`` (s) and advances by
+    ``step`` (s) at every reading, whatever the machine's speed."""
+
+    def __init__(self, start: float, step: float = 0.0) -> None:
+        self.now, self.step = float(start), float(step)
+
+    def __call__(self) -> float:
+        t = self.now
+        self.now += self.step
+        return t
+
+
 def test_time_budget(prob, ipm):
+    """The budget's two checks, decided by an injected clock (no wall-clock outcome):
+    the kernel's deadline (a start reading of 1 s: the deadline 1 s + 1 us is behind the
+    monotonic clock before the first iteration), the end check "answered late" (a clock far
+    ahead of perf_counter, so the kernel never stops, reading 1 s more at the end than at the
+    start), and a generous budget on a clock that does not move."""
     xs = prob.scaling.x_to_scaled(X0)
-    solver = InteriorPointSolver(prob, time_budget_s=1e-6)
-    r = solver.solve(xs, np.zeros((1, 3)))
-    assert r.status == "time_limit" and r.z is None
+    stopped = InteriorPointSolver(prob, time_budget_s=1e-6)
+    stopped.clock = FakeClock(1.0)
+    r = stopped.solve(xs, np.zeros((1, 3)))
+    assert r.status == "time_limit" and r.z is None and r.iterations == 0
+    late = InteriorPointSolver(prob, time_budget_s=0.5)
+    late.clock = FakeClock(1e12, step=1.0)
+    r = late.solve(xs, np.zeros((1, 3)))
+    assert r.status == "time_limit" and r.z is None and r.detail == "answered late"
+    assert r.iterations > 0                        # it did converge, too late
     generous = InteriorPointSolver(prob, time_budget_s=5.0)
+    generous.clock = FakeClock(1e12)
     assert generous.solve(xs, np.zeros((1, 3))).status == "optimal"
     with pytest.raises(ValueError):
         InteriorPointSolver(prob, time_budget_s=0.0)
@@ -243,12 +270,22 @@ def test_bench_structure(prob):
         assert set(["median_ms", "p90_ms", "p99_ms", "max_ms", "failures", "max_violation",
                     "max_gamma_rel_err"]) <= set(r)
     assert res["paths"]["ipm"]["failures"] == 0
-    assert res["n_problems"] == 2 and res["speedup_median"] > 1.0
+    # the speed-up is the ratio of the two medians (its size is a benchmark's, not a test's)
+    ref_med, ipm_med = res["paths"]["reference"]["median_ms"], res["paths"]["ipm"]["median_ms"]
+    assert res["n_problems"] == 2 and ref_med > 0 and ipm_med > 0
+    assert res["speedup_median"] == pytest.approx(ref_med / ipm_med)
     assert "ipm" in format_bench_table(res)
 
 
 def test_warmup_function_and_dataclass_replace(prob):
-    assert warmup(prob) > 0.0
+    """warmup() compiles the kernel and leaves no warm-start state behind (the next solve
+    is cold: no warm start counted); a replaced problem solves."""
+    assert np.isfinite(warmup(prob))
+    s = InteriorPointSolver(prob)
+    s.warmup()
+    assert s._prev is None
+    s.solve(0.5 * prob.scaling.x_to_scaled(X0), np.zeros((1, 3)))
+    assert sum(s.n_warm_starts.values()) == 0 and s.last_info["warm"] == 0.0
     p2 = dataclasses.replace(prob)
     assert InteriorPointSolver(p2).solve(np.zeros(3), np.zeros((1, 3))).status == "optimal"
 
@@ -294,21 +331,42 @@ def test_recorded_post_step_sequence(scenario_prob):
     r = cold.solve(xs, Fs)
     assert r.status == "optimal" and verify(prob, xs, Fs, r.z).ok
     assert cold.last_info["reduced"] in (0.0, 1.0)
+    # with a budget smaller than its solve (an injected clock that reads 1 ms per call)
     tight = InteriorPointSolver(prob, warm_start=False, time_budget_s=2e-4)
+    tight.clock = FakeClock(1e12, step=1e-3)
     r = tight.solve(xs, Fs)
     assert r.status == "time_limit" and r.z is None
 
 
 def test_infeasibility_certificate(scenario_prob):
-    """The Farkas certificate behind "infeasible" on a recorded post-step problem:
-    W >= 0 with sum_b <F0_b, W_b> = -1 and |<F_i, W>| small."""
+    """The Farkas certificate behind "infeasible" on a recorded post-step problem, checked
+    from the dense LMI form (not the solver's checker): every W_b >= 0, sum_b <F0_b, W_b> = -1
+    and g_i = sum_b <F_b[i], W_b> so small that no point with ||z|| < 1/||g|| is feasible;
+    the reported radius is that bound less a rounding allowance."""
     prob = scenario_prob
     k, xs, Fs = RECORDED[2]
     assert k == 700
+    xs, Fs = np.asarray(xs), np.asarray(Fs)[None, :]
     solver = InteriorPointSolver(prob, warm_start=False)
-    r = solver.solve(np.asarray(xs), np.asarray(Fs)[None, :])
+    r = solver.solve(xs, Fs)
     assert r.status == "infeasible"
-    assert solver.last_info["pinfres"] <= 1e-7
+    W = r.certificate.W
+    F0, Fi = prob.lmi_form(xs, Fs)
+    h, g, at = 0.0, np.zeros(prob.n_vars), 0
+    for F0b, Fib in zip(F0, Fi, strict=True):
+        s = F0b.shape[0]
+        Wb = W[at:at + s * s].reshape(s, s)
+        at += s * s
+        assert np.allclose(Wb, Wb.T, atol=1e-12)
+        assert np.linalg.eigvalsh(Wb)[0] >= -1e-12 * max(1.0, np.abs(Wb).max())
+        h += float(np.sum(F0b * Wb))
+        g += np.einsum("ijk,jk->i", Fib, Wb)
+    assert at == W.size
+    assert h == pytest.approx(-1.0, rel=1e-9)
+    radius = 1.0 / np.linalg.norm(g)
+    assert radius >= solver.tol.ipm.plain_radius
+    # the reported radius is this bound less the rounding allowance (a few per cent here)
+    assert 0.5 * radius <= r.radius <= radius
 
 
 def test_warm_start_policy(prob):

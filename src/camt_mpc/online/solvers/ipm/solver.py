@@ -114,6 +114,13 @@ class InteriorPointSolver:
 
     name = "ipm"
 
+    clock = staticmethod(time.perf_counter)
+    """The clock of the time budget (s): :meth:`solve` reads it at its start (the kernel's
+    deadline is that reading plus the budget, compared with ``time.perf_counter`` before every
+    iteration) and at its end ("answered late"). A test injects a fake clock on an instance
+    (e.g. one far ahead of ``perf_counter``: no in-kernel stop, the end check decides) so that
+    an outcome never depends on the machine's speed."""
+
     def __init__(self, prob: OnlineProblem, tol: Tolerances = DEFAULT_TOLERANCES,
                  time_budget_s: float | None = None, *, warm_start: bool = True,
                  warm_weight: float | None = None, reuse_certificates: bool = True,
@@ -289,7 +296,7 @@ class InteriorPointSolver:
             return None
         self.n_certificate_reuses += 1
         self._last_cert = cert
-        return Solution(SolverStatus.INFEASIBLE, None, 0, time.perf_counter() - t0,
+        return Solution(SolverStatus.INFEASIBLE, None, 0, self.clock() - t0,
                         "the previous sample's Farkas certificate holds: no feasible point "
                         f"with ||z|| < {cert.radius:.3g}", cert.radius, cert)
 
@@ -315,7 +322,7 @@ class InteriorPointSolver:
         status = (SolverStatus.INFEASIBLE if cert.radius >= self.tol.ipm.plain_radius
                   else SolverStatus.INFEASIBLE_WITHIN_RADIUS)
         detail = detail or f"Farkas certificate, no feasible point with ||z|| < {cert.radius:.3g}"
-        return Solution(status, None, iters, time.perf_counter() - t0, detail, cert.radius, cert)
+        return Solution(status, None, iters, self.clock() - t0, detail, cert.radius, cert)
 
     # ------------------------------------------------------------------ solve
     def solve(self, xs: np.ndarray, Fs_prev: np.ndarray) -> Solution:
@@ -327,20 +334,20 @@ class InteriorPointSolver:
         in numpy (:attr:`Solution.certificate`). A complex ``xs`` or ``Fs_prev`` is a
         :class:`ValueError`.
         """
-        t0 = time.perf_counter()
+        t0 = self.clock()
         deadline = t0 + self.time_budget_s if self.time_budget_s is not None else -1.0
         xs = real_array("xs", xs, 1)
         Fs_prev = real_array("Fs_prev", Fs_prev, 2)
         try:
             if xs.shape != (self.prob.n,) or Fs_prev.shape != (self.prob.m, self.prob.n):
-                return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
+                return Solution(SolverStatus.INVALID_DATA, None, 0, self.clock() - t0,
                                 "mis-shaped data")
             if not (np.isfinite(xs).all() and np.isfinite(Fs_prev).all()):
-                return Solution(SolverStatus.INVALID_DATA, None, 0, time.perf_counter() - t0,
+                return Solution(SolverStatus.INVALID_DATA, None, 0, self.clock() - t0,
                                 "non-finite data")
             if self.global_certificate is not None:
                 cert = self.global_certificate
-                return Solution(SolverStatus.INFEASIBLE, None, 0, time.perf_counter() - t0,
+                return Solution(SolverStatus.INFEASIBLE, None, 0, self.clock() - t0,
                                 "infeasible for every state (certificate of xs = 0)",
                                 cert.radius, cert)
             reused = self._reuse_certificate(xs, Fs_prev, t0)
@@ -382,9 +389,9 @@ class InteriorPointSolver:
                         code = codes.STALL    # rejected by the numpy check: next restart
         except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
             self._prev = None
-            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
+            return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, self.clock() - t0,
                             f"{type(err).__name__}: {err}")
-        dt = time.perf_counter() - t0
+        dt = self.clock() - t0
         self.last_info = dict(zip(_INFO_KEYS, info.tolist(), strict=True))
         self.last_info["warm"] = float(warm)
         self.last_info["warm_weight"] = self._omega if warm else 0.0
