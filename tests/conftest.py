@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
 from camt_mpc.model.params import VehicleParams
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings
+
+# strict mode: an unexpected exception in a controller step fails the test instead of being
+# recorded as internal_error (camt_mpc.errors.strict_mode); subprocesses inherit it
+os.environ["CAMT_MPC_STRICT"] = "1"
 
 X0_ERR = np.array([-49.370668, -5.0, -0.0081216])
 """x~(0) of scenario 1 (absolute x(0) = [200, 13, 0], omega_w* = 18 rad/s)."""

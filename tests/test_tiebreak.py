@@ -249,19 +249,30 @@ def test_tie_break_on_a_larger_generic_problem():
 
 
 def test_centre_failure_is_reported_not_raised(paper_model, monkeypatch):
-    """An exception inside the Newton kernel is a NUMERICAL_ERROR answer (no point), so the
-    controller keeps the minimum-gamma point and counts the failed tie-break."""
+    """A numerical failure inside the Newton kernel (an indefinite Newton system, a
+    floating-point trap) is a NUMERICAL_ERROR answer (no point), so the controller keeps the
+    minimum-gamma point and counts the failed tie-break; a programming error (a shape
+    mismatch, a TypeError) is never turned into a status: it propagates."""
     import camt_mpc.online.tiebreak as tb
     prob = OnlineProblem.from_model(paper_model, online_settings())
     xs = 0.4 * prob.scaling.x_to_scaled(X0_ERR)
     star = InteriorPointSolver(prob).solve(xs, np.zeros((1, 3)))
 
-    def broken(*args):
-        raise ValueError("incompatible array sizes")
+    def raising(err):
+        def kernel(*args):
+            raise err
+        return kernel
 
-    monkeypatch.setattr(tb, "_centre_kernel", broken)
-    sol = AnalyticCentre(prob, 0.01).solve(xs, np.zeros((1, 3)), star.z)
-    assert sol.status == "numerical_error" and sol.z is None and "ValueError" in sol.detail
+    for err in (np.linalg.LinAlgError("Matrix is not positive definite"),
+                FloatingPointError("overflow"), ValueError("array must not contain NaNs")):
+        monkeypatch.setattr(tb, "_centre_kernel", raising(err))
+        sol = AnalyticCentre(prob, 0.01).solve(xs, np.zeros((1, 3)), star.z)
+        assert sol.status == "numerical_error" and sol.z is None
+        assert type(err).__name__ in sol.detail
+    for err in (ValueError("operands could not be broadcast together"), TypeError("bug")):
+        monkeypatch.setattr(tb, "_centre_kernel", raising(err))
+        with pytest.raises(type(err)):
+            AnalyticCentre(prob, 0.01).solve(xs, np.zeros((1, 3)), star.z)
 
 
 def test_newton_stops_on_the_self_concordance_bound(paper_model):

@@ -193,3 +193,62 @@ def clear_interrupt() -> None:
     """Forget a received signal (the command line, once it has reported it)."""
     global _PENDING_SIGNAL
     _PENDING_SIGNAL = 0
+
+
+# ----------------------------------------------------------------------- expected numerical errors
+NUMERICAL_ERRORS: tuple[type[BaseException], ...] = (
+    ArithmeticError,     # ZeroDivisionError, FloatingPointError, OverflowError
+    ValueError,          # only with a non-finite-data message (is_numerical_error)
+)
+"""The exception types a solver may turn into a ``numerical_error`` status; numpy's
+``LinAlgError`` is a ``ValueError``. Catch these, then let :func:`is_numerical_error` decide
+(a ``ValueError`` about anything but non-finite data, e.g. a shape mismatch, is a bug)."""
+
+_NON_FINITE_WORDS = ("nan", "inf", "finite", "singular", "positive definite", "converge")
+
+
+def is_numerical_error(err: BaseException) -> bool:
+    """True for the failures of the arithmetic itself, which a solver reports as a status.
+
+    Parameters
+    ----------
+    err : BaseException
+        The exception caught around a numerical routine.
+
+    Returns
+    -------
+    bool
+        True for an :class:`ArithmeticError` (division by zero, floating-point trap,
+        overflow), numpy's ``LinAlgError`` (singular or indefinite matrix, no convergence) and
+        a ``ValueError`` whose message names non-finite data (``"array must not contain infs
+        or NaNs"``); False for anything else (a ``TypeError``, an ``AttributeError``, a shape
+        mismatch...), which is a programming error and must propagate.
+    """
+    import numpy as np
+
+    if isinstance(err, ArithmeticError | np.linalg.LinAlgError):
+        return True
+    if isinstance(err, ValueError) and not isinstance(err, CamtMpcError):
+        text = str(err).lower()
+        return any(w in text for w in _NON_FINITE_WORDS)
+    return False
+
+
+# ---------------------------------------------------------------- internal errors, strict mode
+STRICT_ENV = "CAMT_MPC_STRICT"
+"""Environment variable of the strict mode: set to ``1``, the controller's last-resort catch
+re-raises instead of recording ``internal_error`` (the test suite sets it, so a bug fails a
+test; worker processes inherit it)."""
+
+
+def strict_mode() -> bool:
+    """True when :data:`STRICT_ENV` is set to a value other than ``""`` or ``"0"``.
+
+    Returns
+    -------
+    bool
+        Whether an unexpected exception in a controller step is re-raised.
+    """
+    import os
+
+    return os.environ.get(STRICT_ENV, "") not in ("", "0")

@@ -16,5 +16,5 @@ def jit(fn):
     """
     try:
         return njit(cache=True)(fn)
-    except Exception:  # pragma: no cover - depends on the file system
+    except RuntimeError:  # pragma: no cover - numba: "cannot cache function ...: no locator"
         return njit(cache=False)(fn)

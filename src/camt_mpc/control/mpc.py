@@ -18,7 +18,11 @@ At sample k the controller receives the observer's estimate ``xhat(kT)`` and
    * **fallback** -- if every attempt fails, ``F(k) = F(k-1)`` and the step is counted.
 
 Every step is recorded (:class:`MPCStepRecord`). Nothing unverified and nothing non-finite ever
-reaches the actuator: a non-finite estimate gives ``u = 0`` and is counted as well.
+reaches the actuator: a non-finite estimate gives ``u = 0`` and is counted as well. The solvers
+report only numerical failures as statuses; any other exception in the computation of F(k) is a
+bug: it is caught once, in :meth:`LPVMPCController.step` (the car keeps F(k-1)), recorded as
+``internal_error``, counted (``mpc_internal_error_steps``) and warned about at the end of the
+run, and re-raised in strict mode (``CAMT_MPC_STRICT=1``, set by the test suite).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from camt_mpc.errors import strict_mode
 from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, real_array
 from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
@@ -50,6 +55,10 @@ class Branch(enum.StrEnum):
     """A non-finite estimate: u = 0, F kept."""
     INITIAL = "initial"
     """k = 0 with the estimate still at the origin: no information yet, F(0) = F(-1)."""
+    INTERNAL_ERROR = "internal_error"
+    """An unexpected exception (a bug, not a numerical failure) in the sample's computation:
+    F(k) = F(k-1), counted apart from the fallbacks and warned about at the end of the run;
+    re-raised in strict mode (:func:`camt_mpc.errors.strict_mode`, on in the test suite)."""
 
 
 @dataclass
@@ -299,7 +308,14 @@ class LPVMPCController:
                 self._record(k, t, Branch.HELD, u_unsat, u)
                 return u
         self.problem_log.append((xs.copy(), Fs_prev.copy()))
-        self._solve(k, t, xs, Fs_prev, u_unsat, u)
+        try:
+            self._solve(k, t, xs, Fs_prev, u_unsat, u)
+        except Exception as err:  # noqa: BLE001 - the one last-resort catch of the loop
+            if strict_mode():
+                raise
+            # the applied u came from the verified F(k-1); keep it, count the bug apart
+            self._record(k, t, Branch.INTERNAL_ERROR, u_unsat, u,
+                         status=f"internal_error: {type(err).__name__}: {err}"[:200])
         return u
 
     def _solve(self, k: int, t: float, xs: np.ndarray, Fs_prev: np.ndarray,

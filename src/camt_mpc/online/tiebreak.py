@@ -42,6 +42,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from camt_mpc.errors import NUMERICAL_ERRORS, is_numerical_error
 from camt_mpc.jit import jit
 from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
@@ -502,7 +503,9 @@ class AnalyticCentre:
                 total += int(iters)
                 if code in (0, 4):
                     break
-        except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
+        except NUMERICAL_ERRORS as err:   # the arithmetic failed: a status, not an exception
+            if not is_numerical_error(err):
+                raise                     # a programming error is never a numerical failure
             self._prev = None
             self.last_lambda, self.last_stop = math.nan, ""
             return Solution(SolverStatus.NUMERICAL_ERROR, None, total,

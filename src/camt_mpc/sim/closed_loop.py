@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
@@ -252,6 +253,11 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
                               info=info, problem_log=list(getattr(ctrl, "problem_log", [])),
                               compute_times_s=np.asarray(compute_times))
     result.check_finite()  # a non-finite run is an error, never a metric
+    n_bug = sum(1 for x in records if getattr(x, "branch", "") == "internal_error")
+    if n_bug:   # a bug, warned about apart from the numerical fallbacks (mpc.Branch)
+        warnings.warn(f"{kind}: {n_bug} sample(s) ended in internal_error (an unexpected "
+                      "exception; F(k-1) kept): see SimulationResult.warnings()",
+                      RuntimeWarning, stacklevel=2)
     return result
 
 

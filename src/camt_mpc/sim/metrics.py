@@ -157,6 +157,7 @@ def mpc_metrics(r: SimulationResult) -> dict[str, Any]:
         "mpc_time_limit_steps": sum(1 for x in recs if x.status == SolverStatus.TIME_LIMIT),
         "mpc_retry_steps": sum(1 for x in recs if x.attempts > 1),
         "mpc_nan_guard_steps": sum(1 for x in recs if x.branch == Branch.NAN_GUARD),
+        "mpc_internal_error_steps": sum(1 for x in recs if x.branch == Branch.INTERNAL_ERROR),
         "mpc_coupling_active_steps": sum(1 for x in recs if x.coupling_active),
         "u_unsat_exceed_steps": sum(1 for x in recs
                                     if np.isfinite(x.u_unsat) and abs(x.u_unsat) > u_max),

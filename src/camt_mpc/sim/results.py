@@ -142,6 +142,12 @@ class SimulationResult:
                        f"{100 * lim:.3g} %) and kept F(k-1): this run does not show the "
                        "controller working (exit code 3)")
         m = self.metrics()
+        if m.get("mpc_internal_error_steps", 0) > 0:   # a bug, never merged with fallbacks
+            first = next(x for x in self.mpc_records if x.branch == "internal_error")
+            out.append(f"the controller raised an unexpected exception at "
+                       f"{m['mpc_internal_error_steps']} sample(s) and kept F(k-1) there "
+                       f"(first at t = {first.t:.6g} s: {first.status}); this is a bug in "
+                       "camt-mpc or in a registered controller, not a numerical failure")
         if m.get("theta_outside_box_s", 0.0) > 0:
             lo, hi = self.config.observer.theta_bounds
             out.append(f"theta left the design box [{lo:g}, {hi:g}] for "

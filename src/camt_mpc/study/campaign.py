@@ -159,7 +159,7 @@ def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConf
 _KEYS = ("iae_wheel_speed", "settling_time_wheel_speed_s", "final_abs_wheel_speed_err",
          "max_abs_u_Nm", "u_saturated_fraction", "peak_abs_twist_dev_rad", "osc_p2p_wheel_speed",
          "estimation_error_final", "theta_outside_box_s", "mpc_fallback_steps",
-         "mpc_infeasible_steps", "mpc_retry_steps")
+         "mpc_infeasible_steps", "mpc_retry_steps", "mpc_internal_error_steps")
 
 TIMING_COLUMNS = ("solve_time_ms_max", "wall_time_s")
 """Wall-clock columns of a row: they vary between repetitions, so identity checks skip them."""

@@ -20,6 +20,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from camt_mpc.errors import is_numerical_error
 from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
@@ -57,6 +58,12 @@ def _svec_index(n: int) -> tuple[np.ndarray, np.ndarray]:
             rows.append(i)
             cols.append(j)
     return np.asarray(rows), np.asarray(cols)
+
+
+def _is_clarabel_error(err: BaseException) -> bool:
+    """Clarabel's own errors (a data-formatting or update error, raised from its Rust core as a
+    plain ``Exception``), as opposed to a Python ``TypeError``/``AttributeError`` of a bug."""
+    return type(err) is Exception
 
 
 class ClarabelDirectSolver:
@@ -149,6 +156,11 @@ class ClarabelDirectSolver:
             b[sl] += svec_upper(G)
         return b
 
+    def _update_allowed(self) -> bool:
+        """Whether the built solver takes data updates (Clarabel >= 0.7 says so itself)."""
+        allowed = getattr(self._solver, "is_data_update_allowed", None)
+        return bool(allowed()) if allowed is not None and hasattr(self._solver, "update") else False
+
     def _build(self, b: np.ndarray):
         self.rebuilds += 1
         return self._clarabel.DefaultSolver(self._P, self._q, self._A, b, self._cones,
@@ -163,15 +175,16 @@ class ClarabelDirectSolver:
             b = self._b_fast(xs, Fs_prev)
             if self._solver is None or not self._update_ok:
                 self._solver = self._build(b)
+            elif not self._update_allowed():   # presolve active, or an older Clarabel
+                self._update_ok = False
+                self._solver = self._build(b)
             else:
-                try:
-                    idx = self._var_idx
-                    self._solver.update(b=(idx, b[idx]))
-                except Exception:  # noqa: BLE001 - older Clarabel or updates not allowed
-                    self._update_ok = False
-                    self._solver = self._build(b)
+                idx = self._var_idx
+                self._solver.update(b=(idx, b[idx]))
             sol = self._solver.solve()
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:  # noqa: BLE001 - narrowed at once: re-raised unless numerical
+            if not (is_numerical_error(err) or _is_clarabel_error(err)):
+                raise                     # a programming error is never a numerical failure
             self._solver = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, time.perf_counter() - t0,
                             f"{type(err).__name__}: {err}")

@@ -33,7 +33,7 @@ def jit_inline(fn):
     """
     try:
         return njit(cache=True, inline="always")(fn)
-    except Exception:  # pragma: no cover - depends on the file system
+    except RuntimeError:  # pragma: no cover - numba: "cannot cache function ...: no locator"
         return njit(cache=False, inline="always")(fn)
 
 

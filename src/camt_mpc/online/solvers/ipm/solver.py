@@ -42,6 +42,7 @@ import time
 
 import numpy as np
 
+from camt_mpc.errors import NUMERICAL_ERRORS, is_numerical_error
 from camt_mpc.online.problem import OnlineProblem, real_array
 from camt_mpc.online.solvers.base import Solution, SolverStatus
 from camt_mpc.online.solvers.certificate import CertificateChecker, FarkasCertificate
@@ -387,7 +388,9 @@ class InteriorPointSolver:
                     infeas = self._infeasible(xs, Fs_prev, Z_out, total, t0)
                     if infeas is None:
                         code = codes.STALL    # rejected by the numpy check: next restart
-        except Exception as err:  # noqa: BLE001 - report, never raise into the control loop
+        except NUMERICAL_ERRORS as err:   # the arithmetic failed: a status, not an exception
+            if not is_numerical_error(err):
+                raise                     # a programming error is never a numerical failure
             self._prev = None
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, self.clock() - t0,
                             f"{type(err).__name__}: {err}")
