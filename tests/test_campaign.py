@@ -46,6 +46,7 @@ def test_draws_are_seeded_and_mismatched():
     assert a.road.segments[1][1] != base.road.segments[1][1]          # true road after 1 s
 
 
+@pytest.mark.slow
 def test_campaign_files_and_summary(uninterrupted, tmp_path):
     out, rows = uninterrupted
     assert [(r["run"], r["controller"]) for r in rows] == [
@@ -74,6 +75,7 @@ def test_summary_counts_non_settled_runs():
     assert "2 (50.0 %)" in text and "settled only" in text
 
 
+@pytest.mark.slow
 def test_interrupted_campaign_resumes_to_the_same_table(uninterrupted, tmp_path):
     _, full = uninterrupted
     out = tmp_path / "mc"
@@ -97,6 +99,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(uninterrupted, tmp_path)
         run_campaign(CampaignSpec(base="scenario1", runs=4, seed=5, t_end_s=0.3), out_dir=out)
 
 
+@pytest.mark.slow
 def test_reused_controller_gives_the_row_of_a_fresh_one(uninterrupted):
     _, full = uninterrupted
     base = load_scenario("scenario1")

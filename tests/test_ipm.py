@@ -131,6 +131,7 @@ def test_random_feasible_instances_cold_and_warm(prob):
     assert n_opt >= 12
 
 
+@pytest.mark.slow
 def test_closed_loop_like_sequence(prob):
     from camt_mpc.study.bench import synthetic_problems
     problems = synthetic_problems(prob, 25, seed=1)

@@ -102,6 +102,7 @@ def test_disturbance_estimate_converges_to_known_load(setup2, ctrl):
     np.testing.assert_allclose(xa[:3], x_inf, rtol=1e-4, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_offset_vanishes_on_grade_step():
     cfg = grade_scenario(0.02, 4.0)
     setup = build(cfg)

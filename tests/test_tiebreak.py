@@ -23,6 +23,7 @@ def _F(prob: OnlineProblem, z: np.ndarray) -> np.ndarray:
     return prob.scaling.F_to_physical(gain_from_solution(prob, z))[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scale", [1.0, 0.3, 0.02])
 def test_two_independent_solvers_give_the_same_gain(paper_model, scale):
     """Minimum gamma by the tailored IPM and by CVXPY; the analytic centre by the numba Newton
@@ -213,6 +214,7 @@ def test_dense_and_sparse_newton_routes_agree(paper_model):
         assert np.max(np.abs(z - out[0])) <= 1e-9 * np.max(np.abs(out[0]))
 
 
+@pytest.mark.slow
 def test_tie_break_on_a_larger_generic_problem():
     """n = 5, m = 2, nw = 2 (blocks up to 19 x 19, smaller blocks on the BLAS path of the
     infeasible-start phase): the routes agree from a start above the level, the controller
