@@ -1,4 +1,5 @@
-"""Command line: ``camt-mpc design | reproduce | simulate | bench | campaign | compare``.
+"""Command line: ``camt-mpc design | reproduce | simulate | bench | campaign | compare |
+scenarios | controllers``.
 
 Bad input (a malformed scenario file, an unknown option or name, a value out of range, an
 output folder holding files camt-mpc did not write or that cannot be written) prints one line
@@ -111,7 +112,16 @@ def _controllers_opt(p: argparse.ArgumentParser, default: str = "proposed,baseli
     from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 
     p.add_argument("--controllers", default=default, metavar="LIST",
-                   help=f"comma-separated controllers among {','.join(CONTROLLER_KINDS)}")
+                   help=f"comma-separated controllers among {','.join(CONTROLLER_KINDS)} "
+                   "and those registered by plugins ('camt-mpc controllers' lists them)")
+    _plugin_opt(p)
+
+
+def _plugin_opt(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                   help="import this Python module first, so that the controllers it "
+                   "registers (camt_mpc.register_controller) are accepted; repeatable "
+                   "(campaign workers import it too)")
 
 
 _EPILOG_OUT = ("Output folders: a folder holding a previous camt-mpc result (manifest.json)\n"
@@ -130,7 +140,8 @@ def _parser() -> argparse.ArgumentParser:
                 "options of a command with their defaults.")
     p.add_argument("--version", action="version", version=f"camt-mpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser,
-                           metavar="{design,reproduce,simulate,bench,campaign,compare}")
+                           metavar="{design,reproduce,simulate,bench,campaign,compare,"
+                           "scenarios,controllers}")
     kw = {"formatter_class": _Formatter}
     d = sub.add_parser("design", help="offline observer design (Theorem 2), epsilon, "
                        "certificate", description="Offline Theorem 2 observer design, epsilon "
@@ -202,6 +213,9 @@ def _parser() -> argparse.ArgumentParser:
                    "--jobs workers)")
     _common(c, writes=True, trajectories=False)
     _compare_parser(sub, kw)
+    from camt_mpc.catalog import add_parsers
+
+    add_parsers(sub, kw, _plugin_opt)
     return p
 
 
@@ -281,11 +295,15 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures are files; no window is ever opened
+    from camt_mpc.catalog import controllers_command, scenarios_command
+
     handlers = {"design": _design, "reproduce": _reproduce, "simulate": _simulate,
-                "bench": _bench, "campaign": _campaign, "compare": _compare}
+                "bench": _bench, "campaign": _campaign, "compare": _compare,
+                "scenarios": scenarios_command, "controllers": controllers_command}
     t0 = time.perf_counter()
     args.wrote = None
     try:
+        _load_plugins(args)
         code = handlers[args.command](args)
     except ConfigError as err:
         sys.stderr.write(f"camt-mpc: error: {_one_line(err)}\n")
@@ -308,6 +326,15 @@ def _main(argv: Sequence[str] | None) -> int:
     else:
         _say(args, f"{args.command} finished in {wall:.1f} s (nothing written)")
     return code
+
+
+def _load_plugins(args: argparse.Namespace) -> None:
+    """Import the ``--plugin`` modules (a module that cannot be imported: exit 2)."""
+    if getattr(args, "plugin", None):
+        from camt_mpc.sim.registry import load_plugin
+
+        for module in args.plugin:
+            load_plugin(module)
 
 
 def _design(args: argparse.Namespace) -> int:

@@ -252,3 +252,48 @@ def strict_mode() -> bool:
     import os
 
     return os.environ.get(STRICT_ENV, "") not in ("", "0")
+
+
+# ----------------------------------------------------------------------------- optional extras
+class MissingExtraError(ConfigError):
+    """A feature needs an optional dependency that is not installed (exit code 2 at the CLI).
+
+    Parameters
+    ----------
+    feature : str
+        What was asked for (``"controller 'nmpc'"``, ``"--executor dask"``).
+    module : str
+        The missing import (``"casadi"``).
+    extra : str
+        The extra that installs it (``"peers"``: ``pip install 'camt-mpc[peers]'``).
+    """
+
+    def __init__(self, feature: str, module: str, extra: str) -> None:
+        self.extra, self.module = extra, module
+        super().__init__(feature, module, f"the optional dependency {module!r} installed: "
+                         f"pip install 'camt-mpc[{extra}]' (or '.[{extra}]' from a clone)")
+
+
+def require(module: str, extra: str, feature: str):
+    """Import an optional dependency, or raise a one-line :class:`MissingExtraError`.
+
+    Parameters
+    ----------
+    module : str
+        Module to import (``"casadi"``, ``"dask.distributed"``).
+    extra : str
+        The extra of ``pyproject.toml`` that installs it (``peers``, ``scale``, ``fmu``).
+    feature : str
+        What needs it, for the message.
+
+    Returns
+    -------
+    module
+        The imported module.
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingExtraError(feature, module, extra) from None

@@ -15,11 +15,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from camt_mpc.sim.results import SimulationResult
+if TYPE_CHECKING:   # one direction of imports: sim.results -> plotting (SimulationResult.plot)
+    from camt_mpc.sim.results import SimulationResult
 
 CONTROLLER_COLOURS: dict[str, str] = {
     "proposed": "#d62728",     # red

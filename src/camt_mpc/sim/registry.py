@@ -57,6 +57,8 @@ class RegisteredController:
 
 _REGISTRY: dict[str, RegisteredController] = {}
 _entry_points_loaded = False
+_PLUGINS: list[str] = []
+"""Modules imported by :func:`load_plugin`, in order (a campaign's workers import them too)."""
 
 
 def _check_name(name: object) -> str:
@@ -91,6 +93,8 @@ def register_controller(name: str, factory: ControllerFactory | None = None,
     _check_name(name)
 
     def _register(fn: ControllerFactory) -> ControllerFactory:
+        # the package's own controllers come first, whoever registers first
+        importlib.import_module("camt_mpc.sim.builtin_controllers")
         if not callable(fn):
             raise ConfigError(f"factory of controller {name!r}", fn, "a callable")
         if name in _REGISTRY and not replace and _REGISTRY[name].factory is not fn:
@@ -134,6 +138,31 @@ def load_plugin(module: str) -> None:
         importlib.import_module(module)
     except ImportError as err:
         raise ConfigError("--plugin", module, f"an importable Python module ({err})") from None
+    if module not in _PLUGINS:
+        _PLUGINS.append(module)
+
+
+def plugin_modules(names=()) -> tuple[str, ...]:
+    """The modules a worker process must import so that ``names`` are registered there.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Controller names (each must be registered here).
+
+    Returns
+    -------
+    tuple of str
+        The plugins loaded in this process (:func:`load_plugin`, entry points), then the
+        defining modules of the factories of ``names`` that are not the package's own
+        (``__main__`` excluded: a script's controllers reach only forked workers).
+    """
+    out = list(_PLUGINS)
+    for name in names:
+        mod = get_controller(name).module
+        if mod and mod != "__main__" and not mod.startswith("camt_mpc.") and mod not in out:
+            out.append(mod)
+    return tuple(out)
 
 
 def controller_names() -> tuple[str, ...]:
@@ -178,6 +207,7 @@ __all__ = [
     "controller_names",
     "get_controller",
     "load_plugin",
+    "plugin_modules",
     "register_controller",
     "registered_controllers",
     "unregister_controller",

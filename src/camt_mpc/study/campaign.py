@@ -242,8 +242,12 @@ def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = N
     return row
 
 
-def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
-    return run_pair(*args)
+def _one(args: tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]) -> dict:
+    from camt_mpc.sim.registry import load_plugin
+
+    for module in args[4]:     # a worker process registers the plugins' controllers too
+        load_plugin(module)
+    return run_pair(*args[:4])
 
 
 # ------------------------------------------------------------------------------ storage
@@ -377,7 +381,8 @@ def _diff(old: Any, new: dict) -> str:
 
 
 # ------------------------------------------------------------------------------ executors
-Task = tuple[ScenarioConfig, dict, str, str | None]
+Task = tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]
+"""(drawn scenario, drawn values, controller, solver, plugin modules to import first)."""
 
 
 def _ignore_sigint() -> None:  # pool workers: the parent handles Ctrl-C
@@ -501,12 +506,15 @@ def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
         store = CampaignStore(out_dir, campaign_identity(spec, solver, base))
         store.open()
         done = store.done()
+    from camt_mpc.sim.registry import check_controller_names, plugin_modules
+
+    plugins = plugin_modules(check_controller_names(spec.controllers, "campaign.controllers"))
     tasks: list[Task] = []
     for k in range(spec.runs):
         kinds = [c for c in spec.controllers if (k, c) not in done]
         if kinds:
             cfg, drawn = draw(spec, base, k)
-            tasks += [(cfg, drawn, c, solver) for c in kinds]
+            tasks += [(cfg, drawn, c, solver, plugins) for c in kinds]
     total = spec.runs * len(spec.controllers)
     n_done = total - len(tasks)
     if progress is not None:
