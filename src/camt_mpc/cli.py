@@ -473,6 +473,9 @@ def _campaign(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise ConfigError("--jobs", args.jobs, "an integer >= 1")
+    from camt_mpc.study.campaign import require_campaign_extras
+
+    require_campaign_extras(args.executor)   # a missing extra: one line, exit 2, no folder
     if args.scheduler is not None and args.executor != "dask":
         raise ConfigError("--scheduler", args.scheduler, "only with --executor dask")
     spec = CampaignSpec(base=args.base, runs=args.runs, seed=args.seed, t_end_s=args.t_end,

@@ -4,13 +4,15 @@ Each factory takes ``(setup, solver=None, tol=DEFAULT_TOLERANCES)``: a built sce
 (:class:`~camt_mpc.sim.closed_loop.ClosedLoopSetup`), an online solver that overrides the
 scenario's (only the proposed MPC has one) and the numerical tolerances. The peers are imported
 when their factory is called, so that a missing optional dependency of one peer does not stop
-the others.
+the others: ``linear-mpc`` (OSQP) and ``nmpc`` (CasADi) need the extra ``[peers]``, and without
+it their factory raises a one-line :class:`~camt_mpc.errors.MissingExtraError` (exit 2).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from camt_mpc.errors import require
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.registry import register_controller
 
@@ -51,7 +53,7 @@ def baseline(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERAN
 
 
 def _decay_rate(setup) -> float:
-    from camt_mpc.control.peers import default_decay_rate
+    from camt_mpc.control.peers.lqr import default_decay_rate
 
     c = setup.config.controller
     return default_decay_rate(setup.config.vehicle, c.u_max, c.state_scale[1])
@@ -60,7 +62,7 @@ def _decay_rate(setup) -> float:
 @register_controller("lqr")
 def lqr(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
     """certainty-equivalence discrete LQR with a prescribed decay rate, on the observer"""
-    from camt_mpc.control.peers import ObserverLQR
+    from camt_mpc.control.peers.lqr import ObserverLQR
 
     st, c = setup.online_settings(), setup.config.controller
     return ObserverLQR(setup.model, st.L_weight, st.R_weight, c.T, c.u_max, _decay_rate(setup))
@@ -69,16 +71,17 @@ def lqr(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
 @register_controller("pi")
 def pi(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
     """PI on the measured wheel-speed error only"""
-    from camt_mpc.control.peers import SpeedPI
+    from camt_mpc.control.peers.pi import SpeedPI
 
     return SpeedPI(setup.config.vehicle, setup.config.controller.T,
                    setup.config.controller.u_max)
 
 
-@register_controller("linear-mpc")
+@register_controller("linear-mpc", requires=(("osqp", "peers"),))
 def linear_mpc(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
     """input-constrained linear MPC (OSQP) on the Euler LPV model frozen at theta-hat"""
-    from camt_mpc.control.peers import LinearMPC
+    require("osqp", "peers", "controller 'linear-mpc'")
+    from camt_mpc.control.peers.linear_mpc import LinearMPC
 
     st, cfg = setup.online_settings(), setup.config
     c = cfg.controller
@@ -86,10 +89,12 @@ def linear_mpc(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLER
                      c.T, c.u_max, c.state_scale, _decay_rate(setup))
 
 
-@register_controller("nmpc")
+@register_controller("nmpc", requires=(("casadi", "peers"),))
 def nmpc(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
     """multiple-shooting NMPC on the nonlinear plant (CasADi + IPOPT), on an EKF"""
-    from camt_mpc.control.peers import NonlinearMPC, default_covariances
+    require("casadi", "peers", "controller 'nmpc'")
+    from camt_mpc.control.peers.ekf import default_covariances
+    from camt_mpc.control.peers.nmpc import NonlinearMPC
 
     st, cfg = setup.online_settings(), setup.config
     c = cfg.controller

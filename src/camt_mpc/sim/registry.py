@@ -20,6 +20,7 @@ Example
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
@@ -47,12 +48,16 @@ class RegisteredController:
         One line, shown by ``camt-mpc controllers``.
     module : str
         Module that registered it (``camt_mpc...`` for the built-in controllers).
+    requires : tuple of (str, str)
+        Optional dependencies as ``(module, extra)`` pairs (``("casadi", "peers")``), checked
+        by :func:`check_controller_names` before any work.
     """
 
     name: str
     factory: ControllerFactory
     description: str
     module: str
+    requires: tuple[tuple[str, str], ...] = ()
 
 
 _REGISTRY: dict[str, RegisteredController] = {}
@@ -69,7 +74,8 @@ def _check_name(name: object) -> str:
 
 
 def register_controller(name: str, factory: ControllerFactory | None = None,
-                        description: str = "", *, replace: bool = False):
+                        description: str = "", *, replace: bool = False,
+                        requires: tuple[tuple[str, str], ...] = ()):
     """Register a controller factory under ``name`` (also usable as a decorator).
 
     Parameters
@@ -84,6 +90,9 @@ def register_controller(name: str, factory: ControllerFactory | None = None,
         docstring.
     replace : bool
         Allow replacing an existing entry of the same name (otherwise a :class:`ConfigError`).
+    requires : tuple of (str, str)
+        Optional dependencies of the controller as ``(module, extra)`` pairs: a missing one
+        is a one-line :class:`~camt_mpc.errors.MissingExtraError` when the name is checked.
 
     Returns
     -------
@@ -102,7 +111,8 @@ def register_controller(name: str, factory: ControllerFactory | None = None,
                               "a name not yet registered (pass replace=True to replace it)")
         doc = description or (fn.__doc__ or "").strip().split("\n")[0]
         _REGISTRY[name] = RegisteredController(name, fn, doc,
-                                               getattr(fn, "__module__", "") or "")
+                                               getattr(fn, "__module__", "") or "",
+                                               tuple(tuple(r) for r in requires))
         return fn
 
     return _register if factory is None else _register(factory)
@@ -189,13 +199,28 @@ def get_controller(name: str) -> RegisteredController:
                           choices=names) from None
 
 
+def _available(module: str) -> bool:
+    """Whether ``module`` can be imported (found on the path), without importing it."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def check_controller_names(names, field: str = "--controllers") -> list[str]:
-    """Validate a list of controller names against the registry (did-you-mean error)."""
+    """Validate a list of controller names against the registry (did-you-mean error) and
+    their optional dependencies (:class:`~camt_mpc.errors.MissingExtraError` naming the
+    extra to install)."""
+    from camt_mpc.errors import MissingExtraError
+
     valid = controller_names()
     out = []
     for k in names:
         if k not in valid:
             raise ConfigError(field, k, f"one of {', '.join(valid)}", choices=valid)
+        for module, extra in _REGISTRY[k].requires:
+            if not _available(module):
+                raise MissingExtraError(f"controller {k!r}", module, extra)
         out.append(k)
     return out
 

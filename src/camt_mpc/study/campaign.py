@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from camt_mpc.errors import ConfigError
+from camt_mpc.errors import ConfigError, require
 from camt_mpc.model.params import RoadSchedule, check_real
 from camt_mpc.serialize import (
     atomic_write_json,
@@ -460,6 +460,27 @@ def campaign_identity(spec: CampaignSpec, solver: str | None,
             "base_digest": hashlib.sha256(text.encode()).hexdigest()[:16]}
 
 
+def require_campaign_extras(executor: str = "local", store: bool = True) -> None:
+    """Check the optional dependencies of a campaign before any work.
+
+    Parameters
+    ----------
+    executor : {"local", "dask"}
+        ``"dask"`` needs ``dask.distributed``.
+    store : bool
+        Rows written to disk need ``pyarrow`` (Parquet parts and ``campaign.parquet``).
+
+    Raises
+    ------
+    MissingExtraError
+        One line naming the extra ``[scale]`` (exit code 2 at the command line).
+    """
+    if store:
+        require("pyarrow", "scale", "a campaign's Parquet results")
+    if executor == "dask":
+        require("dask.distributed", "scale", "--executor dask")
+
+
 def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
                  progress: Callable[[int, int], None] | None = None,
                  out_dir: str | Path | None = None, executor: str = "local",
@@ -500,6 +521,7 @@ def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
         raise ConfigError("--jobs", jobs, "an integer >= 1")
     if scheduler is not None and executor != "dask":
         raise ConfigError("--scheduler", scheduler, "only with --executor dask")
+    require_campaign_extras(executor, store=out_dir is not None)
     base = load_scenario(spec.base)
     store, done = None, set()
     if out_dir is not None:
@@ -632,6 +654,7 @@ def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path,
     (atomically) into ``out_dir``."""
     import pandas as pd
 
+    require_campaign_extras()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     df = pd.DataFrame(rows)

@@ -37,6 +37,7 @@ from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
 from camt_mpc.sim.registry import check_controller_names
+from camt_mpc.study.campaign import require_campaign_extras
 from camt_mpc.sim.results import SimulationResult
 
 DEFAULT_COMPARE_DIR = Path("results") / "compare"
@@ -268,6 +269,8 @@ def compare(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
     check_controller_names(kinds)
     if isinstance(campaign_runs, bool) or not isinstance(campaign_runs, int) or campaign_runs < 0:
         raise ConfigError("--campaign-runs", campaign_runs, "an integer >= 0")
+    if campaign_runs:
+        require_campaign_extras()
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError("--jobs", jobs, "an integer >= 1")
     if not scenarios:
