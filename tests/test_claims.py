@@ -20,9 +20,6 @@ from camt_mpc.study.claims import (
 )
 from camt_mpc.study.reproduce import without_aero_change
 
-CERT = {"certified": True, "max_eig_41": -1e-6}
-
-
 @pytest.fixture(scope="module")
 def runs():
     out = {}
@@ -73,21 +70,64 @@ def test_missing_runs_are_listed_not_dropped():
 
 @pytest.mark.slow
 def test_all_claims_evaluated(runs, paper_model):
-    claims = _by_id(evaluate_claims(runs, paper_model, CERT))
+    """Every claim with its runs is evaluated; the verdicts checked here are recomputed from
+    the runs' data by other means than the claim functions: G-1 with the real numpy
+    certificate of the paper's gains, S1-7 with the law F(k-1) xhat(kT) rebuilt from the
+    trajectory and the gains, S1-8 from the per-sample log, S1-9 from theta(t)."""
+    from camt_mpc.design import certify_observer_gains
+    from camt_mpc.paper import PAPER_L
+
+    cert = certify_observer_gains(paper_model, np.array(PAPER_L))
+    certificate = {"certified": bool(cert.certified),
+                   "max_eig_41": float(np.max(cert.certificate_max_eig))}
+    assert certificate["certified"] and certificate["max_eig_41"] < 0
+    claims = _by_id(evaluate_claims(runs, paper_model, certificate))
     not_run = {"S2-5", "S2-6"}                     # their extra runs are not in the fixture
     assert all(c.evaluated for k, c in claims.items() if k not in not_run)
     assert all(not claims[k].evaluated for k in not_run)
-    assert claims["G-1"].passed and claims["G-2a"].passed
+    # G-1: the error poles of the run's gains, recomputed
+    L = np.asarray(runs["s1_proposed"].info["observer_L"])
+    re = max(np.linalg.eigvals(Ai - L[j][:, None] @ paper_model.C).real.max()
+             for Ai in paper_model.A_vertices for j in range(paper_model.p))
+    assert claims["G-1"].passed == (re < 0) and re < 0
+    assert claims["G-2a"].passed
     assert claims["G-2b"].passed and claims["G-2b"].baseline["spectral_radius_at_T"] > 1
-    assert not claims["S1-9"].passed      # theta = 0.5815 > 0.58 after t = 1 s (note)
-    assert claims["S1-9"].proposed["theta_max"] > 0.58
-    s17 = claims["S1-7"].proposed         # the unsaturated law, not the clipped output
-    assert s17["max_abs_u_applied_Nm"] <= s17["u_max_Nm"]
-    assert claims["S1-7"].passed == (s17["exceed_samples"] == 0)
+    # S1-9: theta(t) against the design box, from the trajectory
+    lo, hi = runs["s1_proposed"].config.observer.theta_bounds
+    theta = runs["s1_proposed"].data["theta"]
+    assert claims["S1-9"].passed == bool(np.all((theta >= lo) & (theta <= hi)))
+    assert not claims["S1-9"].passed and theta.max() > 0.58   # 0.5815 after t = 1 s (note)
+    # S1-7: the unsaturated law F(k-1) xhat(kT), rebuilt from the trajectory and the gains
+    # the controller applied (F_init before the first solve), never the clipped output
+    r = runs["s1_proposed"]
+    d, recs = r.data, r.mpc_records
+    per = int(round(r.config.controller.T / r.config.simulation.dt_s))
+    F_prev = np.asarray(recs[0].F)       # k = 0 (no information) records F(0) = F(-1)
+    u_law = []
+    for k, rec in enumerate(recs):
+        n = k * per
+        xhat = np.array([d["xhat1"][n], d["xhat2"][n], d["xhat3"][n]])
+        if k > 0:
+            F_prev = np.asarray(recs[k - 1].F)
+        u_law.append(float(F_prev.reshape(-1) @ xhat))
+    u_law = np.array(u_law)
+    np.testing.assert_allclose(u_law, [x.u_unsat for x in recs], rtol=1e-9, atol=1e-9)
+    ub = float(r.info["u_max"])
+    exceed = int(np.sum(np.abs([x.u_unsat for x in recs]) > ub))
+    assert claims["S1-7"].proposed["exceed_samples"] == exceed
+    assert claims["S1-7"].passed == (exceed == 0)
+    # S1-8: from the per-sample log of both runs
+    sol = [x for k in ("s1_proposed", "s2_proposed") for x in runs[k].mpc_records
+           if x.branch in ("solved", "fallback")]
+    T_ms = 1e3 * runs["s1_proposed"].config.controller.T
+    ok = (all(x.branch == "solved" for x in sol)
+          and not any(x.status.startswith("infeasible") or x.status == "time_limit"
+                      for x in sol)
+          and max(x.solve_time_ms for x in sol) < T_ms)
     s18 = claims["S1-8"].proposed
-    assert s18["solves"] == sum(len([x for x in runs[k].mpc_records
-                                     if x.branch in ("solved", "fallback")])
-                                for k in ("s1_proposed", "s2_proposed"))
+    assert s18["solves"] == len(sol)
+    assert s18["max_solve_ms"] == max(x.solve_time_ms for x in sol)
+    assert claims["S1-8"].passed == ok
     text = format_claims_table(list(claims.values()))
     assert "evaluated claims pass" in text and "why:" in text
 
@@ -143,7 +183,8 @@ def test_verdicts_follow_the_data(runs, paper_model):
 @pytest.mark.slow
 def test_general_claims_use_either_scenario(runs, paper_model):
     only2 = {k: v for k, v in runs.items() if k.startswith("s2_")}
-    claims = _by_id(evaluate_claims(only2, paper_model, CERT))
+    cert = {"certified": True, "max_eig_41": -1e-6}   # an input here: which runs G-1 reads
+    claims = _by_id(evaluate_claims(only2, paper_model, cert))
     assert claims["G-1"].passed and claims["G-2a"].passed and claims["G-2b"].evaluated
     assert not claims["S1-1"].evaluated and claims["S1-1"].missing == ("s1_proposed",
                                                                        "s1_baseline")

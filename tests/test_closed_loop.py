@@ -36,8 +36,16 @@ def test_input_bound_at_every_sample(s1_runs):
         ub = r.config.controller.u_max
         assert np.max(np.abs(r.data["u"])) <= ub + 1e-12
         assert np.allclose(r.data["T_m"], r.data["T_m_ref"] + r.data["u"])
-    recs = s1_runs["proposed"].mpc_records
-    assert all(abs(rec.u) <= 100.0 + 1e-12 for rec in recs)
+    # the paper's claim (18): the unsaturated law F(k-1) xhat(k) itself respects the bound in
+    # scenario 1 (the clip is never what enforces it); the applied u is its clip, held
+    r = s1_runs["proposed"]
+    recs, ub = r.mpc_records, r.config.controller.u_max
+    u_unsat = np.array([rec.u_unsat for rec in recs])
+    assert np.all(np.isfinite(u_unsat)) and np.max(np.abs(u_unsat)) <= ub
+    assert np.max(np.abs(u_unsat)) > 0.5 * ub          # the bound is approached, not idle
+    np.testing.assert_array_equal([rec.u for rec in recs], np.clip(u_unsat, -ub, ub))
+    per = int(round(r.config.controller.T / r.config.simulation.dt_s))
+    np.testing.assert_array_equal(r.data["u"][::per][:len(recs)], [rec.u for rec in recs])
 
 
 def test_zero_order_hold_between_samples(s1_runs):

@@ -8,6 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from lti_checks import hinf_below
+
 from camt_mpc import design as D
 from camt_mpc.errors import ConfigError, UncertifiedDesignError
 from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, error_matrices, printed_a11
@@ -41,15 +43,13 @@ def design(model: PolytopicErrorModel) -> D.ObserverDesign:
     return D.theorem2(model)
 
 
-def _true41_max_eig(model: PolytopicErrorModel, des: D.ObserverDesign) -> np.ndarray:
-    """Independent recomputation of (41) in physical units (sign only is coordinate-free)."""
-    out = np.empty((model.p, model.p))
-    for i, Ai in enumerate(model.A_vertices):
-        for j, Aj in enumerate(model.A_vertices):
-            W = D.condition41(Ai, Aj, model.B, model.E, model.C, des.F_star, des.L[j],
-                              des.X1, des.X2, des.gamma)
-            out[i, j] = np.linalg.eigvalsh(W)[-1] / np.abs(np.linalg.eigvalsh(W)).max()
-    return out
+def _pair_loop(model: PolytopicErrorModel, des: D.ObserverDesign, i: int, j: int):
+    """The loop of vertex pair (i, j) written here from (28)-(29) (plant at theta_i, observer
+    and feedback u = +F* xhat at theta-hat_j), in (xhat, e): not the certificate's code."""
+    Ai, Aj, B, E, C = (model.A_vertices[i], model.A_vertices[j], model.B, model.E, model.C)
+    L, n = des.L[j], Ai.shape[0]
+    A = np.block([[Aj + B @ des.F_star, L @ C], [Ai - Aj, Ai - L @ C]])
+    return A, np.vstack([np.zeros((n, E.shape[1])), E]), np.hstack([C, C])
 
 
 def test_theorem2_certified_and_stable(model, design):
@@ -60,7 +60,13 @@ def test_theorem2_certified_and_stable(model, design):
     assert np.all(design.certificate_max_eig < 0)
     # the solver's strictness margin (1e-6) is what binds at the degenerate optimum
     assert np.all(design.certificate_max_eig < -0.5 * DEFAULT_TOLERANCES.lmi_margin)
-    assert np.all(_true41_max_eig(model, design) < 0)  # same verdict in physical coordinates
+    # independent of the LMI: the Hamiltonian test of each vertex pair's loop says it is
+    # stable with an L2 gain below gamma, and gamma is not vacuous (below gamma / 2: no)
+    for i in range(model.p):
+        for j in range(model.p):
+            A, E, C = _pair_loop(model, design, i, j)
+            assert hinf_below(A, E, C, design.gamma), (i, j)
+            assert not hinf_below(A, E, C, 0.5 * design.gamma), (i, j)
     assert design.observer_poles().shape == (2, 2, 3)
     assert design.observer_poles_max_real() < 0
     assert np.all(np.linalg.eigvalsh(design.X1) > 0) and np.all(np.linalg.eigvalsh(design.X2) > 0)
@@ -166,9 +172,16 @@ def test_epsilon_loose_negative_verified(model, design):
     assert info.verified
     assert -1.0 < t.epsilon < -0.1  # note 4.5: -0.27 .. -0.53 for its recomputed L
     assert np.all(info.certificate_max_eig < 0)
-    # independent numpy re-check of the decay-rate definition
-    lo = min(D.lower_lognorm(Aj + model.B @ info.F_star, info.X1) for Aj in model.A_vertices)
-    assert lo == pytest.approx(t.epsilon, abs=1e-9)
+    # independent of lower_lognorm (what epsilon uses): mu^-_P(A) is the smallest eigenvalue
+    # of P^-1/2 sym(A P) P^-1/2, from a Cholesky factor here
+    Lc = np.linalg.cholesky(0.5 * (info.X1 + info.X1.T))
+    lo = np.inf
+    for Aj in model.A_vertices:
+        Acl = Aj + model.B @ info.F_star
+        H = Acl @ info.X1 + info.X1 @ Acl.T
+        M = np.linalg.solve(Lc, np.linalg.solve(Lc, 0.5 * (H + H.T)).T)
+        lo = min(lo, 0.5 * float(np.linalg.eigvalsh(0.5 * (M + M.T))[0]))
+    assert lo == pytest.approx(t.epsilon, rel=1e-7, abs=1e-9)
     assert info.bracket[1] - info.bracket[0] <= DEFAULT_TOLERANCES.bisection_tol + 1e-12
     # the rest of the design is unchanged
     assert np.array_equal(t.L, design.L) and t.certified == design.certified

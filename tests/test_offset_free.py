@@ -11,9 +11,12 @@ import pytest
 
 from camt_mpc.control.observer import LPVObserver
 from camt_mpc.control.offset_free import OffsetFreeMPC
+from lti_checks import hinf_below
+
 from camt_mpc.design.augmented import (
     augment,
     certificate_of3,
+    closed_loop_matrices,
     closed_loop_poles,
 )
 from camt_mpc.design.theorem2_augmented import DEFAULT_POLE_DISK, theorem2_augmented
@@ -56,10 +59,14 @@ def test_augmented_design_is_certified(setup2, ctrl):
     assert des.certified
     assert des.certificate_max_eig.shape == (2, 2)
     assert np.all(des.certificate_max_eig < 0) and des.p_min_eig > 0
-    # recomputed here from the returned gains, not read from the design
-    cert, _, p_min = certificate_of3(aug, des.F, des.L, des.P, des.gamma,
-                                     scale=des.state_scale, weights=des.weights)
-    assert np.all(cert < 0) and p_min > 0
+    # independent of the LMI certificate (certificate_of3): the Hamiltonian test of every
+    # vertex pair's loop (OF3) says it is stable with an L2 gain below gamma (the bounded-real
+    # lemma's conclusion, by another theorem; the gain is similarity-invariant, so the LMI's
+    # scaling does not enter)
+    for i in range(setup2.model.p):
+        for j in range(setup2.model.p):
+            A, E, C = closed_loop_matrices(aug, i, j, des.F, des.L[j], *des.weights)
+            assert hinf_below(A, E, C, des.gamma), (i, j)
     q, r = DEFAULT_POLE_DISK
     poles = closed_loop_poles(aug, des.F, des.L)
     assert np.all(poles.real < 0) and np.all(np.abs(poles + q) < r)

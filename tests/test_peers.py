@@ -115,6 +115,9 @@ def test_linear_mpc_equals_the_lqr_when_unconstrained(s1):
     lqr = s1.make_controller("lqr")
     x = np.array([0.2, 0.1, 1e-4])                   # |u| ~ 14 N m, inside |u| <= u_max
     u = mpc.control(0, 0.0, x, x)[0]
+    # the QP itself answered (the fallback is this very LQR gain, so it must not decide)
+    assert mpc.records[-1].branch == Branch.SOLVED
+    assert mpc.records[-1].status == SolverStatus.OPTIMAL and mpc.fallback_count == 0
     assert abs(u) > 5.0
     assert u == pytest.approx((lqr.K @ x)[0], rel=2e-3)
 

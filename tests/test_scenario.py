@@ -108,7 +108,14 @@ def test_sections_validate_themselves_on_replace():
         replace(cfg, simulation=replace(cfg.simulation, t_end_s=1.005))
     assert exc.value.field == "simulation.t_end_s"
     assert ControllerConfig(eps="none").eps is None
-    assert ControllerConfig(u_max=200).u_max == 200.0 and isinstance(ControllerConfig().T, float)
+    # integers become floats, on construction and on replace (200 == 200.0 would not see it)
+    assert type(ControllerConfig(u_max=200).u_max) is float
+    assert type(replace(cfg.controller, u_max=150, alpha=0.5).u_max) is float
+    assert type(replace(cfg.controller, q_min=1).q_min) is float
+    assert type(replace(cfg.simulation, t_end_s=2).t_end_s) is float
+    assert type(replace(cfg.vehicle, m_v=1200).m_v) is float
+    assert all(type(v) is float for v in replace(cfg.controller,
+                                                  state_scale=(50, 5, 1)).state_scale)
     assert ScenarioConfig().to_dict()["controller"]["solver"] == "ipm"
 
 
