@@ -20,6 +20,7 @@ from camt_mpc.study.claims import (
 )
 from camt_mpc.study.reproduce import without_aero_change
 
+
 @pytest.fixture(scope="module")
 def runs():
     out = {}
@@ -104,7 +105,7 @@ def test_all_claims_evaluated(runs, paper_model):
     per = int(round(r.config.controller.T / r.config.simulation.dt_s))
     F_prev = np.asarray(recs[0].F)       # k = 0 (no information) records F(0) = F(-1)
     u_law = []
-    for k, rec in enumerate(recs):
+    for k in range(len(recs)):
         n = k * per
         xhat = np.array([d["xhat1"][n], d["xhat2"][n], d["xhat3"][n]])
         if k > 0:

@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from lti_checks import hinf_below
 
 from camt_mpc import design as D

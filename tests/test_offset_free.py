@@ -8,11 +8,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from lti_checks import hinf_below
 
 from camt_mpc.control.observer import LPVObserver
 from camt_mpc.control.offset_free import OffsetFreeMPC
-from lti_checks import hinf_below
-
 from camt_mpc.design.augmented import (
     augment,
     certificate_of3,

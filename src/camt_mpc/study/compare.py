@@ -37,8 +37,8 @@ from camt_mpc.serialize import atomic_write_json, atomic_write_text, versions
 from camt_mpc.sim.closed_loop import CONTROLLER_KINDS
 from camt_mpc.sim.config import ScenarioConfig, load_scenario
 from camt_mpc.sim.registry import check_controller_names
-from camt_mpc.study.campaign import require_campaign_extras
 from camt_mpc.sim.results import SimulationResult
+from camt_mpc.study.campaign import require_campaign_extras
 
 DEFAULT_COMPARE_DIR = Path("results") / "compare"
 """Default output folder of ``camt-mpc compare``."""
