@@ -23,7 +23,7 @@ Sign convention everywhere: ``u = +F x``.
 Public API (``import camt_mpc as cm``; :mod:`camt_mpc.api`): :func:`load_scenario`,
 :func:`build`, :func:`simulate`, :func:`design`, :func:`compare`, :func:`scenarios`,
 :func:`controllers`, :func:`register_controller`, :class:`SimulationResult`,
-:class:`ScenarioConfig`, :class:`Tolerances` and the error classes. Everything but the errors
+:class:`Tolerances` and the error classes. Everything but the errors
 and the settings is imported on first use (``import camt_mpc`` loads neither numba nor CVXPY);
 the deep imports (``camt_mpc.sim.closed_loop.simulate`` ...) are the same objects.
 """
@@ -54,7 +54,6 @@ _LAZY = {
     "controllers": "camt_mpc.api",
     "register_controller": "camt_mpc.sim.registry",
     "SimulationResult": "camt_mpc.sim.results",
-    "ScenarioConfig": "camt_mpc.sim.config",
 }
 """Public name -> module that defines it (imported on first access)."""
 
@@ -79,7 +78,6 @@ __all__ = [
     "ConfigError",
     "MissingExtraError",
     "NonFiniteResultError",
-    "ScenarioConfig",
     "SimulationResult",
     "SolverError",
     "Tolerances",

@@ -38,7 +38,18 @@ def add_parsers(sub, kw: dict, plugin_opt) -> None:
 
 
 def scenarios_command(args: argparse.Namespace) -> int:
-    """``camt-mpc scenarios [--show NAME_OR_FILE]``; returns the exit code (0)."""
+    """``camt-mpc scenarios [--show NAME_OR_FILE]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``show``: a shipped name or TOML file, or None to list).
+
+    Returns
+    -------
+    int
+        The exit code (0; a bad name raises ConfigError, exit 2).
+    """
     if args.show is not None:
         from camt_mpc.sim.loader import load_scenario
         from camt_mpc.sim.scenario_toml import scenario_to_toml
@@ -55,7 +66,18 @@ def scenarios_command(args: argparse.Namespace) -> int:
 
 
 def controllers_command(args: argparse.Namespace) -> int:
-    """``camt-mpc controllers [--plugin MODULE]``; returns the exit code (0)."""
+    """``camt-mpc controllers [--plugin MODULE]`` (the plugins are imported by the CLI).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options.
+
+    Returns
+    -------
+    int
+        The exit code (0).
+    """
     from camt_mpc.sim.registry import registered_controllers
 
     entries = registered_controllers()

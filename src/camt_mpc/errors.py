@@ -115,6 +115,15 @@ def did_you_mean(value: object, choices: Sequence[str]) -> str | None:
 class UncertifiedDesignError(CamtMpcError):
     """An LMI design did not pass its a-posteriori numpy certificate.
 
+    Parameters
+    ----------
+    message : str
+        What was designed and why it failed.
+    margin : float
+        The certificate value that failed (see below).
+    status : str
+        Solver status string.
+
     Attributes
     ----------
     margin : float
@@ -136,6 +145,17 @@ class SolverError(CamtMpcError):
 
 class NonFiniteResultError(CamtMpcError):
     """A closed-loop run produced a non-finite trajectory or metric (never reported as one).
+
+    Parameters
+    ----------
+    run : str
+        Scenario and controller of the run.
+    quantity : str
+        The first non-finite trajectory column or metric.
+    time_s : float or None
+        Time of its first non-finite sample (s).
+    hint : str
+        Appended to the message (what usually causes it).
 
     Attributes
     ----------

@@ -141,7 +141,27 @@ class ClosedLoopSetup:
 
 
 def build(config: ScenarioConfig, tol: Tolerances = DEFAULT_TOLERANCES) -> ClosedLoopSetup:
-    """Build plant, polytopic model, observer and epsilon from a scenario."""
+    """Build plant, polytopic model, observer and epsilon from a scenario.
+
+    Parameters
+    ----------
+    config : ScenarioConfig
+        A validated scenario (:func:`camt_mpc.load_scenario`).
+    tol : Tolerances
+        Numerical tolerances of the offline designs (Theorem 2 gains when
+        ``observer.gains = "design"``, the epsilon GEVP when ``controller.eps = "design"``).
+
+    Returns
+    -------
+    ClosedLoopSetup
+        Plant, polytopic model on the theta box (N m s/rad), observer and epsilon, ready for
+        :func:`simulate`.
+
+    Raises
+    ------
+    ConfigError
+        A design failed; the message names the input that differs from the paper's.
+    """
     plant = CAMTPlant(config.true_vehicle, config.road)
     box = ParameterBox(*config.observer.theta_bounds)
     model = PolytopicErrorModel.from_vehicle(config.vehicle, box)
@@ -190,11 +210,18 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         Override the scenario's online solver (``"ipm"``, ``"reference"``, ``"clarabel"``).
     progress : callable, optional
         Called with the completed fraction in [0, 1] now and then.
+    tol : Tolerances
+        Numerical tolerances of the controller built from a name.
     engine : {"compiled", "python"}
         ``"compiled"`` integrates plant and observer between samples in numba
         (:mod:`camt_mpc.sim.engine`); ``"python"`` is the pure-Python RK4 loop (one Python call
         per stage). A continuous-time controller without ``continuous_gain`` always runs in
         the Python loop. ``info["engine"]`` records the loop used.
+
+    Returns
+    -------
+    SimulationResult
+        Trajectories (SI units: rad/s, rad, N m, s), the MPC's per-sample log, metrics.
     """
     if engine not in ENGINES:
         raise ConfigError("engine", engine, f"one of {', '.join(ENGINES)}")

@@ -79,6 +79,16 @@ def _looks_like_name(source: str | Path) -> bool:
 def load_scenario(source: str | Path) -> ScenarioConfig:
     """Load a scenario by shipped name (``"scenario1"``) or from a TOML file path.
 
+    Parameters
+    ----------
+    source : str or Path
+        A shipped name (:data:`SHIPPED_SCENARIOS`) or the path of a TOML scenario file.
+
+    Returns
+    -------
+    ScenarioConfig
+        The validated scenario, every default filled in (SI units).
+
     Raises
     ------
     ConfigError

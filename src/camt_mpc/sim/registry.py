@@ -119,7 +119,13 @@ def register_controller(name: str, factory: ControllerFactory | None = None,
 
 
 def unregister_controller(name: str) -> None:
-    """Remove ``name`` from the registry (a :class:`ConfigError` if it is not registered)."""
+    """Remove ``name`` from the registry (a :class:`ConfigError` if it is not registered).
+
+    Parameters
+    ----------
+    name : str
+        A registered controller name.
+    """
     get_controller(name)
     del _REGISTRY[name]
 
@@ -136,6 +142,11 @@ def _load_builtins_and_plugins() -> None:
 
 def load_plugin(module: str) -> None:
     """Import ``module`` so that the controllers it registers become available.
+
+    Parameters
+    ----------
+    module : str
+        An importable module name (``--plugin MODULE``).
 
     Raises
     ------
@@ -189,7 +200,18 @@ def registered_controllers() -> tuple[RegisteredController, ...]:
 
 def get_controller(name: str) -> RegisteredController:
     """The entry of ``name``; an unknown name is a :class:`ConfigError` that lists the
-    registered names and suggests the closest one."""
+    registered names and suggests the closest one.
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    RegisteredController
+        Its factory, description and module.
+    """
     _load_builtins_and_plugins()
     try:
         return _REGISTRY[name]
@@ -210,7 +232,20 @@ def _available(module: str) -> bool:
 def check_controller_names(names, field: str = "--controllers") -> list[str]:
     """Validate a list of controller names against the registry (did-you-mean error) and
     their optional dependencies (:class:`~camt_mpc.errors.MissingExtraError` naming the
-    extra to install)."""
+    extra to install).
+
+    Parameters
+    ----------
+    names : iterable of str
+        Controller names.
+    field : str
+        The option or field named in an error message.
+
+    Returns
+    -------
+    list of str
+        The names, in order.
+    """
     from camt_mpc.errors import MissingExtraError
 
     valid = controller_names()

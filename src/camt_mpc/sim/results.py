@@ -218,7 +218,19 @@ class SimulationResult:
         return out
 
     def decimation(self, decimate: int | str | None = "auto") -> int:
-        """Row step :meth:`save` uses for ``decimate`` (see there); 1 means full rate."""
+        """Row step :meth:`save` uses for ``decimate``; 1 means full rate.
+
+        Parameters
+        ----------
+        decimate : int, "auto" or None
+            Keep every ``decimate``-th row; ``"auto"``: one row per sampling period T for runs
+            longer than 10 s, every row otherwise; ``None``: every row.
+
+        Returns
+        -------
+        int
+            The row step.
+        """
         if decimate is None:
             return 1
         if decimate == "auto":

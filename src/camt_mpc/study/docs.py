@@ -201,7 +201,18 @@ def generate(out: str | Path = DEFAULT_OUT, bench_steps: int | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line of :func:`generate`; returns the exit code."""
+    """Command line of :func:`generate`.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (0).
+    """
     p = argparse.ArgumentParser(prog="python -m camt_mpc.study.docs",
                                 description="Regenerate docs/results.md from fresh runs.")
     p.add_argument("--out", default=str(DEFAULT_OUT), help="page to write")
