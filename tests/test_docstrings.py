@@ -53,7 +53,7 @@ def signature_parameters(obj) -> list[str]:
     target = obj
     if inspect.isclass(obj):
         target = obj.__init__
-    elif not inspect.isfunction(obj) and callable(obj) and hasattr(obj, "__call__"):
+    elif not inspect.isfunction(obj) and callable(obj):
         target = type(obj).__call__
     try:
         sig = inspect.signature(target)
