@@ -5,11 +5,13 @@ site_dir: site
 strict: true
 nav:
   - Home: index.md
+  - Results: results.md
   - Write your own controller: controllers.md
   - Paper notes: paper-notes.md
   - Online solver: solver.md
   - Campaigns: campaigns.md
   - Failure policy: failure-policy.md
+  - Testing: testing.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

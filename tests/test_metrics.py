@@ -231,14 +231,14 @@ def test_gamma_increases_are_split_and_edge_records():
     r.mpc_records = [_rec(k, gamma=1.001 * gm, gamma_min=gm) for k, gm in (
         (10, g0), (11, g0 * (1 + 1e-6)),                                # not "above" 1e-6
         (12, 2.0), (13, 3.0),                                           # two others
-        (k_sw - 1, 1.0), (k_sw, 5.0))] + [                              # at the change
+        (k_sw - 1, 1.0), (k_sw, 5.0), (k_sw + 1, 6.0))] + [             # two at the change
         _rec(k_sw + 5, gamma=float("nan"), gamma_min=1.0),
         _rec(k_sw + 7, gamma=1.0, gamma_min=0.0),
         _rec(k_sw + 9, gamma=0.75, gamma_min=0.5),
     ]
     g = M.gain_and_cost_metrics(r)
     assert g["gamma_increase_steps_otherwise"] == 2
-    assert g["gamma_increase_steps_at_disturbance_change"] == 1
+    assert g["gamma_increase_steps_at_disturbance_change"] == 2
     assert g["tie_break_gamma_excess_max"] == pytest.approx(0.5)   # 0.75 / 0.5 - 1; others out
     r.mpc_records = [_rec(1), _rec(3)]                               # no consecutive samples
     g = M.gain_and_cost_metrics(r)

@@ -146,6 +146,8 @@ class SolverError(CamtMpcError):
 class NonFiniteResultError(CamtMpcError):
     """A closed-loop run produced a non-finite trajectory or metric (never reported as one).
 
+    ``run``, ``quantity`` and ``time_s`` are kept as attributes of the same names.
+
     Parameters
     ----------
     run : str
@@ -156,15 +158,6 @@ class NonFiniteResultError(CamtMpcError):
         Time of its first non-finite sample (s).
     hint : str
         Appended to the message (what usually causes it).
-
-    Attributes
-    ----------
-    run : str
-        Scenario and controller of the run.
-    quantity : str
-        The first non-finite trajectory column or metric.
-    time_s : float or None
-        Time of its first non-finite sample (trajectories).
     """
 
     def __init__(self, run: str, quantity: str, time_s: float | None = None,
