@@ -58,7 +58,8 @@ def test_readme_example_is_the_quickstart_script():
 
 @pytest.mark.parametrize("page", [ROOT / "README.md", *DOCS], ids=lambda p: p.name)
 def test_every_module_path_in_the_docs_imports(page):
-    names = sorted(set(DOTTED.findall(page.read_text())))
+    # mutmut's mutant names (camt_mpc.sim.metrics.x_..._mutmut_37) are not module paths
+    names = sorted(n for n in set(DOTTED.findall(page.read_text())) if "__mutmut_" not in n)
     bad = []
     for name in names:
         try:
