@@ -73,6 +73,7 @@ def test_missing_peers_extra_is_one_line_exit_2(tmp_path):
     assert not (tmp_path / "o").exists() and not (tmp_path / "c").exists()
 
 
+@pytest.mark.slow
 def test_missing_scale_extra_is_one_line_exit_2(tmp_path):
     line = _one_line_error(_run("campaign", "--runs", "1", "--out", str(tmp_path / "c"),
                                 cwd=tmp_path), "scale")
@@ -83,6 +84,7 @@ def test_missing_scale_extra_is_one_line_exit_2(tmp_path):
     assert not (tmp_path / "c").exists() and not (tmp_path / "m").exists()
 
 
+@pytest.mark.slow
 def test_base_controllers_and_listing_work_without_extras(tmp_path):
     proc = _run("controllers", cwd=tmp_path)
     assert proc.returncode == 0 and "nmpc" in proc.stdout and "LEAKED []" in proc.stderr

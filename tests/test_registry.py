@@ -130,6 +130,7 @@ def test_plugin_controllers_run_on_dask_workers(plugin, short):
     assert len(rows) == 1 and rows[0]["max_abs_u_Nm"] == 0.0
 
 
+@pytest.mark.slow
 def test_plugin_option_of_the_cli(short, tmp_path):
     """In a fresh process: the name is refused without --plugin (exit 2, one line), accepted
     with it (simulate and controllers)."""
