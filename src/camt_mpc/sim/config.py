@@ -10,8 +10,10 @@ the horizon within the drive cycle). Defaults are the paper's values and the err
 recommendations, all taken from :mod:`camt_mpc.paper`. ``dataclasses.replace`` validates again.
 
 Reading TOML files, the shipped scenarios and ``base`` overrides live in
-:mod:`camt_mpc.sim.loader`; ``load_scenario``, ``scenario_from_dict`` and ``SHIPPED_SCENARIOS``
-are re-exported here for compatibility.
+:mod:`camt_mpc.sim.loader`; ``load_scenario``, ``scenario_from_dict``, ``SHIPPED_SCENARIOS`` and
+``shipped_path`` are available here too, for compatibility: the loader sets them on this module
+when it is imported, which :mod:`camt_mpc.sim` does first (this module never imports the
+loader, so the two do not import each other).
 """
 
 from __future__ import annotations
@@ -57,18 +59,6 @@ OBSERVER_GAINS = ("paper", "design", "explicit")
 
 EPS_WORDS = ("design", "none")
 """Words allowed for :attr:`ControllerConfig.eps` besides a number."""
-
-_LOADER_NAMES = ("load_scenario", "scenario_from_dict", "SHIPPED_SCENARIOS", "shipped_path")
-
-
-def __getattr__(name: str) -> Any:
-    """Re-export the loader's public names (lazily: the loader imports this module)."""
-    if name in _LOADER_NAMES:
-        from camt_mpc.sim import loader
-
-        return getattr(loader, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
 
 # ----------------------------------------------------------------------------- field checks
 def _set(obj: Any, name: str, value: Any) -> None:

@@ -261,3 +261,16 @@ def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, A
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def _reexport() -> None:
+    """Make the loader's public names available from :mod:`camt_mpc.sim.config` too (the
+    compatibility imports ``from camt_mpc.sim.config import load_scenario``) without that
+    module importing this one."""
+    import camt_mpc.sim.config as config
+
+    for name in ("load_scenario", "scenario_from_dict", "SHIPPED_SCENARIOS", "shipped_path"):
+        setattr(config, name, globals()[name])
+
+
+_reexport()
