@@ -5,15 +5,17 @@ site_dir: site
 strict: true
 nav:
   - Home: index.md
+  - Results: results.md
   - Write your own controller: controllers.md
   - Paper notes: paper-notes.md
   - Online solver: solver.md
   - Campaigns: campaigns.md
   - Failure policy: failure-policy.md
   - Gear shifts: shift.md
-  - Results, measures, certificates: results.md
+  - Measures and certificates: measures.md
   - Driveline and faults: driveline.md
   - Deploy (C99 export): deploy.md
+  - Testing: testing.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md

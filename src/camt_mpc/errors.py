@@ -115,6 +115,15 @@ def did_you_mean(value: object, choices: Sequence[str]) -> str | None:
 class UncertifiedDesignError(CamtMpcError):
     """An LMI design did not pass its a-posteriori numpy certificate.
 
+    Parameters
+    ----------
+    message : str
+        What was designed and why it failed.
+    margin : float
+        The certificate value that failed (see below).
+    status : str
+        Solver status string.
+
     Attributes
     ----------
     margin : float
@@ -137,14 +146,18 @@ class SolverError(CamtMpcError):
 class NonFiniteResultError(CamtMpcError):
     """A closed-loop run produced a non-finite trajectory or metric (never reported as one).
 
-    Attributes
+    ``run``, ``quantity`` and ``time_s`` are kept as attributes of the same names.
+
+    Parameters
     ----------
     run : str
         Scenario and controller of the run.
     quantity : str
         The first non-finite trajectory column or metric.
     time_s : float or None
-        Time of its first non-finite sample (trajectories).
+        Time of its first non-finite sample (s).
+    hint : str
+        Appended to the message (what usually causes it).
     """
 
     def __init__(self, run: str, quantity: str, time_s: float | None = None,
@@ -193,3 +206,107 @@ def clear_interrupt() -> None:
     """Forget a received signal (the command line, once it has reported it)."""
     global _PENDING_SIGNAL
     _PENDING_SIGNAL = 0
+
+
+# ----------------------------------------------------------------------- expected numerical errors
+NUMERICAL_ERRORS: tuple[type[BaseException], ...] = (
+    ArithmeticError,     # ZeroDivisionError, FloatingPointError, OverflowError
+    ValueError,          # only with a non-finite-data message (is_numerical_error)
+)
+"""The exception types a solver may turn into a ``numerical_error`` status; numpy's
+``LinAlgError`` is a ``ValueError``. Catch these, then let :func:`is_numerical_error` decide
+(a ``ValueError`` about anything but non-finite data, e.g. a shape mismatch, is a bug)."""
+
+_NON_FINITE_WORDS = ("nan", "inf", "finite", "singular", "positive definite", "converge")
+
+
+def is_numerical_error(err: BaseException) -> bool:
+    """True for the failures of the arithmetic itself, which a solver reports as a status.
+
+    Parameters
+    ----------
+    err : BaseException
+        The exception caught around a numerical routine.
+
+    Returns
+    -------
+    bool
+        True for an :class:`ArithmeticError` (division by zero, floating-point trap,
+        overflow), numpy's ``LinAlgError`` (singular or indefinite matrix, no convergence) and
+        a ``ValueError`` whose message names non-finite data (``"array must not contain infs
+        or NaNs"``); False for anything else (a ``TypeError``, an ``AttributeError``, a shape
+        mismatch...), which is a programming error and must propagate.
+    """
+    import numpy as np
+
+    if isinstance(err, ArithmeticError | np.linalg.LinAlgError):
+        return True
+    if isinstance(err, ValueError) and not isinstance(err, CamtMpcError):
+        text = str(err).lower()
+        return any(w in text for w in _NON_FINITE_WORDS)
+    return False
+
+
+# ---------------------------------------------------------------- internal errors, strict mode
+STRICT_ENV = "CAMT_MPC_STRICT"
+"""Environment variable of the strict mode: set to ``1``, the controller's last-resort catch
+re-raises instead of recording ``internal_error`` (the test suite sets it, so a bug fails a
+test; worker processes inherit it)."""
+
+
+def strict_mode() -> bool:
+    """True when :data:`STRICT_ENV` is set to a value other than ``""`` or ``"0"``.
+
+    Returns
+    -------
+    bool
+        Whether an unexpected exception in a controller step is re-raised.
+    """
+    import os
+
+    return os.environ.get(STRICT_ENV, "") not in ("", "0")
+
+
+# ----------------------------------------------------------------------------- optional extras
+class MissingExtraError(ConfigError):
+    """A feature needs an optional dependency that is not installed (exit code 2 at the CLI).
+
+    Parameters
+    ----------
+    feature : str
+        What was asked for (``"controller 'nmpc'"``, ``"--executor dask"``).
+    module : str
+        The missing import (``"casadi"``).
+    extra : str
+        The extra that installs it (``"peers"``: ``pip install 'camt-mpc[peers]'``).
+    """
+
+    def __init__(self, feature: str, module: str, extra: str) -> None:
+        self.extra, self.module = extra, module
+        super().__init__(feature, module, f"the optional dependency {module!r} installed: "
+                         f"pip install 'camt-mpc[{extra}]' (or '.[{extra}]' from a clone)")
+
+
+def require(module: str, extra: str, feature: str):
+    """Import an optional dependency, or raise a one-line :class:`MissingExtraError`.
+
+    Parameters
+    ----------
+    module : str
+        Module to import (``"casadi"``, ``"dask.distributed"``).
+    extra : str
+        The extra of ``pyproject.toml`` that installs it (``peers``, ``scale``, ``fmu``).
+    feature : str
+        What needs it, for the message.
+
+    Returns
+    -------
+    module
+        The imported module.
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingExtraError(feature, module, extra) from None

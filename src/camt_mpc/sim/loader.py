@@ -86,6 +86,16 @@ def _looks_like_name(source: str | Path) -> bool:
 def load_scenario(source: str | Path) -> ScenarioConfig:
     """Load a scenario by shipped name (``"scenario1"``) or from a TOML file path.
 
+    Parameters
+    ----------
+    source : str or Path
+        A shipped name (:data:`SHIPPED_SCENARIOS`) or the path of a TOML scenario file.
+
+    Returns
+    -------
+    ScenarioConfig
+        The validated scenario, every default filled in (SI units).
+
     Raises
     ------
     ConfigError
@@ -261,3 +271,16 @@ def _deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, A
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def _reexport() -> None:
+    """Make the loader's public names available from :mod:`camt_mpc.sim.config` too (the
+    compatibility imports ``from camt_mpc.sim.config import load_scenario``) without that
+    module importing this one."""
+    import camt_mpc.sim.config as config
+
+    for name in ("load_scenario", "scenario_from_dict", "SHIPPED_SCENARIOS", "shipped_path"):
+        setattr(config, name, globals()[name])
+
+
+_reexport()

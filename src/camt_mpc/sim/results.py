@@ -142,6 +142,12 @@ class SimulationResult:
                        f"{100 * lim:.3g} %) and kept F(k-1): this run does not show the "
                        "controller working (exit code 3)")
         m = self.metrics()
+        if m.get("mpc_internal_error_steps", 0) > 0:   # a bug, never merged with fallbacks
+            first = next(x for x in self.mpc_records if x.branch == "internal_error")
+            out.append(f"the controller raised an unexpected exception at "
+                       f"{m['mpc_internal_error_steps']} sample(s) and kept F(k-1) there "
+                       f"(first at t = {first.t:.6g} s: {first.status}); this is a bug in "
+                       "camt-mpc or in a registered controller, not a numerical failure")
         if m.get("theta_outside_box_s", 0.0) > 0:
             lo, hi = self.config.observer.theta_bounds
             how = ("the box computed from the scenario (a finding: its margin "
@@ -217,7 +223,19 @@ class SimulationResult:
         return out
 
     def decimation(self, decimate: int | str | None = "auto") -> int:
-        """Row step :meth:`save` uses for ``decimate`` (see there); 1 means full rate."""
+        """Row step :meth:`save` uses for ``decimate``; 1 means full rate.
+
+        Parameters
+        ----------
+        decimate : int, "auto" or None
+            Keep every ``decimate``-th row; ``"auto"``: one row per sampling period T for runs
+            longer than 10 s, every row otherwise; ``None``: every row.
+
+        Returns
+        -------
+        int
+            The row step.
+        """
         if decimate is None:
             return 1
         if decimate == "auto":

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from camt_mpc.errors import ConfigError
+from camt_mpc.errors import ConfigError, require
 from camt_mpc.model.params import RoadSchedule, check_real
 from camt_mpc.serialize import (
     atomic_write_json,
@@ -182,7 +182,7 @@ def draw(spec: CampaignSpec, base: ScenarioConfig, k: int) -> tuple[ScenarioConf
 _KEYS = ("iae_wheel_speed", "settling_time_wheel_speed_s", "final_abs_wheel_speed_err",
          "max_abs_u_Nm", "u_saturated_fraction", "peak_abs_twist_dev_rad", "osc_p2p_wheel_speed",
          "estimation_error_final", "theta_outside_box_s", "mpc_fallback_steps",
-         "mpc_infeasible_steps", "mpc_retry_steps")
+         "mpc_infeasible_steps", "mpc_retry_steps", "mpc_internal_error_steps")
 
 TIMING_COLUMNS = ("solve_time_ms_max", "wall_time_s")
 """Wall-clock columns of a row: they vary between repetitions, so identity checks skip them."""
@@ -267,8 +267,12 @@ def run_pair(cfg: ScenarioConfig, drawn: dict, kind: str, solver: str | None = N
     return row
 
 
-def _one(args: tuple[ScenarioConfig, dict, str, str | None]) -> dict:
-    return run_pair(*args)
+def _one(args: tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]) -> dict:
+    from camt_mpc.sim.registry import load_plugin
+
+    for module in args[4]:     # a worker process registers the plugins' controllers too
+        load_plugin(module)
+    return run_pair(*args[:4])
 
 
 # ------------------------------------------------------------------------------ storage
@@ -402,7 +406,8 @@ def _diff(old: Any, new: dict) -> str:
 
 
 # ------------------------------------------------------------------------------ executors
-Task = tuple[ScenarioConfig, dict, str, str | None]
+Task = tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]
+"""(drawn scenario, drawn values, controller, solver, plugin modules to import first)."""
 
 
 def _ignore_sigint() -> None:  # pool workers: the parent handles Ctrl-C
@@ -480,6 +485,27 @@ def campaign_identity(spec: CampaignSpec, solver: str | None,
             "base_digest": hashlib.sha256(text.encode()).hexdigest()[:16]}
 
 
+def require_campaign_extras(executor: str = "local", store: bool = True) -> None:
+    """Check the optional dependencies of a campaign before any work.
+
+    Parameters
+    ----------
+    executor : {"local", "dask"}
+        ``"dask"`` needs ``dask.distributed``.
+    store : bool
+        Rows written to disk need ``pyarrow`` (Parquet parts and ``campaign.parquet``).
+
+    Raises
+    ------
+    MissingExtraError
+        One line naming the extra ``[scale]`` (exit code 2 at the command line).
+    """
+    if store:
+        require("pyarrow", "scale", "a campaign's Parquet results")
+    if executor == "dask":
+        require("dask.distributed", "scale", "--executor dask")
+
+
 def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
                  progress: Callable[[int, int], None] | None = None,
                  out_dir: str | Path | None = None, executor: str = "local",
@@ -520,18 +546,22 @@ def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
         raise ConfigError("--jobs", jobs, "an integer >= 1")
     if scheduler is not None and executor != "dask":
         raise ConfigError("--scheduler", scheduler, "only with --executor dask")
+    require_campaign_extras(executor, store=out_dir is not None)
     base = load_scenario(spec.base)
     store, done = None, set()
     if out_dir is not None:
         store = CampaignStore(out_dir, campaign_identity(spec, solver, base))
         store.open()
         done = store.done()
+    from camt_mpc.sim.registry import check_controller_names, plugin_modules
+
+    plugins = plugin_modules(check_controller_names(spec.controllers, "campaign.controllers"))
     tasks: list[Task] = []
     for k in range(spec.runs):
         kinds = [c for c in spec.controllers if (k, c) not in done]
         if kinds:
             cfg, drawn = draw(spec, base, k)
-            tasks += [(cfg, drawn, c, solver) for c in kinds]
+            tasks += [(cfg, drawn, c, solver, plugins) for c in kinds]
     total = spec.runs * len(spec.controllers)
     n_done = total - len(tasks)
     if progress is not None:
@@ -649,6 +679,7 @@ def save_campaign(spec: CampaignSpec, rows: list[dict], out_dir: str | Path,
     (atomically) into ``out_dir``."""
     import pandas as pd
 
+    require_campaign_extras()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     df = pd.DataFrame(rows)

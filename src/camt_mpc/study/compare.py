@@ -39,6 +39,7 @@ from camt_mpc.sim.config import ScenarioConfig, load_scenario
 from camt_mpc.sim.metrics import json_metrics
 from camt_mpc.sim.registry import check_controller_names
 from camt_mpc.sim.results import SimulationResult
+from camt_mpc.study.campaign import require_campaign_extras
 
 DEFAULT_COMPARE_DIR = Path("results") / "compare"
 """Default output folder of ``camt-mpc compare``."""
@@ -281,6 +282,8 @@ def compare(scenarios: Sequence[str] = DEFAULT_SCENARIOS,
         return compare_shift(scenarios, kinds, out_dir, solver, report, force, command)
     if isinstance(campaign_runs, bool) or not isinstance(campaign_runs, int) or campaign_runs < 0:
         raise ConfigError("--campaign-runs", campaign_runs, "an integer >= 0")
+    if campaign_runs:
+        require_campaign_extras()
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError("--jobs", jobs, "an integer >= 1")
     if not scenarios:
