@@ -680,8 +680,9 @@ class ScenarioConfig:
         }
         if self.plant is not None:
             out["plant"] = self.plant.to_dict()
-        if self.transmission is not None:
+        if self.transmission is not None:   # the ratios where the TOML has them: [vehicle]
             out["transmission"] = self.transmission.to_dict()
+            out["vehicle"]["gear_ratios"] = out["transmission"].pop("gear_ratios")
         if self.driveline.active:
             out["driveline"] = self.driveline.to_dict()
         return out

@@ -251,7 +251,7 @@ class TransmissionConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON/TOML-able)."""
         d = asdict(self)
-        d["map"] = None if self.map is None else asdict(self.map)
+        d["map"] = False if self.map is None else asdict(self.map)   # false: no map (TOML)
         return _plain(d)
 
 
