@@ -120,14 +120,22 @@ def test_all_claims_evaluated(runs, paper_model):
     # S1-8: from the per-sample log of both runs
     sol = [x for k in ("s1_proposed", "s2_proposed") for x in runs[k].mpc_records
            if x.branch in ("solved", "fallback")]
+    # the verdict uses the modelled time (counted iterations priced by the cost model in
+    # data/compute_cost.json, read here as plain JSON), never a clock reading
+    import json
+    from importlib import resources
+    c = json.loads((resources.files("camt_mpc") / "data" / "compute_cost.json").read_text())
+    modelled = [c["c_attempt_ms"] * x.attempts + c["c_ipm_ms"] * x.ipm_iterations_total
+                + c["c_tb_ms"] * x.tie_break_iterations for x in sol]
     T_ms = 1e3 * runs["s1_proposed"].config.controller.T
     ok = (all(x.branch == "solved" for x in sol)
           and not any(x.status.startswith("infeasible") or x.status == "time_limit"
                       for x in sol)
-          and max(x.solve_time_ms for x in sol) < T_ms)
+          and max(modelled) < T_ms)
     s18 = claims["S1-8"].proposed
     assert s18["solves"] == len(sol)
-    assert s18["max_solve_ms"] == max(x.solve_time_ms for x in sol)
+    assert s18["max_model_ms"] == pytest.approx(max(modelled), rel=1e-12)
+    assert s18["compile_time_in_measure"] is False
     assert claims["S1-8"].passed == ok
     text = format_claims_table(list(claims.values()))
     assert "evaluated claims pass" in text and "why:" in text

@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 DOCS = sorted((ROOT / "docs").rglob("*.md"))
 DOTTED = re.compile(r"\bcamt_mpc(?:\.[A-Za-z_][A-Za-z0-9_]*)+")
+#: file names that look like dotted paths (the exported C header camt_mpc.h, a .fmu...)
+FILE_SUFFIXES = (".h", ".c", ".so", ".fmu", ".toml", ".json", ".csv", ".md")
 
 
 def _blocks(text: str, lang: str) -> list[str]:
@@ -59,7 +61,8 @@ def test_readme_example_is_the_quickstart_script():
 @pytest.mark.parametrize("page", [ROOT / "README.md", *DOCS], ids=lambda p: p.name)
 def test_every_module_path_in_the_docs_imports(page):
     # mutmut's mutant names (camt_mpc.sim.metrics.x_..._mutmut_37) are not module paths
-    names = sorted(n for n in set(DOTTED.findall(page.read_text())) if "__mutmut_" not in n)
+    names = sorted(n for n in set(DOTTED.findall(page.read_text()))
+                   if "__mutmut_" not in n and not n.endswith(FILE_SUFFIXES))
     bad = []
     for name in names:
         try:

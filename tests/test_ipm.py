@@ -283,10 +283,11 @@ def test_warmup_function_and_dataclass_replace(prob):
     is cold: no warm start counted); a replaced problem solves."""
     assert np.isfinite(warmup(prob))
     s = InteriorPointSolver(prob)
-    s.warmup()
+    s.warmup()          # its own solves (cold, then warm) are counted by the solver
     assert s._prev is None
+    warm_before = sum(s.n_warm_starts.values())
     s.solve(0.5 * prob.scaling.x_to_scaled(X0), np.zeros((1, 3)))
-    assert sum(s.n_warm_starts.values()) == 0 and s.last_info["warm"] == 0.0
+    assert sum(s.n_warm_starts.values()) == warm_before and s.last_info["warm"] == 0.0
     p2 = dataclasses.replace(prob)
     assert InteriorPointSolver(p2).solve(np.zeros(3), np.zeros((1, 3))).status == "optimal"
 
