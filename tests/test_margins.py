@@ -51,3 +51,6 @@ def test_online_margin_per_sample_and_minimum_in_metrics():
     m = [x.lmi_margin for x in res.mpc_records if x.branch == "solved"]
     assert m and all(x > 0 for x in m)
     assert res.metrics()["lmi_margin_min"] == pytest.approx(min(m))
+    r = [x.lmi_radius for x in res.mpc_records if x.branch == "solved"]
+    assert all(x > 0 for x in r)
+    assert res.metrics()["lmi_radius_min"] == pytest.approx(min(r))

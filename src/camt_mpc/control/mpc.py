@@ -31,6 +31,7 @@ import numpy as np
 
 from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.online.problem import OnlineProblem, OnlineProblemSettings, real_array
+from camt_mpc.online.radius import RadiusBound
 from camt_mpc.online.solvers import DEFAULT_SOLVER, OnlineSolver, SolverStatus, make_solver
 from camt_mpc.online.tiebreak import DEFAULT_REL_GAP, AnalyticCentre, minimum_tolerances
 from camt_mpc.online.verify import Verifier, gain_from_solution
@@ -62,6 +63,8 @@ class Attempt:
     centre: object | None
     """The tie-break (:class:`~camt_mpc.online.tiebreak.AnalyticCentre` or the CVXPY one)."""
     verifier: Verifier
+    radius: RadiusBound | None = None
+    """The perturbation-radius bound (R) of :mod:`camt_mpc.online.radius` for ``prob``."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,10 @@ class MPCStepRecord:
     lmi_margin : float
         Relative margin of the applied point: ``min_b lambda_min(G_b) / max(1, ||G_b||)`` over
         the blocks of (15)-(18)+(50) (:attr:`Verification.min_margin`; nan without a point).
+    lmi_radius : float
+        Guaranteed lower bound (R) of :mod:`camt_mpc.online.radius` on the relative change of
+        the vertex matrices (A_l, B) for which the applied (Q, Y, ...) stays feasible (nan
+        without a point).
     u_unsat : float
         ``F(k-1) xhat(k)`` before saturation (N m), first input.
     u : float
@@ -142,6 +149,7 @@ class MPCStepRecord:
     ipm_iterations_total: int = 0
     cpu_time_ms: float = float("nan")
     lmi_margin: float = float("nan")
+    lmi_radius: float = float("nan")
 
 
 class LPVMPCController:
@@ -214,7 +222,7 @@ class LPVMPCController:
             self.warmup_ms["tie_break"] += 1e3 * (time.perf_counter() - t_c)
             ver = Verifier(prob, tol)
             self.warmup_ms["verifier"] += ver.first_call_ms
-            self._attempts.append(Attempt(alpha, prob, slv, centre, ver))
+            self._attempts.append(Attempt(alpha, prob, slv, centre, ver, RadiusBound(prob)))
             alpha = alpha / 2
         self.setup_time_s = time.perf_counter() - t0
         """Wall time (s) of building and warming up the solvers (compile/cache load, CVXPY
@@ -286,7 +294,7 @@ class LPVMPCController:
                   "solve_time_ms": 0.0, "gamma": np.nan, "gamma_min": np.nan, "beta": np.nan,
                   "max_violation": np.nan, "coupling_active": False, "tie_break": "",
                   "tie_break_iterations": 0, "ipm_iterations_total": 0,
-                  "cpu_time_ms": np.nan, "lmi_margin": np.nan}
+                  "cpu_time_ms": np.nan, "lmi_margin": np.nan, "lmi_radius": np.nan}
         fields.update(kw)
         self.records.append(MPCStepRecord(k=k, t=t, branch=branch, u_unsat=float(u_unsat[0]),
                                           u=float(u[0]), F=tuple(self.F[0]), **fields))
@@ -361,7 +369,8 @@ class LPVMPCController:
                          coupling_active=check.active("(50)"), tie_break=tb,
                          tie_break_iterations=tb_iters, ipm_iterations_total=n_ipm,
                          cpu_time_ms=1e3 * (time.thread_time() - cpu0),
-                         lmi_margin=check.min_margin)
+                         lmi_margin=check.min_margin,
+                         lmi_radius=att.radius.bound(xs, Fs_prev, z, check.min_eigs))
             return
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
                      iterations=iters, solve_time_ms=1e3 * total, max_violation=viol,

@@ -230,7 +230,8 @@ def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
     is ``max_k gamma(k) / gamma_min(k) - 1`` of the applied points, and ``tie_break_failed_steps``
     counts the samples where the minimum-gamma point was applied instead of the centre;
     ``lmi_margin_min`` is the smallest relative block margin of the applied points
-    (``lmi_margin`` per sample in ``mpc_steps.csv``).
+    (``lmi_margin`` per sample in ``mpc_steps.csv``) and ``lmi_radius_min`` the smallest
+    guaranteed perturbation radius (R) of :mod:`camt_mpc.online.radius` (``lmi_radius``).
     """
     from camt_mpc.control.mpc import Branch
 
@@ -256,6 +257,8 @@ def gain_and_cost_metrics(r: SimulationResult) -> dict[str, Any]:
         "tie_break_gamma_excess_max": max(excess) if excess else None,
         "tie_break_failed_steps": sum(1 for x in solved if x.tie_break.startswith("failed")),
         "lmi_margin_min": min((x.lmi_margin for x in solved if np.isfinite(x.lmi_margin)),
+                              default=None),
+        "lmi_radius_min": min((x.lmi_radius for x in solved if np.isfinite(x.lmi_radius)),
                               default=None),
     }
 
