@@ -54,3 +54,25 @@ def test_online_margin_per_sample_and_minimum_in_metrics():
     r = [x.lmi_radius for x in res.mpc_records if x.branch == "solved"]
     assert all(x > 0 for x in r)
     assert res.metrics()["lmi_radius_min"] == pytest.approx(min(r))
+
+
+def test_theorem2_can_return_the_centred_point(design):
+    """theorem2(centre=0.01) returns the strictly feasible point itself: same L, gamma within
+    1 %, a positive uniform margin, certified (numpy (41))."""
+    v, d = design
+    c = theorem2(d.model, refine_gain=1.1, centre=0.01)
+    assert c.certified and c.margin_s > 0 and np.allclose(c.L, d.L)
+    assert c.gamma == pytest.approx(1.01 * d.gamma, rel=1e-6)
+
+
+def test_normalised_margin_is_the_same_certificate_better_conditioned(design):
+    """The congruence T = diag(diag(X)^-1/2, I/gamma, I) keeps every block's sign (Sylvester)
+    and lifts the relative margin of the centred point above the 1e-6 target, which the scaled
+    coordinates cannot reach (lambda_min(-W) <= gamma^2 there)."""
+    from camt_mpc.design.margin import TARGET_REL_MARGIN, normalised_block_margins
+    v, d = design
+    c = centred_design(d)
+    raw, nrm = block_margins(c), normalised_block_margins(c)
+    assert raw.keys() == nrm.keys()
+    assert all((raw[k] > 0) == (nrm[k] > 0) for k in raw)
+    assert min(raw.values()) < TARGET_REL_MARGIN <= min(nrm.values())

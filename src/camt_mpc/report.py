@@ -118,6 +118,11 @@ def format_design(rep: dict[str, Any], config: Any = None, source: str = "defaul
                          f" ({'meets' if part['meets_target'] else 'BELOW'} the target); "
                          "still certified for relative changes up to "
                          + ", ".join(f"{k} {100 * v:.3g} %" for k, v in pr.items()))
+            if "min_block_rel_margin_normalised" in part:
+                lines.append(f"  {'':14}  normalised (T = diag(diag(X)^-1/2, I/gamma, I), same "
+                             f"certificate): {num(part['min_block_rel_margin_normalised'])} ("
+                             f"{'meets' if part['meets_target_normalised'] else 'BELOW'} the "
+                             "target)")
         lines.append(f"  centred point : gamma {num(mg['centre']['gamma'])} (design +1 %), "
                      f"uniform margin s {num(mg['centre']['uniform_margin_s'])}")
     lines += ["", "certificate (41) per vertex pair (i = true theta, j = theta-hat vertex):"]

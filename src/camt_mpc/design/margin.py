@@ -20,6 +20,25 @@ Three numbers, all recomputed in numpy from the design's point ``(X1, X2, L_j, F
   ``[1e-9, 0.9]`` to 0.1 % (relative). (41) is not affine in these parameters (1/J_v,
   1/J_mg), so the corners are a check, not a proof, for the joint radius, and a one-parameter
   radius assumes the set of certified changes is an interval (checked at both signs).
+
+**Normalised coordinates.** The relative margin is not invariant under congruence: for an
+invertible T, ``T^T W T < 0`` iff ``W < 0`` (Sylvester's law of inertia), so every T gives the
+same certificate but a different ratio lambda/||.||. In the design's scaled coordinates the
+ratio is capped far below 1e-6: the diagonal of ``-W`` holds ``gamma^2`` (so ``lambda_min(-W)
+<= gamma^2 ~ 5.5e-6``) while ``||W||`` is set by ``A_cl X`` with X's eigenvalues spread over
+~1e-6 .. 5e3. :func:`normalised_block_margins` therefore also reports the ratio after the
+block-diagonal congruence
+
+    T = diag(D, gamma^-1 I_nw, I_ny),   D = diag(X)^-1/2   (X = diag(X1, X2), scaled),
+
+i.e. (a) the diagonal change of state coordinates ``x' = D x`` (the same kind of operation as
+``state_scale``: ``A' = D A D^-1``, ``E' = D E``, ``C' = C D^-1``, ``X' = D X D`` with unit
+diagonal -- Jacobi equilibration, within sqrt(2n) of the best diagonal scaling, van der Sluis)
+and (b) the disturbance measured in units of the bound, ``w' = gamma w`` (the (2, 2) block
+becomes ``-I`` like the output block: the normalised gain ``||y|| / ||w'|| < 1``). X1, X2 get the
+same state congruence (``D_1 X1 D_1``). Same X, L, F, gamma, same verdict; only the ratio that
+is reported changes, and both ratios are reported. A perturbation radius is
+coordinate-free and remains the robustness number.
 """
 
 from __future__ import annotations
@@ -36,7 +55,7 @@ from camt_mpc.model.lpv import PolytopicErrorModel
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
 __all__ = ["PERTURBED", "TARGET_REL_MARGIN", "block_margins", "centred_design",
-           "margin_report", "perturbation_radius"]
+           "margin_report", "normalised_block_margins", "perturbation_radius"]
 
 #: the target of the relative block margin
 TARGET_REL_MARGIN = 1e-6
@@ -49,27 +68,43 @@ def _rel_min(M: np.ndarray) -> float:
     return float(ev[0] / max(np.abs(ev).max(), np.finfo(float).tiny))
 
 
-def block_margins(design) -> dict[str, float]:
+def block_margins(design, normalised: bool = False) -> dict[str, float]:
     """Relative margin of every certificate block of ``design`` (module docstring), in scaled
-    coordinates: ``{"(41)_ij": -lambda_max(W_ij)/||W_ij||, "X1": ..., "X2": ...}``."""
+    coordinates: ``{"(41)_ij": -lambda_max(W_ij)/||W_ij||, "X1": ..., "X2": ...}``; with
+    ``normalised`` after the congruence T of the module docstring (same certificate)."""
     from camt_mpc.design.certificate import condition41
 
     sc = ScaledModel.build(design.model, design.state_scale)
     Ls, Fs = sc.L_scaled(np.asarray(design.L)), np.asarray(design.F_star) * sc.S[None, :]
     X1s = design.X1 / np.outer(sc.S, sc.S)
     X2s = design.X2 / np.outer(sc.S, sc.S)
+    n, nw, ny = sc.n, sc.E.shape[1], sc.C.shape[0]
+    d = np.ones(2 * n)
+    t = np.ones(2 * n + nw + ny)
+    if normalised:
+        d = np.concatenate([np.diag(X1s), np.diag(X2s)]) ** -0.5
+        t = np.concatenate([d, np.full(nw, 1.0 / design.gamma), np.ones(ny)])
     out = {}
     for i in range(sc.p):
         for j in range(sc.p):
             W = condition41(sc.A[i], sc.A[j], sc.B, sc.E, sc.C, Fs, Ls[j], X1s, X2s,
                             design.gamma)
-            out[f"(41)_{i + 1}{j + 1}"] = _rel_min(-W)
-    out["X1"], out["X2"] = _rel_min(X1s), _rel_min(X2s)
+            out[f"(41)_{i + 1}{j + 1}"] = _rel_min(-(t[:, None] * W * t[None, :]))
+    d1, d2 = d[:n], d[n:]
+    out["X1"] = _rel_min(d1[:, None] * X1s * d1[None, :])
+    out["X2"] = _rel_min(d2[:, None] * X2s * d2[None, :])
     return out
 
 
+def normalised_block_margins(design) -> dict[str, float]:
+    """:func:`block_margins` after the congruence ``T = diag(diag(X)^-1/2, I/gamma, I)`` of the
+    module docstring (the same certificate in equilibrated coordinates)."""
+    return block_margins(design, normalised=True)
+
+
 def centred_design(design, tol: Tolerances = DEFAULT_TOLERANCES, delta: float = 0.01):
-    """The strictly feasible point of the module docstring for ``design`` (same L_j)."""
+    """The strictly feasible point of the module docstring for ``design`` (same L_j); the
+    point ``theorem2(..., centre=delta)`` returns."""
     from camt_mpc.design.theorem2 import certify_observer_gains
 
     return certify_observer_gains(design.model, np.asarray(design.L),
@@ -139,13 +174,17 @@ def margin_report(design, vehicle, tol: Tolerances = DEFAULT_TOLERANCES) -> dict
     JSON-serialisable dict (``camt-mpc design --json``, key ``"margin"``)."""
     centre = centred_design(design, tol)
     rep: dict[str, Any] = {"target_rel_margin": TARGET_REL_MARGIN,
+                           "normalisation": "T = diag(diag(X)^-1/2, I/gamma, I) (congruence)",
                            "design": {"block_rel_margin": block_margins(design),
+                                      "block_rel_margin_normalised":
+                                          normalised_block_margins(design),
                                       "perturbation_radius": perturbation_radius(design,
                                                                                  vehicle, tol)}}
     c = {"certified": bool(centre.certified), "gamma": float(centre.gamma),
          "uniform_margin_s": None if centre.margin_s is None else float(centre.margin_s)}
     if centre.certified:
         c["block_rel_margin"] = block_margins(centre)
+        c["block_rel_margin_normalised"] = normalised_block_margins(centre)
         c["perturbation_radius"] = perturbation_radius(centre, vehicle, tol)
     rep["centre"] = c
     for part in (rep["design"], c):
@@ -153,4 +192,7 @@ def margin_report(design, vehicle, tol: Tolerances = DEFAULT_TOLERANCES) -> dict
             worst = min(part["block_rel_margin"].values())
             part["min_block_rel_margin"] = worst
             part["meets_target"] = bool(worst >= TARGET_REL_MARGIN)
+            worst_n = min(part["block_rel_margin_normalised"].values())
+            part["min_block_rel_margin_normalised"] = worst_n
+            part["meets_target_normalised"] = bool(worst_n >= TARGET_REL_MARGIN)
     return rep

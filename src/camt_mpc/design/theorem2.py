@@ -86,7 +86,8 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 def theorem2(model: PolytopicErrorModel, tol: Tolerances = DEFAULT_TOLERANCES, *,
              state_scale: Sequence[float] | None = None,
              max_gamma: float | None = None,
-             refine_gain: float | None = None) -> ObserverDesign:
+             refine_gain: float | None = None,
+             centre: float | None = None) -> ObserverDesign:
     """Observer design by the corrected Theorem 2: minimise gamma^2 s.t. (39) at all p^2 pairs.
 
     Variables (scaled coordinates): ``X1 > 0``, ``X11 > 0``, ``X22 > 0``, ``M`` (``= F X1``,
@@ -117,6 +118,12 @@ def theorem2(model: PolytopicErrorModel, tol: Tolerances = DEFAULT_TOLERANCES, *
         (CAMT, [-0.58, 0.58], 1.1: L ~ [59, 564, 0], fast pole ~ -565, driveline pair
         ~ -11.5 +- 42.5j). The default ``None`` returns the plain minimum-gamma point, whose fast
         observer pole is solver-path dependent (~ -2.7e3 with the defaults).
+    centre : float, optional
+        If given (> 0, e.g. 0.01, the online tie-break's width), return a strictly feasible
+        point instead of the boundary point: the same L_j, the maximal uniform margin s of
+        ``(39) <= -s I`` with ``X1, X11, X22 >= 1e-3 I`` at ``gamma = (1 + centre) gamma*``
+        (:func:`certify_observer_gains`, fixed-gamma mode; ``margin_s`` holds s), certified a
+        posteriori in numpy like every design (:mod:`camt_mpc.design.margin`).
 
     Notes
     -----
@@ -177,6 +184,16 @@ def theorem2(model: PolytopicErrorModel, tol: Tolerances = DEFAULT_TOLERANCES, *
                      -des.x_min_eig)
         raise UncertifiedDesignError(
             "Theorem 2: the solver point fails the true condition (41) or X > 0", margin, status)
+    if centre is not None:
+        if not (isinstance(centre, int | float) and 0 < centre < 1):
+            raise ConfigError("design.centre", centre, "a number in (0, 1) or None")
+        cen = certify_observer_gains(model, des.L, (1.0 + float(centre)) * des.gamma, tol,
+                                     state_scale=state_scale)
+        if not (cen.certified and cen.margin_s is not None and cen.margin_s > 0):
+            raise UncertifiedDesignError("Theorem 2, centred point: not certified",
+                                         cen.certificate_margin, cen.status)
+        des = dataclasses.replace(cen, method="theorem2", solve_time_s=des.solve_time_s
+                                  + cen.solve_time_s)
     return des
 
 
