@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 from conftest import X0_ERR, online_settings
 
-from camt_mpc.online.problem import OnlineProblem, lmi_blocks
-from camt_mpc.online.radius import RadiusBound, bisect_radius, perturbed_problem, unit_direction
+from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.radius import (
+    RadiusBound,
+    attack_direction,
+    bisect_radius,
+    limiting_block,
+    perturbed_problem,
+    unit_direction,
+)
 from camt_mpc.online.solvers.ipm import InteriorPointSolver
 from camt_mpc.online.tiebreak import AnalyticCentre
 from camt_mpc.online.verify import verify
@@ -24,44 +31,6 @@ def _applied(prob, scale, Fs):
     return xs, c.z
 
 
-def _attack(prob, xs, Fs, z, name):
-    """A rank-one direction (dA_l, dB) that lowers lambda_min of block ``name`` at the largest
-    first-order rate (its eigenvector g: dlambda = g^T dG g)."""
-    names = prob.block_names()
-    b = names.index(name)
-    l = int(name.split("_")[1]) - 1
-    G = lmi_blocks(prob, xs, Fs, z)[b]
-    g = np.linalg.eigh(0.5 * (G + G.T))[1][:, 0]
-    n, nw = prob.n, prob.nw
-    Q, Y = prob.unpack(z)[:2]
-    dA = np.zeros((prob.p, n, n))
-    if name.startswith("(16)"):
-        g1, g3 = g[:n], g[n + nw:2 * n + nw]
-        u, w, wy = g3, Q @ g1, Y @ g1
-    elif name.startswith("(17)"):
-        u, w, wy = g[1 + nw:], xs, Fs @ xs
-        u = u * np.sign(g[0])
-    else:   # (50): -(dA Q + Q dA^T ...): lower g^T dG g with dA = +u w^T
-        u, w, wy = -g, Q @ g, Y @ g
-    dA[l] = -np.outer(u, w) / max(np.linalg.norm(w), 1e-300)
-    dB = -np.outer(u, np.atleast_1d(wy)) / max(np.linalg.norm(wy), 1e-300)
-    others = [k for k in range(prob.p) if k != l]
-    for k in others:
-        dA[k] = dA[l]
-    return dA, dB
-
-
-def _limiting(prob, rb, xs, Fs, z):
-    v = verify(prob, xs, Fs, z)
-    assert v.ok and min(v.min_eigs.values()) > 0
-    r = rb.bound(xs, Fs, z, v.min_eigs)
-    ratios = {}
-    for name in v.min_eigs:
-        if name.startswith(("(16)", "(17)", "(50)")):
-            ratios[name] = rb.bound(xs, Fs, z, {name: v.min_eigs[name]})
-    return r, min(ratios, key=ratios.get)
-
-
 @pytest.mark.parametrize("scale, F", [(1.0, [-0.1, -16.0, 5.0]), (0.3, [0.0, 0.0, 0.0]),
                                       (0.02, [-0.1, -16.0, 5.0])])
 def test_bound_is_below_the_bisected_radius(paper_model, scale, F):
@@ -69,10 +38,12 @@ def test_bound_is_below_the_bisected_radius(paper_model, scale, F):
     Fs = prob.scaling.F_to_scaled(np.array([F]))
     xs, z = _applied(prob, scale, Fs)
     rb = RadiusBound(prob)
-    r, name = _limiting(prob, rb, xs, Fs, z)
+    v = verify(prob, xs, Fs, z)
+    assert v.ok and min(v.min_eigs.values()) > 0
+    r, name = rb.bound(xs, Fs, z, v.min_eigs), limiting_block(rb, xs, Fs, z, v.min_eigs)
     assert 0 < r < np.inf
     rng = np.random.default_rng(3)
-    dirs = [_attack(prob, xs, Fs, z, name),
+    dirs = [attack_direction(prob, xs, Fs, z, name),
             (np.array(prob.Ac), prob.Bc), (-np.array(prob.Ac), -prob.Bc)]
     dirs += [(rng.standard_normal(np.shape(prob.Ac)), rng.standard_normal(prob.Bc.shape))
              for _ in range(2)]
@@ -90,8 +61,10 @@ def test_just_beyond_the_attacked_radius_the_point_fails(paper_model):
     Fs = prob.scaling.F_to_scaled(np.array([[-0.1, -16.0, 5.0]]))
     xs, z = _applied(prob, 1.0, Fs)
     rb = RadiusBound(prob)
-    r, name = _limiting(prob, rb, xs, Fs, z)
-    dA, dB = unit_direction(prob, *_attack(prob, xs, Fs, z, name))
+    v = verify(prob, xs, Fs, z)
+    assert v.ok and min(v.min_eigs.values()) > 0
+    r, name = rb.bound(xs, Fs, z, v.min_eigs), limiting_block(rb, xs, Fs, z, v.min_eigs)
+    dA, dB = unit_direction(prob, *attack_direction(prob, xs, Fs, z, name))
     rad = bisect_radius(prob, xs, Fs, z, dA, dB)
     v = verify(perturbed_problem(prob, 1.05 * rad, dA, dB), xs, Fs, z)
     assert min(v.min_eigs.values()) < 0

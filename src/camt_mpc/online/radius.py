@@ -40,10 +40,11 @@ import math
 
 import numpy as np
 
-from camt_mpc.online.problem import OnlineProblem
+from camt_mpc.online.problem import OnlineProblem, lmi_blocks
 from camt_mpc.online.verify import verify
 
-__all__ = ["RadiusBound", "bisect_radius", "perturbed_problem", "sampling_period"]
+__all__ = ["RadiusBound", "attack_direction", "bisect_radius", "limiting_block",
+           "perturbed_problem", "sampling_period", "unit_direction"]
 
 
 def sampling_period(prob: OnlineProblem) -> float:
@@ -61,30 +62,43 @@ class RadiusBound:
         self._b = float(np.linalg.norm(prob.Bb, 2))
         self._ac = [float(np.linalg.norm(Ac, 2)) for Ac in prob.Ac]
         self._bc = float(np.linalg.norm(prob.Bc, 2))
-        self._nq = prob.n * (prob.n + 1) // 2
+        n, m = prob.n, prob.m
+        nq = n * (n + 1) // 2
+        iu, ju = np.triu_indices(n)
+        # ||Q||_F^2 = sum_i Q_ii^2 + 2 sum_{i<j} Q_ij^2 over the upper triangle stored in z
+        self._wq = np.where(iu == ju, 1.0, 2.0)
+        self._nq, self._ny = nq, m * n
+        self._a16 = np.array(self._a)
+        self._a50 = 2.0 * np.array(self._ac)
+        p = prob.p
+        self._names = ([f"(16)_{ll + 1}" for ll in range(p)], [f"(17)_{ll + 1}" for ll in range(p)],
+                       [f"(50)_{ll + 1}" for ll in range(p)] if prob.has_coupling else [])
 
     def bound(self, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray,
               min_eigs: dict[str, float]) -> float:
         """Lower bound (R) on the relative perturbation radius of the point ``z`` (scaled data
         ``xs``, ``Fs_prev``; ``min_eigs`` of its :class:`~camt_mpc.online.verify.Verification`).
-        0 when a perturbed block has no margin; nan without margins."""
+        0 when a perturbed block has no margin; nan without margins. Blocks missing from
+        ``min_eigs`` are skipped."""
         if not min_eigs:
             return float("nan")
-        prob = self.prob
-        Q, Y = prob.unpack(z)[:2]
-        q = float(np.sqrt(np.sum(Q * Q)))
-        y = float(np.sqrt(np.sum(Y * Y)))
-        nx = float(np.sqrt(xs @ xs))
+        nq = self._nq
+        zq = z[:nq]
+        q = math.sqrt(float(self._wq @ (zq * zq)))
+        zy = z[nq:nq + self._ny]
+        y = math.sqrt(float(zy @ zy))
+        nx = math.sqrt(float(xs @ xs))
         fx = float(np.linalg.norm(Fs_prev @ xs))
+        c16 = self._a16 * q + self._b * y
+        c17 = self._a16 * nx + self._b * fx
+        c50 = self._a50 * q + 2.0 * self._bc * y
         r = math.inf
-        for ll in range(prob.p):
-            for name, c in ((f"(16)_{ll + 1}", self._a[ll] * q + self._b * y),
-                            (f"(17)_{ll + 1}", self._a[ll] * nx + self._b * fx),
-                            (f"(50)_{ll + 1}", 2.0 * (self._ac[ll] * q + self._bc * y))):
-                m = min_eigs.get(name)
-                if m is None or c <= 0.0:
+        for names, cs in zip(self._names, (c16, c17, c50), strict=True):
+            for name, c in zip(names, cs, strict=False):
+                mb = min_eigs.get(name)
+                if mb is None or c <= 0.0:
                     continue
-                r = min(r, max(0.0, m) / c)
+                r = min(r, max(0.0, mb) / c)
         return r
 
 
@@ -137,3 +151,38 @@ def bisect_radius(prob: OnlineProblem, xs: np.ndarray, Fs_prev: np.ndarray, z: n
         else:
             hi = mid
     return math.exp(lo)
+
+
+def limiting_block(rb: RadiusBound, xs: np.ndarray, Fs_prev: np.ndarray, z: np.ndarray,
+                   min_eigs: dict[str, float]) -> str:
+    """Name of the block whose ratio ``m_b / c_b`` sets the bound (R)."""
+    names = [k for k in min_eigs if k.startswith(("(16)", "(17)", "(50)"))]
+    return min(names, key=lambda k: rb.bound(xs, Fs_prev, z, {k: min_eigs[k]}))
+
+
+def attack_direction(prob: OnlineProblem, xs: np.ndarray, Fs: np.ndarray, z: np.ndarray,
+                     name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A rank-one direction ``(dA, dB)`` (all vertices alike) that lowers lambda_min of block
+    ``name`` ("(16)_l", "(17)_l" or "(50)_l") at the largest first-order rate, from its
+    eigenvector g (``dlambda = g^T dG g``): the direction in which Weyl's bound is closest to
+    tight. For tests and benchmarks (one eigendecomposition)."""
+    names = prob.block_names()
+    b = names.index(name)
+    vx = int(name.split("_")[1]) - 1
+    G = lmi_blocks(prob, xs, Fs, z)[b]
+    g = np.linalg.eigh(0.5 * (G + G.T))[1][:, 0]
+    n, nw = prob.n, prob.nw
+    Q, Y = prob.unpack(z)[:2]
+    dA = np.zeros((prob.p, n, n))
+    if name.startswith("(16)"):
+        g1, g3 = g[:n], g[n + nw:2 * n + nw]
+        u, w, wy = g3, Q @ g1, Y @ g1
+    elif name.startswith("(17)"):
+        u, w, wy = g[1 + nw:], xs, Fs @ xs
+        u = u * np.sign(g[0])
+    else:   # (50): -(dA Q + Q dA^T ...): lower g^T dG g with dA = +u w^T
+        u, w, wy = -g, Q @ g, Y @ g
+    dA[vx] = -np.outer(u, w) / max(np.linalg.norm(w), 1e-300)
+    dB = -np.outer(u, np.atleast_1d(wy)) / max(np.linalg.norm(wy), 1e-300)
+    dA[:] = dA[vx]
+    return dA, dB
