@@ -70,3 +70,23 @@ def test_just_beyond_the_attacked_radius_the_point_fails(paper_model):
     assert min(v.min_eigs.values()) < 0
     v = verify(perturbed_problem(prob, r, dA, dB), xs, Fs, z)
     assert min(v.min_eigs.values()) >= 0
+
+
+def test_bound_reads_q_and_y_from_the_decision_vector(paper_problem):
+    """The fast bound (z read directly) equals (R) written out with unpack and numpy norms."""
+    prob = paper_problem
+    Fs = prob.scaling.F_to_scaled(np.array([[-0.1, -16.0, 5.0]]))
+    xs, z = _applied(prob, 0.5, Fs)
+    v = verify(prob, xs, Fs, z)
+    Q, Y = prob.unpack(z)[:2]
+    q, y = np.linalg.norm(Q), np.linalg.norm(Y)
+    nb = np.linalg.norm(prob.Bb, 2)
+    ref = np.inf
+    for ll in range(prob.p):
+        a = np.linalg.norm(prob.Ab[ll] - np.eye(prob.n), 2)
+        ac = np.linalg.norm(prob.Ac[ll], 2)
+        for name, c in ((f"(16)_{ll + 1}", a * q + nb * y),
+                        (f"(17)_{ll + 1}", a * np.linalg.norm(xs) + nb * abs((Fs @ xs)[0])),
+                        (f"(50)_{ll + 1}", 2 * (ac * q + np.linalg.norm(prob.Bc, 2) * y))):
+            ref = min(ref, max(0.0, v.min_eigs[name]) / c)
+    assert RadiusBound(prob).bound(xs, Fs, z, v.min_eigs) == pytest.approx(ref, rel=1e-12)
