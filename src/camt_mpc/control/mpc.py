@@ -370,7 +370,8 @@ class LPVMPCController:
                          tie_break_iterations=tb_iters, ipm_iterations_total=n_ipm,
                          cpu_time_ms=1e3 * (time.thread_time() - cpu0),
                          lmi_margin=check.min_margin,
-                         lmi_radius=att.radius.bound(xs, Fs_prev, z, check.min_eigs))
+                         lmi_radius=np.nan if att.radius is None else
+                         att.radius.bound(xs, Fs_prev, z, check.min_eigs))
             return
         self._record(k, t, Branch.FALLBACK, u_unsat, u, status=status, attempts=attempt,
                      iterations=iters, solve_time_ms=1e3 * total, max_violation=viol,
