@@ -50,7 +50,7 @@ from camt_mpc.sim.driveline_config import DrivelineConfig
 from camt_mpc.sim.transmission import split_transmission
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
-                     "wltc3b-shift", "tipin", "tipin-can")
+                     "wltc3b-shift", "tipin", "tipin-can", "upshift-lash")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",

@@ -28,6 +28,7 @@ from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel, steady_state
 from camt_mpc.paper import PAPER_L, THETA_BOX
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
+from camt_mpc.sim.shift_driveline import check_shift_driveline, shift_driveline
 from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
 
 RECORD = ("t", "phase", "mode", "sel", "omega_m", "omega_w", "phi", "omega_o", "x_s", "v_s",
@@ -78,9 +79,7 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES) -> ShiftSetup:
     if tr is None:
         raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
                           "(a shift scenario)")
-    if config.simulation.noise_std != 0:
-        raise ConfigError("simulation.noise_std", config.simulation.noise_std,
-                          "0 in a shift scenario (the shift loop has no noise model yet)")
+    check_shift_driveline(config)   # the [driveline] table and the noise: sim/shift_driveline
     box = ParameterBox(*config.observer.theta_bounds)
     k_a_nom = config.vehicle.k_a(config.road.nominal)
     gears = []
@@ -270,6 +269,10 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     lp.s[4] = tr.stroke_m
     lp.s[6:9] = np.asarray(cfg.initial.estimate, dtype=float)
     lp.wref = float(z0[1])
+    dl = shift_driveline(cfg, gb)   # None: the ideal driveline (the kernel of shift_kernel)
+    rb, rp = (run_batch, record_point) if dl is None else (dl.run_batch, dl.record_point)
+    if dl is not None:
+        lp.s = dl.initial_state(lp.s, lp.mode)
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
@@ -285,19 +288,20 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         t = n * dt
         s = lp.s
         sensor_ok = t < fault_t
+        wm, ww, wo = (s[0], s[1], s[3]) if dl is None else dl.measure(n, s)   # ECU's reading
         if sensor_ok:
-            lp.w_o_hat = s[3]
+            lp.w_o_hat = wo
         elif lp.mode > 0:           # in gear the output node turns with the motor
-            lp.w_o_hat = s[0] / gb.total_ratio(lp.mode)
+            lp.w_o_hat = wm / gb.total_ratio(lp.mode)
         w_o_meas = lp.w_o_hat
         w_d, a_d = drv.at(t)
         T_dem = wheel_torque_demand(setup, w_d, a_d)
         d = demand_share(setup, T_dem)
         gear_now = lp.mode if lp.mode > 0 else sup.gear
-        mg = _map_gear(setup, sup, cmds, t, gear_now, 3.6 * r_w * s[1], d)
+        mg = _map_gear(setup, sup, cmds, t, gear_now, 3.6 * r_w * ww, d)
         prev_phase = sup.phase
         o = lp.out
-        m = Measurements(lp.mode, s[4], s[5], s[0], w_o_meas, sensor_ok,
+        m = Measurements(lp.mode, s[4], s[5], wm, w_o_meas, sensor_ok,
                          o.shaft_torque_hat if o is not None else math.inf,
                          o.unload_done if o is not None else False,
                          o.reload_done if o is not None else False, mg, d,
@@ -309,7 +313,10 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         if cmd.sel != lp.sel:       # the sleeve crosses neutral: same physical position
             s[4], s[5], lp.sel = -s[4], -s[5], cmd.sel
         if n < n_steps and n >= lp.next_n:
-            _sample(lp, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr, compute)
+            _sample(lp, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr, compute,
+                    wm, ww)
+            if dl is not None:
+                dl.hold(ww)
         batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0
         n_b = min(max(lp.next_n, n + 1), n_steps) if batch else min(n + 1, n_steps)
         for k, v in (("phase", PHASE_CODE[cmd.phase]), ("mode", lp.mode), ("sel", lp.sel),
@@ -318,20 +325,19 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                      ("T_f_ref", o.T_f_ref if o is not None else math.nan)):
             rec[k][n:max(n_b, n + 1)] = v
         if n == n_steps:
-            record_point(rec_p, n, s, lp.mode, cmd.target, P, ratios, road[2, n], road[3, n],
-                         r_w)
+            rp(rec_p, n, s, lp.mode, cmd.target, P, ratios, road[2, n], road[3, n], r_w)
             break
         og = setup.gears[gear_now - 1].observer
         mode0 = lp.mode
-        n_new, new_mode = run_batch(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
+        n_new, new_mode = rb(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
         if mode0 == 0 and sensor_ok:
-            lp.phi_est += (w_o_meas - s[1]) * dt   # neutral: twist from the speed sensors
+            lp.phi_est += (w_o_meas - ww) * dt   # neutral: twist from the speed sensors
         elif mode0 == 0:            # sensor fault: the shaft model driven by the wheel speed
-            T_hat = setup.gb.c_f * (lp.w_o_hat - s[1]) + setup.gb.k_f * lp.phi_est
+            T_hat = setup.gb.c_f * (lp.w_o_hat - ww) + setup.gb.k_f * lp.phi_est
             lp.w_o_hat -= T_hat / setup.gb.J_g * dt
-            lp.phi_est += (lp.w_o_hat - s[1]) * dt
+            lp.phi_est += (lp.w_o_hat - ww) * dt
         t_ev = (n_new - 1 + ev[1]) * dt
         if ev[0] == EV_DISENGAGE:
             lp.phi_est = float(s[8] + ctrl.ss.z[2])
@@ -354,6 +360,9 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     sup.finish(n_steps * dt)
     rec.update(zip(PLANT_FIELDS, rec_p, strict=True))
     data = {k: rec[k] for k in RECORD}
+    if dl is not None:          # the driveline's rows, lash events and resolved table
+        data.update(dl.data())
+        events = sorted(events + dl.events(), key=lambda e: e["t"])
     info = {"controller": ctrl.name, "wall_time_s": time.perf_counter() - t0, "engine": "shift",
             "compute_per_phase_ms": {k: (1e3 * float(np.mean(v)) if v else None)
                                      for k, v in compute.items()},
@@ -362,23 +371,27 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                            for g in setup.gears},
             "eps": {g.gear: g.eps for g in setup.gears},
             "mpc_fallbacks": _fallbacks(ctrl)}
+    if dl is not None:
+        info["driveline"] = dl.info()
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 
 def _sample(lp: _Loop, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr,
-            compute) -> None:
-    """One controller sample: the in-gear law (mode > 0) or the synchroniser (neutral)."""
+            compute, w_m_meas, w_w_meas) -> None:
+    """One controller sample: the in-gear law (mode > 0) or the synchroniser (neutral), on
+    the measured motor and wheel speeds (rad/s)."""
     tc = time.perf_counter()
     s = lp.s
     if lp.mode > 0:
         ph = cmd.phase if cmd.phase not in (Phase.SYNC, Phase.ENGAGE) else Phase.RELOAD
-        lp.out, xh = ctrl.in_gear(n // per_T, t, lp.mode, ph, s[6:9].copy(), w_d, a_d, s[1])
+        lp.out, xh = ctrl.in_gear(n // per_T, t, lp.mode, ph, s[6:9].copy(), w_d, a_d,
+                                  w_w_meas)
         s[6:9] = xh
         lp.T_m, lp.obs_on, lp.wref = lp.out.T_m, True, lp.out.omega_w_ref
         u_arr[0] = lp.out.u
         lp.next_n = n + per_T
     else:
-        lp.T_m = ctrl.neutral(t, cmd.target, s[0], w_o_meas, per_s * dt)
+        lp.T_m = ctrl.neutral(t, cmd.target, w_m_meas, w_o_meas, per_s * dt)
         lp.obs_on = False
         lp.next_n = n + per_s
     compute[cmd.phase.value].append(time.perf_counter() - tc)
