@@ -199,5 +199,40 @@ def envelope_speed(config, T_max: float) -> float:
     return dl.motor_peak_power_W / T_max
 
 
+def driveline_shift_metrics(run, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The ``driveline`` group of a shift run's ``metrics.json``; adds to every per-shift row
+    ``lash_contacts``, ``impact_velocity_max_rad_s`` (largest ``|dphi/dt|`` at a contact during
+    the shift, rad/s) and ``engage_d_omega_measured_rad_s`` (the sleeve speed difference the
+    ECU read at the last grid point before the engage event, against the true one at the
+    event, ``engagement_speed_diff_rad_s``)."""
+    ev = run.events
+    contacts = [e for e in ev if e["kind"] == "contact"]
+    d, gb = run.data, run.setup.gb_plant
+    t = d["t"]
+    for row in rows:
+        t0, t1 = row["t_start_s"], row["t_end_s"]
+        c = [e for e in contacts if t0 <= e["t"] <= t1 + 1e-9]
+        row["lash_contacts"] = len(c)
+        row["impact_velocity_max_rad_s"] = max((abs(e["impact_velocity_rad_s"]) for e in c),
+                                               default=0.0)
+        eng = [e for e in ev if e["kind"] == "engage" and t0 <= e["t"] <= t1 + 1e-9]
+        row["engage_d_omega_measured_rad_s"] = math.nan
+        if eng:   # the last reading before the teeth lock (what the ECU believed at contact)
+            j = max(0, int(np.searchsorted(t, eng[-1]["t"])) - 1)
+            g = int(eng[-1]["gear"])
+            row["engage_d_omega_measured_rad_s"] = abs(
+                d["omega_m_meas"][j] / gb.ratios[g - 1] - gb.i_o * d["omega_o_meas"][j])
+    return {"lash_contacts": len(contacts),
+            "lash_separations": sum(e["kind"] == "separation" for e in ev),
+            "impact_velocity_max_rad_s": max((abs(e["impact_velocity_rad_s"]) for e in contacts),
+                                             default=0.0),
+            "time_in_lash_s": float(np.sum(d["lash_mode"] == 0) * (t[1] - t[0]))
+            if run.info["driveline"]["table"]["lash_rad"] > 0 else 0.0,
+            "delivered_torque_below_command_s": float(np.sum(
+                np.abs(d["T_delivered"] - d["T_m"]) > 1.0) * (t[1] - t[0])),
+            **run.info["driveline"]}
+
+
 __all__ = ["EXTRA_FIELDS", "MEAS_FIELDS", "NOISE_STREAM", "ShiftDriveline",
-           "check_shift_driveline", "envelope_speed", "shift_driveline"]
+           "check_shift_driveline", "driveline_shift_metrics", "envelope_speed",
+           "shift_driveline"]

@@ -81,7 +81,7 @@ def run_metrics(run) -> dict[str, Any]:
     rows = shift_metrics(run)
     eng = [e for e in run.events if e["kind"] == "engage"]
     tr = run.setup.tr
-    return {
+    out = {
         "controller": run.controller,
         "shifts_completed": sum(r["completed"] for r in rows),
         "shifts_aborted": sum(r["aborted"] for r in rows),
@@ -100,6 +100,11 @@ def run_metrics(run) -> dict[str, Any]:
         "mpc_fallback_fraction": _fallback_fraction(run.info["mpc_fallbacks"]),
         "shifts": rows,
     }
+    if "driveline" in run.info:     # the [driveline] table of docs/shift.md section 10
+        from camt_mpc.sim.shift_driveline import driveline_shift_metrics
+
+        out["driveline"] = driveline_shift_metrics(run, rows)
+    return out
 
 
 def _fallback_fraction(fb: dict[str, list[int]]) -> float | None:
