@@ -59,7 +59,8 @@ def main(argv=None) -> None:
             for c in COLS:
                 v = row.get(c, float("nan"))
                 vals.append(f"{v:.4g}" if isinstance(v, float) else str(v))
-            print(name, kind, " ".join(vals), f"aborts={m['shifts_aborted']}", flush=True)
+            print(name, kind, " ".join(vals), f"aborts={m['shifts_aborted']}",
+                  f"outside_window={m['engagements_outside_window']}", flush=True)
 
 
 if __name__ == "__main__":
