@@ -173,3 +173,25 @@ def test_network_in_a_shift_scenario_is_refused():
     cfg = replace(load_scenario("upshift"), driveline=DrivelineConfig(command_delay_s=0.01))
     with pytest.raises(ConfigError, match="driveline.command_delay_s"):
         build_shift(cfg)
+
+
+def test_shipped_upshift_lash_has_every_element_on():
+    cfg = load_scenario("upshift-lash")
+    dl = cfg.driveline
+    assert dl.lash_rad == 0.01 and dl.motor_time_constant_s == 0.002
+    assert dl.motor_rate_limit_Nm_per_s == 2000.0 and dl.sensor_counts_per_rev == 4096
+    assert (dl.motor_peak_torque_Nm, dl.motor_peak_power_W) == (280.0, 80000.0)
+    assert cfg.initial.state[2] == pytest.approx(PHI_LASH)     # lash closed, drive side
+    assert isinstance(shift_driveline(cfg, build_shift(cfg).gb_plant), ShiftDriveline)
+
+
+@pytest.mark.slow
+def test_upshift_lash_never_engages_outside_the_window():
+    """With the real driveline the peer never synchronises (docs/shift.md section 10): the
+    supervisor holds neutral rather than engage outside the window."""
+    from camt_mpc.sim.shift_metrics import run_metrics
+
+    m = run_metrics(_run(load_scenario("upshift-lash")))
+    assert m["engagements_outside_window"] == 0
+    assert m["shifts_aborted"] >= 1
+    assert m["driveline"]["lash_contacts"] >= 1
