@@ -1,6 +1,6 @@
 """Per-shift metrics of the upshift with each element of the [driveline] table alone and all
 together (``upshift-lash``), for the proposed and the conventional shift controllers
-(docs/shift.md section 10). Not a timing benchmark: one run per cell.
+(docs/shift.md section 8.1). Not a timing benchmark: one run per cell.
 
     PYTHONPATH=src python benchmarks/shift_driveline_sweep.py [--only NAME ...]
 """

@@ -1,4 +1,4 @@
-"""The [driveline] table in the shift loop (docs/shift.md section 10)."""
+"""The [driveline] table in the shift loop (docs/shift.md section 8.1)."""
 
 from __future__ import annotations
 
@@ -123,7 +123,7 @@ def test_lash_opens_and_closes_inside_the_upshift():
 def test_motor_lag_delays_the_disengagement():
     """A lagged motor torque trails the unload ramp, so the true shaft torque is still above
     the sleeve's release torque when the ramp is done: the sleeve leaves later, by less than
-    the time constant (docs/shift.md section 10)."""
+    the time constant (docs/shift.md section 8.1)."""
     cfg = load_scenario("upshift")
     tau = 0.05
 
@@ -187,7 +187,7 @@ def test_shipped_upshift_lash_has_every_element_on():
 
 @pytest.mark.slow
 def test_upshift_lash_never_engages_outside_the_window():
-    """With the real driveline the peer never synchronises (docs/shift.md section 10): the
+    """With the real driveline the peer never synchronises (docs/shift.md section 8.1): the
     supervisor holds neutral rather than engage outside the window."""
     from camt_mpc.sim.shift_metrics import run_metrics
 

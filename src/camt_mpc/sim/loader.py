@@ -50,8 +50,9 @@ from camt_mpc.sim.driveline_config import DrivelineConfig
 from camt_mpc.sim.transmission import split_transmission
 
 SHIPPED_SCENARIOS = ("scenario1", "scenario2", "udds", "upshift", "downshift", "kickdown-downshift",
-                     "wltc3b-shift", "tipin", "tipin-can", "upshift-lash")
+                     "wltc3b-shift", "tipin", "tipin-can")
 """Names of the scenarios shipped in ``camt_mpc/data/scenarios``."""
+SHIPPED_SCENARIOS += ("upshift-lash",)   # the upshift with the real driveline (docs/shift.md 8.1)
 
 SECTIONS = ("scenario", "vehicle", "plant", "road", "reference", "initial", "controller",
             "observer", "baseline", "simulation", "transmission", "driveline")

@@ -1,4 +1,4 @@
-"""Compiled stepping of the shift plant with the driveline of issue 21 (docs/shift.md, sec. 10).
+"""Compiled stepping of the shift plant with the driveline of issue 21 (docs/shift.md, sec. 8.1).
 
 The joint state is ``[plant (6), xhat (3), T_d, theta_w, theta_m, theta_o]``: the shift plant
 of :mod:`camt_mpc.model.gearbox`, the observer (28), the delivered motor torque (the lag state

@@ -1,4 +1,4 @@
-"""The ``[driveline]`` table of a shift scenario in the shift loop (docs/shift.md, section 10).
+"""The ``[driveline]`` table of a shift scenario in the shift loop (docs/shift.md, section 8.1).
 
 :func:`shift_driveline` returns None when the table is off and the noise is 0 (the loop then
 runs :mod:`camt_mpc.sim.shift_kernel` unchanged, bit for bit); otherwise a

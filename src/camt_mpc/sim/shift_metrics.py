@@ -100,7 +100,7 @@ def run_metrics(run) -> dict[str, Any]:
         "mpc_fallback_fraction": _fallback_fraction(run.info["mpc_fallbacks"]),
         "shifts": rows,
     }
-    if "driveline" in run.info:     # the [driveline] table of docs/shift.md section 10
+    if "driveline" in run.info:     # the [driveline] table of docs/shift.md section 8.1
         from camt_mpc.sim.shift_driveline import driveline_shift_metrics
 
         out["driveline"] = driveline_shift_metrics(run, rows)
