@@ -87,7 +87,7 @@ def run_metrics(run) -> dict[str, Any]:
     rows = shift_metrics(run)
     eng = [e for e in run.events if e["kind"] == "engage"]
     tr = run.setup.tr
-    return {
+    out = {
         "controller": run.controller,
         "shifts_completed": sum(r["completed"] for r in rows),
         "shifts_aborted": sum(r["aborted"] for r in rows),
@@ -111,6 +111,11 @@ def run_metrics(run) -> dict[str, Any]:
         "theta_outside_gear_box_s": _theta_outside(run),
         "shifts": rows,
     }
+    if "driveline" in run.info:     # the [driveline] table of docs/shift.md section 8.1
+        from camt_mpc.sim.shift_driveline import driveline_shift_metrics
+
+        out["driveline"] = driveline_shift_metrics(run, rows)
+    return out
 
 
 def _theta_outside(run) -> float | None:
