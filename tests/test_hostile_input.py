@@ -365,3 +365,30 @@ def test_sigint_during_simulate_exits_130_with_one_line(tmp_path, phase):
     assert err.strip().splitlines()[-1] == ("camt-mpc: interrupted (SIGINT); no partial "
                                             "result and no staging folder were left")
     assert [p.name for p in tmp_path.iterdir()] == ["theorem2.toml"]
+
+
+def test_a_signal_that_surfaces_as_systemerror_is_an_interrupt(monkeypatch, capsys):
+    """A SIGINT whose exception was raised while numba code ran a Python callback reaches the
+    command line as a SystemError; with the signal recorded by the handler it exits 130 with
+    the interrupt's line, without one the SystemError is a bug and propagates."""
+    import signal
+
+    import camt_mpc.cli as cli
+    from camt_mpc import errors
+
+    def interrupted(argv):
+        errors._PENDING_SIGNAL = int(signal.SIGINT)     # what raise_interrupt records
+        raise SystemError("<built-in function f> returned a result with an exception set")
+
+    monkeypatch.setattr(cli, "_main", interrupted)
+    assert cli.main([]) == 130
+    assert capsys.readouterr().err.strip() == ("camt-mpc: interrupted (SIGINT); no partial "
+                                               "result and no staging folder were left")
+    assert errors.pending_signal() == 0                 # reported, then forgotten
+
+    def bug(argv):
+        raise SystemError("a real bug")
+
+    monkeypatch.setattr(cli, "_main", bug)
+    with pytest.raises(SystemError, match="a real bug"):
+        cli.main([])

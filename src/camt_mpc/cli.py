@@ -38,6 +38,7 @@ from camt_mpc.errors import (
     CamtMpcError,
     ConfigError,
     clear_interrupt,
+    pending_signal,
     raise_interrupt,
     shorten,
 )
@@ -304,8 +305,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             prev[sig] = signal.signal(sig, raise_interrupt)
     try:
         return _main(argv)
-    except KeyboardInterrupt as err:  # SIGINT, or SIGTERM via Interrupted
-        signum = getattr(err, "signum", int(signal.SIGINT))
+    except (KeyboardInterrupt, SystemError) as err:  # SIGINT, or SIGTERM via Interrupted
+        # a signal whose exception was raised while compiled (numba) code ran a Python
+        # callback reaches us as "SystemError: ... returned a result with an exception set";
+        # it is the interrupt only when the handler recorded one, any other is a bug
+        if isinstance(err, SystemError) and not pending_signal():
+            raise
+        signum = getattr(err, "signum", None) or pending_signal() or int(signal.SIGINT)
         what = "interrupted" if signum == signal.SIGINT else "terminated"
         sys.stderr.write(f"camt-mpc: {what} ({signal.Signals(signum).name}); no partial "
                          "result and no staging folder were left\n")

@@ -202,6 +202,11 @@ def check_interrupt() -> None:
         raise Interrupted(_PENDING_SIGNAL)
 
 
+def pending_signal() -> int:
+    """The signal the command line's handler received and has not yet reported (0: none)."""
+    return _PENDING_SIGNAL
+
+
 def clear_interrupt() -> None:
     """Forget a received signal (the command line, once it has reported it)."""
     global _PENDING_SIGNAL
