@@ -290,3 +290,15 @@ def test_cli_export_writes_and_builds(tmp_path):
     assert (tmp_path / "c" / "camt_data.c").exists()
     assert (tmp_path / "c" / "libcamt_mpc.so").exists()
     assert main(["export", "nosuch", "--out", str(tmp_path / "d"), "--quiet"]) == 2
+
+
+def test_cli_export_refuses_a_shift_scenario(tmp_path, capsys):
+    """A two-speed scenario's supervisor and per-gear controllers are not exported: exit 2,
+    one line naming the scenario, nothing written."""
+    from camt_mpc.cli import main
+
+    out = tmp_path / "c"
+    assert main(["export", "upshift", "--out", str(out), "--no-build"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scenario = 'upshift'" in err[0] and "one-speed" in err[0]
+    assert not out.exists()

@@ -143,7 +143,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"camt-mpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser,
                            metavar="{design,reproduce,simulate,bench,campaign,compare,"
-                           "scenarios,controllers}")
+                           "export,scenarios,controllers}")
     kw = {"formatter_class": _Formatter}
     d = sub.add_parser("design", help="offline observer design (Theorem 2), epsilon, "
                        "certificate", description="Offline Theorem 2 observer design, epsilon "

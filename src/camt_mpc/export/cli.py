@@ -10,8 +10,8 @@ from pathlib import Path
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments of ``camt-mpc export``."""
-    p.add_argument("scenario", help="shipped scenario name (scenario1, scenario2, udds) or a "
-                   "TOML file")
+    p.add_argument("scenario", help="a one-speed scenario: shipped name (camt-mpc scenarios) "
+                   "or a TOML file")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="folder of the C package (created; its camt_* files are replaced)")
     p.add_argument("--no-build", action="store_true",

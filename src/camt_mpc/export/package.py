@@ -16,7 +16,7 @@ import tempfile
 from importlib import resources
 from pathlib import Path
 
-from camt_mpc.errors import CamtMpcError
+from camt_mpc.errors import CamtMpcError, ConfigError
 from camt_mpc.export.codegen import data_sources, export_data
 from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 
@@ -32,7 +32,19 @@ class BuildError(CamtMpcError):
 
 
 def package_files(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> dict[str, str]:
-    """File name -> text of the C package of the scenario's proposed controller."""
+    """File name -> text of the C package of the scenario's proposed controller.
+
+    Raises
+    ------
+    ConfigError
+        A multi-speed (shift) scenario: the export covers the one-speed proposed controller;
+        the shift supervisor and the per-gear controllers are not exported.
+    """
+    if getattr(setup.config, "transmission", None) is not None:
+        raise ConfigError("scenario", setup.config.name,
+                          "a one-speed scenario (the shift supervisor and the per-gear "
+                          "controllers of a [transmission] scenario are not exported; "
+                          "docs/deploy.md)")
     src = resources.files("camt_mpc.export") / "c"
     files = {name: (src / name).read_text() for name in C_SOURCES}
     h, c = data_sources(export_data(setup, tol), setup.config.name)
