@@ -35,9 +35,6 @@ import json
 import math
 import os
 import signal
-import tempfile
-import threading
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -50,7 +47,6 @@ from camt_mpc.model.params import RoadSchedule, check_real
 from camt_mpc.serialize import (
     atomic_write_json,
     atomic_write_text,
-    current_umask,
     jsonable,
     versions,
 )
@@ -61,6 +57,12 @@ from camt_mpc.study.campaign_faults import (
     FAULT_RANGES,
     check_fault_spec,
     draw_faults,
+)
+from camt_mpc.study.campaign_store import (  # noqa: F401 (CampaignStore re-exported)
+    CampaignStore,
+    _pair_name,
+    _TerminateAsInterrupt,
+    collect_rows,
 )
 
 EXECUTORS = ("local", "dask")
@@ -276,135 +278,6 @@ def _one(args: tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]) ->
 
 
 # ------------------------------------------------------------------------------ storage
-def _pair_name(run: int, kind: str) -> str:
-    return f"run{run:07d}-{kind}.parquet"
-
-
-class CampaignStore:
-    """The output folder of a resumable campaign.
-
-    ``campaign.json`` (spec, seed, versions, status, summary), ``parts/`` (one Parquet file per
-    finished pair, each written atomically), ``campaign.parquet`` and ``campaign.csv`` (the
-    merged rows, sorted by run and controller order).
-
-    Parameters
-    ----------
-    out_dir : str or Path
-    identity : dict
-        What must match for a resume: spec, solver and a digest of the base scenario.
-    """
-
-    def __init__(self, out_dir: str | Path, identity: dict[str, Any]) -> None:
-        self.out = Path(out_dir)
-        self.parts = self.out / "parts"
-        self.identity = jsonable(identity)
-        self._rows: dict[tuple[int, str], dict] = {}
-
-    def open(self) -> None:
-        """Create the folder, or check that an existing campaign there is the same one, and
-        load the rows it holds."""
-        meta_path = self.out / "campaign.json"
-        if meta_path.exists():
-            try:
-                old = json.loads(meta_path.read_text()).get("identity")
-            except (OSError, ValueError):
-                old = None
-            if old != self.identity:
-                diff = _diff(old, self.identity)
-                raise ConfigError("--out", str(self.out), "a folder without a campaign or with "
-                                  f"this same one (it holds one with {diff}; choose another "
-                                  "--out or delete it)")
-        self.parts.mkdir(parents=True, exist_ok=True)
-        self._rows = self._read_rows()
-
-    def write_meta(self, status: str, **extra: Any) -> None:
-        """Atomically (re)write ``campaign.json``."""
-        atomic_write_json(self.out / "campaign.json",
-                          {"identity": self.identity, "spec": self.identity["spec"],
-                           "seed": self.identity["spec"]["seed"], "status": status,
-                           "versions": versions(), **extra})
-
-    def add(self, row: dict) -> None:
-        """Write one finished pair as ``parts/run<k>-<controller>.parquet`` (temp + rename)."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        path = self.parts / _pair_name(int(row["run"]), str(row["controller"]))
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=self.parts)
-        os.close(fd)
-        try:
-            pq.write_table(pa.Table.from_pylist([row]), tmp)
-            os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes it 0600
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        self._rows[(int(row["run"]), str(row["controller"]))] = row
-
-    def _part_files(self) -> list[Path]:
-        return sorted(self.parts.glob("run*.parquet")) if self.parts.exists() else []
-
-    def _read_rows(self) -> dict[tuple[int, str], dict]:
-        """Every row on disk (merged file and parts; a pair present in both counted once)."""
-        import pyarrow.parquet as pq
-
-        by_key: dict[tuple[int, str], dict] = {}
-        merged = self.out / "campaign.parquet"
-        if merged.exists():
-            for r in pq.read_table(merged).to_pylist():
-                by_key[(int(r["run"]), str(r["controller"]))] = r
-        for f in self._part_files():
-            for r in pq.read_table(f).to_pylist():
-                by_key[(int(r["run"]), str(r["controller"]))] = r
-        return by_key
-
-    def rows(self) -> list[dict]:
-        """The stored rows (those found by :meth:`open` and those added since)."""
-        return list(self._rows.values())
-
-    def done(self) -> set[tuple[int, str]]:
-        """The (run, controller) pairs already stored."""
-        return set(self._rows)
-
-    def consolidate(self, order: tuple[str, ...]) -> list[dict]:
-        """Merge the parts into ``campaign.parquet`` and ``campaign.csv`` (atomic writes), then
-        remove the merged parts; returns the rows sorted by run and controller order."""
-        import pandas as pd
-
-        files = self._part_files()
-        rank = {k: i for i, k in enumerate(order)}
-        rows = sorted(self.rows(), key=lambda r: (int(r["run"]),
-                                                  rank.get(r["controller"], len(rank))))
-        df = pd.DataFrame(rows)
-        tmp = self.out / ".campaign.parquet.tmp"
-        try:
-            df.to_parquet(tmp, index=False)
-            os.replace(tmp, self.out / "campaign.parquet")
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        atomic_write_text(self.out / "campaign.csv", df.to_csv(index=False, float_format="%.9g"))
-        merged = {_pair_name(*key) for key in self._rows}
-        for f in files:
-            if f.name in merged:
-                f.unlink(missing_ok=True)
-        return rows
-
-
-def _diff(old: Any, new: dict) -> str:
-    if not isinstance(old, dict):
-        return "an unreadable or older campaign.json"
-    diffs = []
-    for part in ("spec", "solver", "base_digest"):
-        o, n = old.get(part), new.get(part)
-        if isinstance(o, dict) and isinstance(n, dict):
-            diffs += [f"{part}.{k} {o.get(k)!r} (now {n.get(k)!r})"
-                      for k in sorted(set(o) | set(n)) if o.get(k) != n.get(k)]
-        elif o != n:
-            diffs.append(f"{part} {o!r} (now {n!r})")
-    return ", ".join(diffs) or "another identity"
-
-
 # ------------------------------------------------------------------------------ executors
 Task = tuple[ScenarioConfig, dict, str, str | None, tuple[str, ...]]
 """(drawn scenario, drawn values, controller, solver, plugin modules to import first)."""
@@ -455,24 +328,6 @@ def _run_dask(tasks: list[Task], jobs: int, scheduler: str | None) -> Iterator[d
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-class _TerminateAsInterrupt:
-    """While active (main thread only), SIGTERM raises KeyboardInterrupt like Ctrl-C."""
-
-    def __enter__(self) -> _TerminateAsInterrupt:
-        self.prev = None
-        if threading.current_thread() is threading.main_thread():
-            self.prev = signal.signal(signal.SIGTERM, self._raise)
-        return self
-
-    @staticmethod
-    def _raise(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    def __exit__(self, *exc: Any) -> None:
-        if self.prev is not None:
-            signal.signal(signal.SIGTERM, self.prev)
 
 
 # ------------------------------------------------------------------------------ running
@@ -566,36 +421,13 @@ def run_campaign(spec: CampaignSpec, solver: str | None = None, jobs: int = 1,
     n_done = total - len(tasks)
     if progress is not None:
         progress(n_done, total)
-    new_rows: list[dict] = []
-    status, t0 = "interrupted", time.perf_counter()
     if store is not None:
         store.write_meta("running", pairs_total=total, pairs_done=n_done)
     rows_iter = (_run_local(tasks, jobs) if executor == "local"
                  else _run_dask(tasks, jobs, scheduler))
-    try:
-        with _TerminateAsInterrupt():
-            for row in rows_iter:
-                if store is not None:
-                    store.add(row)
-                new_rows.append(row)
-                n_done += 1
-                if progress is not None:
-                    progress(n_done, total)
-        status = "complete"
-    finally:
-        rows_iter.close()
-        if store is not None:
-            rows = store.consolidate(spec.controllers)
-            store.write_meta(status, pairs_total=total, pairs_done=len(rows),
-                             elapsed_s_this_session=time.perf_counter() - t0,
-                             summary=summarise(rows) if status == "complete" else None)
-    if store is None:
-        rank = {c: i for i, c in enumerate(spec.controllers)}
-        rows = sorted(new_rows, key=lambda r: (int(r["run"]), rank[r["controller"]]))
-    return rows
+    return collect_rows(rows_iter, store, spec.controllers, total, n_done, progress, summarise)
 
 
-# ------------------------------------------------------------------------------ summary
 SUMMARY_METRICS = ("final_abs_wheel_speed_err", "iae_wheel_speed", "peak_abs_twist_dev_rad",
                    "max_abs_u_Nm", "u_saturated_fraction", "osc_p2p_wheel_speed",
                    "estimation_error_final")

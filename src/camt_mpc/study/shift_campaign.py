@@ -20,7 +20,6 @@ Storage, resume and the process pool are :mod:`camt_mpc.study.campaign`'s
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -179,7 +178,7 @@ def run_shift_campaign(spec: ShiftCampaignSpec, solver: str | None = None, jobs:
 
     from camt_mpc.sim.loader import load_scenario
     from camt_mpc.sim.shift_controllers import shift_factory
-    from camt_mpc.study import campaign as cp
+    from camt_mpc.study import campaign_store as cp
 
     base = load_scenario(spec.base)
     if base.transmission is None:
@@ -202,32 +201,10 @@ def run_shift_campaign(spec: ShiftCampaignSpec, solver: str | None = None, jobs:
             tasks += [(cfg, drawn, c, solver, spec.base) for c in kinds]
     total = spec.runs * len(spec.controllers)
     n_done = total - len(tasks)
-    status, t0 = "interrupted", time.perf_counter()
     if store is not None:
         store.write_meta("running", pairs_total=total, pairs_done=n_done)
-    rows_new = []
-    it = _run(tasks, jobs)
-    try:
-        with cp._TerminateAsInterrupt():
-            for row in it:
-                if store is not None:
-                    store.add(row)
-                rows_new.append(row)
-                n_done += 1
-                if progress is not None:
-                    progress(n_done, total)
-        status = "complete"
-    finally:
-        it.close()
-        if store is not None:
-            rows = store.consolidate(spec.controllers)
-            store.write_meta(status, pairs_total=total, pairs_done=len(rows),
-                             elapsed_s_this_session=time.perf_counter() - t0,
-                             summary=summarise_shifts(rows) if status == "complete" else None)
-    if store is None:
-        rank = {c: i for i, c in enumerate(spec.controllers)}
-        rows = sorted(rows_new, key=lambda r: (int(r["run"]), rank[r["controller"]]))
-    return rows
+    return cp.collect_rows(_run(tasks, jobs), store, spec.controllers, total, n_done,
+                           progress, summarise_shifts)
 
 
 def _run(tasks, jobs: int):
