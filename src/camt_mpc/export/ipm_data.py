@@ -19,6 +19,7 @@ from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.ipm import InteriorPointSolver
 from camt_mpc.online.tiebreak import (
     BLEND,
+    INFEASIBLE_DAMPING,
     MAX_NEWTON,
     WARM_NEWTON,
     AnalyticCentre,
@@ -107,6 +108,7 @@ def ipm_export(probs: list[OnlineProblem], tol: Tolerances, tie_break: float | N
         "CAMT_CT_LEVEL": int(ac._level_index),
         "CAMT_CT_TOL": float(tol.newton_tol), "CAMT_CT_MAX_NEWTON": int(MAX_NEWTON),
         "CAMT_CT_WARM_NEWTON": int(WARM_NEWTON), "CAMT_CT_BLEND": float(BLEND),
+        "CAMT_CT_DAMPING": float(INFEASIBLE_DAMPING),
     }
     arrays = [
         ("int", "camt_ipm_bsz", (int(st.nb),), st.bsz), ("int", "camt_ipm_o1", (int(st.nb) + 1,),
