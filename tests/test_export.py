@@ -126,18 +126,30 @@ def _first_divergence(c, p) -> int:
     return len(c.records)
 
 
-@pytest.mark.parametrize("vehicle", [dict(k_f=4500.0, c_f=60.0), dict(r_w=0.3, i_g=3.2)])
-def test_sil_other_vehicles_equal_until_a_rounding_decision(vehicle):
-    """On these vehicles the default proposed takes decisions that rounding can flip, so no
-    other implementation reproduces it to 1e-6 at every sample: with k_f 4500, c_f 60 a
-    termination test flips at k = 21 (gamma* is computed to 1e-5 only; the same numba code
+def test_sil_equals_default_proposed_vehicle_with_an_ill_conditioned_tie_break():
+    """r_w 0.3, i_g 3.2: at k = 4 the infeasible start of the tie-break drives its slacks
+    towards the boundary and the Jacobi-scaled Newton system reaches condition 1e15-1e17
+    (``benchmarks/tiebreak_conditioning.py scenario2 --t-end 3 --vehicle r_w=0.3,i_g=3.2``);
+    without the damping of that phase (``tiebreak.INFEASIBLE_DAMPING``) its Cholesky succeeded
+    or failed by rounding and the C applied the centre where Python applied the minimum-gamma
+    point (4.8e-5). With it both take the same decision and the torque agrees to 1e-6."""
+    setup = _short("scenario2", 3.0, r_w=0.3, i_g=3.2)
+    u_p, p = _torques(setup, "proposed")
+    u_c, c = _torques(setup, "proposed-c")
+    assert _max_rel(u_c, u_p, 100.0) <= MAX_REL
+    assert [r.tie_break for r in c.records] == [r.tie_break for r in p.records]
+    assert [r.branch for r in c.records] == [r.branch for r in p.records]
+
+
+def test_sil_other_vehicle_equal_until_a_rounding_decision():
+    """With k_f 4500, c_f 60 the default proposed takes a decision that rounding can flip, so
+    no other implementation reproduces it to 1e-6 at every sample: a termination test of the
+    minimum-gamma solve flips at k = 21 (gamma* is computed to 1e-5 only; the same numba code
     with loops instead of BLAS products differs from the default run by 3.1e-6,
-    ``benchmarks/sil_equality.py scenario2 --t-end 3 --vehicle k_f=4500,c_f=60 --floor``);
-    with r_w 0.3, i_g 3.2 the Python tie-break's Newton system is numerically singular at
-    k = 4 (Cholesky fails; the C's factorisation succeeds) and Python applies the
-    minimum-gamma point there. The C equals proposed to 1e-6 up to the first such decision,
-    takes the same branches throughout and stays within 1e-4 after it."""
-    setup = _short("scenario2", 3.0, **vehicle)
+    ``benchmarks/sil_equality.py scenario2 --t-end 3 --vehicle k_f=4500,c_f=60 --floor``).
+    The C equals proposed to 1e-6 up to the first such decision, takes the same branches
+    throughout and stays within 1e-4 after it."""
+    setup = _short("scenario2", 3.0, k_f=4500.0, c_f=60.0)
     u_p, p = _torques(setup, "proposed")
     u_c, c = _torques(setup, "proposed-c")
     k = _first_divergence(c, p)
