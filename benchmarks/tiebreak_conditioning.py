@@ -42,9 +42,10 @@ def _replay(ac, H0, z0, max_iter):
         e = np.linalg.eigvalsh(H)
         d = np.sqrt(np.diag(H))
         es = np.linalg.eigvalsh(H / np.outer(d, d))
-        if not feas:
-            H[np.diag_indices(N)] *= 1.0 + tb.INFEASIBLE_DAMPING
         ok = chol(H, LH, N)
+        if not ok and not feas:
+            H[np.diag_indices(N)] += tb.INFEASIBLE_DAMPING * np.diag(H)
+            ok = chol(H, LH, N)
         print(f"  it {it:2d} {'feasible  ' if feas else 'infeasible'} factors {ok!s:5} "
               f"cond(H) {e[-1] / abs(e[0]):.2e}  scaled eig [{es[0]:.2e}, {es[-1]:.2e}] "
               f"cond {es[-1] / abs(es[0]):.2e}")

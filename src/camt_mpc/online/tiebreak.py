@@ -85,17 +85,20 @@ at most there)."""
 
 INFEASIBLE_DAMPING = 1e-10
 """Levenberg-Marquardt damping mu of the infeasible-start phase: while the slacks are not yet
-S = G(z), the Newton system is solved with ``H + mu diag(H)`` instead of H. The infeasible start
-shifts the slacks of a boundary point (the minimum-gamma point) into the interior by a small
-multiple of I, and backtracking can drive them towards the boundary again, so W_b = S_b^-1 is
-huge in some directions and the Jacobi-scaled H has a condition number of 1e15-1e17 (scenario 2
-with r_w 0.3 m, i_g 3.2 at k = 4: ``benchmarks/tiebreak_conditioning.py``): its Cholesky then
-succeeds or fails by rounding, so two implementations (numba with BLAS, the exported C with
-loops) took different decisions. With the damping the scaled matrix has eigenvalues >= mu, far
-above the rounding of its assembly (~N eps ||D^-1/2 H D^-1/2|| ~ 3e-14), so its factorisation
-never depends on rounding. Any direction serves this phase: a full step makes S = G(z + dz)
-exactly whatever dz is. The feasible phase (the damped Newton method of the barrier, its
-decrement and self-concordance stop) keeps the exact H."""
+S = G(z), a Newton system whose Cholesky factorisation fails is solved as ``H + mu diag(H)``.
+The infeasible start shifts the slacks of a boundary point (the minimum-gamma point) into the
+interior by a small multiple of I, and backtracking can drive them towards the boundary again,
+so W_b = S_b^-1 is huge in some directions and the Jacobi-scaled H has a condition number of
+1e15-1e17 (scenario 2 with r_w 0.3 m, i_g 3.2 at k = 4: ``benchmarks/tiebreak_conditioning.py``;
+at the centre it is 1e6: the barrier's Hessian is not singular, the computed system of that
+phase is). Its factorisation then succeeds or fails by rounding, and two implementations (numba
+with BLAS, the exported C with loops) took different decisions (one gave up the start, the
+other went on). The damped scaled matrix has eigenvalues >= mu, far above the rounding of its
+assembly (~N eps ||D^-1/2 H D^-1/2|| ~ 3e-14), so its factorisation does not fail by rounding,
+and both go on towards the same (unique) centre whichever of them needed the damping. Any
+direction serves this phase: a full step makes S = G(z + dz) exactly whatever dz is. Where the
+plain factorisation succeeds nothing changes, and the feasible phase (the damped Newton method
+of the barrier, its decrement and self-concordance stop) keeps the exact H."""
 
 
 def minimum_tolerances(tol: Tolerances) -> Tolerances:
@@ -378,11 +381,13 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
             return 3, it, lam
         _newton_system(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, Wall, Mall, Uall, P, Ft,
                        Hb, H, a)
-        if not feasible:            # Levenberg-Marquardt damping of the infeasible phase
-            for i in range(N):
-                H[i, i] += INFEASIBLE_DAMPING * H[i, i]
         if not chol(H, LH, N):
-            return 2, it, lam
+            if feasible:
+                return 2, it, lam
+            for i in range(N):      # Levenberg-Marquardt damping of the infeasible phase
+                H[i, i] += INFEASIBLE_DAMPING * H[i, i]
+            if not chol(H, LH, N):
+                return 2, it, lam
         for i in range(N):
             dz[i] = a[i]
         cholsolve(LH, dz, N)

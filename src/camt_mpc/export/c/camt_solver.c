@@ -1550,9 +1550,12 @@ static int centre_kernel(const lmi_t *L, const int *dense, const double *H0, con
         }
         if (!inverse_slacks(L, H0, z, feasible)) { *iters = it; return 3; }
         newton_system(L, dense);
-        if (!feasible)      /* tiebreak.INFEASIBLE_DAMPING: H + mu diag(H) until S = G(z) */
+        if (!chol(c_H, c_LH, NV)) {
+            /* tiebreak.INFEASIBLE_DAMPING: H + mu diag(H) in the infeasible phase */
+            if (feasible) { *iters = it; return 2; }
             for (i = 0; i < NV; ++i) c_H[i * NV + i] += CAMT_CT_DAMPING * c_H[i * NV + i];
-        if (!chol(c_H, c_LH, NV)) { *iters = it; return 2; }
+            if (!chol(c_H, c_LH, NV)) { *iters = it; return 2; }
+        }
         memcpy(c_dz, c_a, sizeof(c_dz));
         cholsolve(c_LH, c_dz, NV);
         for (i = 0; i < NV; ++i) lam2 += c_a[i] * c_dz[i];
