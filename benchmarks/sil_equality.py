@@ -10,6 +10,9 @@ own numba cache in a temporary directory) -- the same algorithm, rounded differe
 distance to the default run is printed next to the C's. Usage::
 
     python benchmarks/sil_equality.py scenario1 [--t-end 30] [--vehicle k_f=4500,c_f=60] [--floor]
+
+``--gamma-star-rel-tol R`` runs both controllers with ``Tolerances.gamma_star_rel_tol = R``
+instead of the default 1e-5 (and prints the mean interior-point iterations of ``proposed``).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from camt_mpc.settings import DEFAULT_TOLERANCES
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 
@@ -40,8 +44,8 @@ def _setup(a):
     return cfg, build(cfg)
 
 
-def _run(setup, kind: str):
-    ctrl = setup.make_controller(kind)
+def _run(setup, kind: str, tol=DEFAULT_TOLERANCES):
+    ctrl = setup.make_controller(kind, tol=tol)
     simulate(setup, ctrl)
     return (np.array([r.u for r in ctrl.records]),
             np.array([(r.iterations, r.tie_break_iterations) for r in ctrl.records]))
@@ -53,6 +57,7 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--vehicle", default="", help="vehicle overrides, e.g. k_f=4500,c_f=60")
     ap.add_argument("--floor", action="store_true", help="also run proposed without BLAS")
+    ap.add_argument("--gamma-star-rel-tol", type=float, default=None)
     ap.add_argument("--loops-out", default="", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.loops_out:                      # the child process of --floor
@@ -64,8 +69,14 @@ def main() -> None:
         np.savez(a.loops_out, u=u, it=it)
         return
     cfg, setup = _setup(a)
-    u_p, it_p = _run(setup, "proposed")
-    u_c, it_c = _run(setup, "proposed-c")
+    tol = DEFAULT_TOLERANCES
+    if a.gamma_star_rel_tol is not None:
+        tol = replace(tol, gamma_star_rel_tol=a.gamma_star_rel_tol)
+        if a.floor:
+            ap.error("--floor runs the default tolerances only")
+    u_p, it_p = _run(setup, "proposed", tol)
+    u_c, it_c = _run(setup, "proposed-c", tol)
+    print(f"mean interior-point iterations of proposed: {np.mean(it_p[:, 0]):.2f}")
     runs = {"C": (u_c, it_c)}
     if a.floor:
         with tempfile.TemporaryDirectory() as d:
