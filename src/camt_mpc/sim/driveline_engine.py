@@ -51,7 +51,7 @@ from camt_mpc.sim.engine import (
     observer_of,
     road_tables,
 )
-from camt_mpc.sim.network import COMMAND, LOST, MEASUREMENT, Link, winners
+from camt_mpc.sim.network import COMMAND, LOST, MEASUREMENT, Link, held_frames
 
 FIELDS = RECORD_FIELDS + dk.EXTRA_FIELDS
 """Rows of the driveline loop's record."""
@@ -104,12 +104,21 @@ def _params(setup: Any, obs: Any, cont: bool, K_umax: tuple) -> np.ndarray:
 
 class _Path:
     """Sensor and links of one run: the measurement the observer and controller see and the
-    input the inverter holds, per grid step of a sample interval."""
+    input the inverter holds.
+
+    ``held[0, n]`` / ``held[1, n]`` is the measurement / command frame in force at grid point
+    ``n`` (-1: none yet), drawn for the whole run at the start; ``vals[k]`` holds frame ``k``'s
+    measurement (column 0, rad/s absolute) and command (columns 1:, N m), its last row the
+    values before any frame (the reference speed, zero input). Without a network there is one
+    frame, rewritten at every sample (``held`` all 0); without a sensor its measurement is NaN
+    (the kernel then takes the true wheel speed plus the per-step noise).
+    """
 
     def __init__(self, setup: Any, n_steps: int, per_ctrl: int,
                  rng: np.random.Generator) -> None:
         cfg = setup.config
         dl = cfg.driveline
+        m = setup.model.m
         self.dt = dt = cfg.simulation.dt_s
         self.noise = cfg.simulation.noise_std
         self.rng = rng
@@ -122,20 +131,25 @@ class _Path:
         self.sampled = dl.sensor_counts_per_rev > 0 or dl.has_network
         self.net = dl.has_network
         self.command_delay_s = dl.command_delay_s
-        n_frames = (n_steps - 1) // self.per_ctrl + 1 if self.net else 0   # n < n_steps
+        self.y_abs = math.nan
+        self.stamp = -math.inf
+        if not self.net:
+            self.held = np.zeros((2, n_steps + 1), dtype=np.int64)
+            self.vals = np.zeros((1, 1 + m))
+            self.vals[0, 0] = math.nan
+            return
+        n_frames = (n_steps - 1) // self.per_ctrl + 1   # frames sent at n < n_steps
         t_send = np.arange(n_frames) * self.per_ctrl * dt
         seed = cfg.simulation.seed
         self.meas_arr = Link(dl.measurement_delay_s, dl.measurement_jitter_s, dl.frame_loss,
                              dt, seed, MEASUREMENT).schedule(t_send)
         self.cmd_arr = Link(dl.command_delay_s, dl.command_jitter_s, dl.frame_loss, dt, seed,
                             COMMAND).schedule(t_send)
-        self._win = {MEASUREMENT: winners(self.meas_arr), COMMAND: winners(self.cmd_arr)}
-        self.held_meas = _held(self._win[MEASUREMENT][0], n_steps)
-        self.held_cmd = _held(self._win[COMMAND][0], n_steps)
-        self.meas_vals = np.full(n_frames + 1, math.nan)   # last slot: nothing received yet
-        self.cmd_vals = np.zeros((n_frames + 1, setup.model.m))
-        self.y_abs = math.nan
-        self.stamp = -math.inf
+        held_m, self._late_m = held_frames(self.meas_arr, n_steps)
+        held_c, self._late_c = held_frames(self.cmd_arr, n_steps)
+        self.held = np.ascontiguousarray(np.vstack([held_m, held_c]))
+        self.vals = np.zeros((n_frames + 1, 1 + m))
+        self.vals[:, 0] = math.nan
 
     def reading(self, n: int, s: np.ndarray, rec: np.ndarray) -> float:
         """The sensor's wheel speed (rad/s) at grid point ``n`` (plus one noise draw)."""
@@ -152,43 +166,11 @@ class _Path:
             y += float(self.rng.normal(0.0, self.noise))
         return y
 
-    def measurement_steps(self, n: int, nxt: int, y_none: float) -> np.ndarray:
-        """Held measurement on the steps ``n .. nxt - 1`` (``y_none`` before any frame); the
-        one in force at ``n`` becomes the controller's."""
-        if not self.net:
-            return np.full(1, self.y_abs)
-        self.meas_vals[-1] = y_none
-        k0 = int(self.held_meas[n])
-        self.y_abs = float(self.meas_vals[k0])
-        self.stamp = k0 * self.per_ctrl * self.dt if k0 >= 0 else -math.inf
-        if nxt - 1 <= n or self.held_meas[nxt - 1] == k0:
-            return np.full(1, self.y_abs)
-        return self.meas_vals[self.held_meas[n:nxt]]
-
-    def command_steps(self, n: int, nxt: int) -> np.ndarray:
-        """Input the inverter holds on the steps ``n .. nxt - 1`` (0 before any frame)."""
-        k0 = self.held_cmd[n]
-        if nxt - 1 <= n or self.held_cmd[nxt - 1] == k0:
-            return self.cmd_vals[k0:k0 + 1] if k0 >= 0 else self.cmd_vals[-1:]
-        return self.cmd_vals[self.held_cmd[n:nxt]]
-
     def counts(self) -> dict[str, dict[str, int]]:
         """Frames sent, lost and discarded per direction."""
-        out = {}
-        for name, d, arr in (("measurement", MEASUREMENT, self.meas_arr),
-                             ("command", COMMAND, self.cmd_arr)):
-            out[name] = {"sent": int(len(arr)), "lost": int(np.sum(arr == LOST)),
-                         "late": int(self._win[d][1])}
-        return out
-
-
-def _held(win: dict[int, int], n_steps: int) -> np.ndarray:
-    """Frame in force at every grid point from the winners (newest frame wins; -1: none)."""
-    held = np.full(n_steps + 1, -1, dtype=np.int64)
-    for n, k in win.items():
-        if n <= n_steps:
-            held[n] = k
-    return np.maximum.accumulate(held)
+        return {name: {"sent": int(len(arr)), "lost": int(np.sum(arr == LOST)), "late": late}
+                for name, arr, late in (("measurement", self.meas_arr, self._late_m),
+                                        ("command", self.cmd_arr, self._late_c))}
 
 
 def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
@@ -224,7 +206,8 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     hook = getattr(ctrl, "receive", None)
     path.hook = hook if callable(hook) else None
     no_noise = np.zeros(max(per_sample, per_ctrl, 1))
-    nan_y = np.full(1, math.nan)
+    ideal_noise = sim.noise_std > 0 and not path.sampled
+    held, vals = path.held, path.vals
     tracker = ReferenceTracker(cfg)
     ss_in_par = None
     z0 = np.array(cfg.initial.state, dtype=float)
@@ -234,8 +217,6 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     events = np.empty((MAX_EVENTS, len(dk.EVENT_FIELDS)))
     acc = np.zeros(3)
     u_hold = np.zeros(m)
-    u_pls = np.zeros((1, m))
-    y_abss = nan_y
     rec = np.empty((len(FIELDS), n_steps + 1))
     compute_times: list[float] = []
     last_report = -1.0
@@ -250,25 +231,20 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
             par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
             par[_Z0:_Z0 + 3] = zref
             ss_in_par = ss
+            if path.net:
+                vals[-1, 0] = zref[1]   # what the observer sees before the first frame
         if n == n_steps:
             nxt = n
         else:
             nxt = min(n_steps, (n // per_sample + 1) * per_sample)
             if not cont:
                 nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
-        steps = nxt - n
-        w = (rng.normal(0.0, sim.noise_std, size=max(steps, 1))
-             if sim.noise_std > 0 and not path.sampled else no_noise)
+        w = (rng.normal(0.0, sim.noise_std, size=max(nxt - n, 1)) if ideal_noise
+             else no_noise)
         if not cont and n % per_ctrl == 0 and n < n_steps:
             u_hold = _sample(ctrl, path, n, t, s, rec, zref, w, compute_times)
-        if path.net:
-            y_abss = path.measurement_steps(n, nxt, float(zref[1]))
-            u_pls = path.command_steps(n, nxt)
-        else:
-            y_abss = np.full(1, path.y_abs) if path.sampled else nan_y
-            u_pls = u_hold.reshape(1, m)
-        dk.run_segment(n, nxt, n == n_steps, s, u_hold, u_pls, y_abss, par, K, road, w, st,
-                       A0, Ath, B, C, L, rec, events, acc)
+        dk.run_span(n, nxt, n == n_steps, s, u_hold, held, vals, par, K, road, w, st,
+                    A0, Ath, B, C, L, rec, events, acc)
         if n == n_steps:
             break
         n = nxt
@@ -295,13 +271,17 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     Returns the new commanded input."""
     k = n // path.per_ctrl
     x_meas = s[:3] - zref
+    vals = path.vals
     if path.sampled:
         y = path.reading(n, s, rec)
         if path.net:
-            path.meas_vals[k] = y
-            path.measurement_steps(n, n + 1, float(zref[1]))
+            vals[k, 0] = y
+            k0 = int(path.held[0, n])   # the frame in force now (maybe this one, delay 0)
+            path.y_abs = float(vals[k0, 0])
+            path.stamp = k0 * path.per_ctrl * path.dt if k0 >= 0 else -math.inf
         else:
             path.y_abs, path.stamp = y, t
+            vals[0, 0] = y
         x_meas[1] = path.y_abs - zref[1]
         age = t - path.stamp
     else:
@@ -316,8 +296,7 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     times.append(time.perf_counter() - tc)
     check_interrupt()
     u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
-    if path.net:
-        path.cmd_vals[k] = u_hold
+    vals[k if path.net else 0, 1:] = u_hold
     return u_hold
 
 
@@ -361,6 +340,11 @@ def warmup() -> float:
                    np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
                    np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
                    np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3))
+    dk.run_span(0, 0, False, np.zeros(ns), np.zeros(1), np.zeros((2, 1), dtype=np.int64),
+                np.zeros((1, 2)), np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)),
+                np.zeros(1), np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
+                np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
+                np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3))
     _WARM = True
     return time.perf_counter() - t0
 

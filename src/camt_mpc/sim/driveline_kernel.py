@@ -343,4 +343,31 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-__all__ = ["EVENT_FIELDS", "EXTRA_FIELDS", "MAX_EVENTS_PER_STEP", "NP", "NPAR", "run_segment"]
+@jit
+def run_span(n_a, n_b, record_end, s, u_obs, held, vals, par, K, road, noise, st, A0, Ath, B,
+             C, L, rec, events, acc):
+    """:func:`run_segment` with the link's hold resolved in the kernel (one call per sample).
+
+    ``held[0, n]`` / ``held[1, n]`` is the row of ``vals`` whose measurement (column 0, rad/s
+    absolute; NaN: the true wheel speed plus noise) / command (columns 1:, N m) is in force at
+    grid point ``n``; -1 (no frame yet) is the last row. The observer's measurement and the
+    inverter's input of step ``n`` are those of ``held[:, n]``; the other arguments as
+    :func:`run_segment`.
+    """
+    m = u_obs.shape[0]
+    last = vals.shape[0] - 1
+    steps = max(n_b - n_a, 1)
+    y_abss = np.empty(steps)
+    u_pls = np.empty((steps, m))
+    for j in range(steps):
+        km = held[0, n_a + j]
+        kc = held[1, n_a + j]
+        y_abss[j] = vals[km if km >= 0 else last, 0]
+        for r in range(m):
+            u_pls[j, r] = vals[kc if kc >= 0 else last, 1 + r]
+    run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noise, st, A0,
+                Ath, B, C, L, rec, events, acc)
+
+
+__all__ = ["EVENT_FIELDS", "EXTRA_FIELDS", "MAX_EVENTS_PER_STEP", "NP", "NPAR", "run_segment",
+           "run_span"]

@@ -82,6 +82,19 @@ def winners(arrival: np.ndarray) -> tuple[dict[int, int], int]:
     return out, len(ks) - used
 
 
+def held_frames(arrival: np.ndarray, n_steps: int) -> tuple[np.ndarray, int]:
+    """Vectorised :func:`winners`: the frame in force at every grid point ``0 .. n_steps``
+    (newest frame wins; -1: none yet) and the number of frames that arrived but never took
+    effect (the second return of :func:`winners`, over the whole schedule)."""
+    ks = np.nonzero(arrival != LOST)[0]
+    size = max(n_steps, int(arrival[ks].max()) if len(ks) else 0) + 1
+    held = np.full(size, -1, dtype=np.int64)
+    np.maximum.at(held, arrival[ks], ks)
+    held = np.maximum.accumulate(held)
+    used = int(np.count_nonzero(np.diff(held, prepend=-1) > 0))
+    return held[:n_steps + 1], len(ks) - used
+
+
 def frame_sequence(delay_s: float, jitter_s: float, loss: float, dt: float, seed: int,
                    direction: int, times: np.ndarray) -> list[int | None]:
     """Arrival grid indices (``None``: lost) of frames sent at ``times`` (s): the sequence a run
@@ -96,5 +109,5 @@ def link_counts(arrival: np.ndarray) -> dict[str, int]:
     return {"sent": int(len(arrival)), "lost": int(np.sum(arrival == LOST)), "late": int(late)}
 
 
-__all__ = ["COMMAND", "LOST", "MEASUREMENT", "Link", "frame_sequence", "link_counts",
-           "winners"]
+__all__ = ["COMMAND", "LOST", "MEASUREMENT", "Link", "frame_sequence", "held_frames",
+           "link_counts", "winners"]
