@@ -218,6 +218,7 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     acc = np.zeros(3)
     u_hold = np.zeros(m)
     rec = np.empty((len(FIELDS), n_steps + 1))
+    work = np.empty(dk.work_size(s.shape[0], m))
     compute_times: list[float] = []
     last_report = -1.0
     n = 0
@@ -244,7 +245,7 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
         if not cont and n % per_ctrl == 0 and n < n_steps:
             u_hold = _sample(ctrl, path, n, t, s, rec, zref, w, compute_times)
         dk.run_span(n, nxt, n == n_steps, s, u_hold, held, vals, par, K, road, w, st,
-                    A0, Ath, B, C, L, rec, events, acc)
+                    A0, Ath, B, C, L, rec, events, acc, work)
         if n == n_steps:
             break
         n = nxt
@@ -344,7 +345,7 @@ def warmup() -> float:
                 np.zeros((1, 2)), np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)),
                 np.zeros(1), np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
                 np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
-                np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3))
+                np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3), np.zeros(dk.work_size(ns, 1)))
     _WARM = True
     return time.perf_counter() - t0
 

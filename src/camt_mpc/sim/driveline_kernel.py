@@ -271,6 +271,13 @@ def _record_extra(rec, n, s, u0, u_pl0, y_abs, yn, mode, par, zref, ka, wl, sv):
 
 
 @jit
+def work_size(ns, m):
+    """Length of the work buffer of :func:`run_span` for a joint state of ``ns`` and ``m``
+    inputs."""
+    return 6 * ns + 6 + m + 1
+
+
+@jit
 def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noise, st, A0,
                 Ath, B, C, L, rec, events, acc):
     """Record and integrate the grid steps ``n_a .. n_b - 1`` with the commanded input
@@ -279,12 +286,43 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
     ``noise[n - n_a]``) on step ``n = n_a + j`` (the last row for the rest); with
     ``record_end`` also record grid point ``n_b``. Arguments as
     :func:`camt_mpc.sim.engine.run_interval`, plus the contact mode ``st`` (1,), the event log
-    ``events`` (rows :data:`EVENT_FIELDS`) and the counters ``acc`` (3,)."""
+    ``events`` (rows :data:`EVENT_FIELDS`) and the counters ``acc`` (3,). (The per-array form
+    of :func:`run_span`, which the loop uses.)"""
+    m = u_obs.shape[0]
+    ly, lu = y_abss.shape[0], u_pls.shape[0]
+    held = np.zeros((2, n_b + 1), dtype=np.int64)
+    for n in range(n_a, n_b + 1):
+        held[0, n] = min(n - n_a, ly - 1)
+        held[1, n] = min(n - n_a, lu - 1)
+    vals = np.zeros((max(ly, lu), 1 + m))
+    vals[:ly, 0] = y_abss
+    vals[:lu, 1:] = u_pls
+    run_span(n_a, n_b, record_end, s, u_obs, held, vals, par, K, road, noise, st, A0, Ath, B,
+             C, L, rec, events, acc, np.empty(work_size(s.shape[0], m)))
+
+
+@jit
+def run_span(n_a, n_b, record_end, s, u_obs, held, vals, par, K, road, noise, st, A0, Ath, B,
+             C, L, rec, events, acc, work):
+    """Record and integrate the grid steps ``n_a .. n_b - 1`` (one call per controller
+    sample), the link's hold resolved here.
+
+    ``held[0, n]`` / ``held[1, n]`` is the row of ``vals`` whose measurement (column 0, rad/s
+    absolute; NaN: the true wheel speed plus ``noise[n - n_a]``) / command (columns 1:, N m,
+    the inverter's input) is in force at grid point ``n``; -1 (no frame yet) is the last row.
+    ``u_obs`` is the commanded input the observer uses; with ``record_end`` also record grid
+    point ``n_b``. ``work`` is a buffer of :func:`work_size` (no allocation per call). Other
+    arguments as :func:`camt_mpc.sim.engine.run_interval`, plus the contact mode ``st`` (1,),
+    the event log ``events`` (rows :data:`EVENT_FIELDS`) and the counters ``acc`` (3,).
+    """
     ns = s.shape[0]
-    w = _Work(np.empty(ns), np.empty(ns), np.empty(ns), np.empty(ns), np.empty(ns),
-              np.empty(u_obs.shape[0]), np.empty(1))
-    res = np.empty(ns)
-    sv = np.empty(6)
+    mu = u_obs.shape[0]
+    w = _Work(work[0:ns], work[ns:2 * ns], work[2 * ns:3 * ns], work[3 * ns:4 * ns],
+              work[4 * ns:5 * ns], work[6 * ns + 6:6 * ns + 6 + mu],
+              work[6 * ns + 6 + mu:6 * ns + 7 + mu])
+    res = work[5 * ns:6 * ns]
+    sv = work[6 * ns:6 * ns + 6]
+    last = vals.shape[0] - 1
     zref = par[_Z0:_Z0 + 3].copy()
     dt = par[_DT]
     h = 0.5 * dt
@@ -295,9 +333,9 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
         if n == n_b and not record_end:
             break
         yn = noise[n - n_a] if n - n_a < noise.shape[0] else 0.0
-        jj = min(n - n_a, y_abss.shape[0] - 1)
-        y_abs = y_abss[jj]
-        u_pl = u_pls[min(n - n_a, u_pls.shape[0] - 1)]
+        km, kc = held[0, n], held[1, n]
+        y_abs = vals[km if km >= 0 else last, 0]
+        u_pl = vals[kc if kc >= 0 else last, 1:]
         if cont:
             ym = s[1] - zref[1] + yn if math.isnan(y_abs) else y_abs - zref[1]
             acc_u = K[0, 0] * (s[0] - zref[0]) + K[0, 1] * ym + K[0, 2] * (s[2] - zref[2])
@@ -343,31 +381,5 @@ def run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noi
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@jit
-def run_span(n_a, n_b, record_end, s, u_obs, held, vals, par, K, road, noise, st, A0, Ath, B,
-             C, L, rec, events, acc):
-    """:func:`run_segment` with the link's hold resolved in the kernel (one call per sample).
-
-    ``held[0, n]`` / ``held[1, n]`` is the row of ``vals`` whose measurement (column 0, rad/s
-    absolute; NaN: the true wheel speed plus noise) / command (columns 1:, N m) is in force at
-    grid point ``n``; -1 (no frame yet) is the last row. The observer's measurement and the
-    inverter's input of step ``n`` are those of ``held[:, n]``; the other arguments as
-    :func:`run_segment`.
-    """
-    m = u_obs.shape[0]
-    last = vals.shape[0] - 1
-    steps = max(n_b - n_a, 1)
-    y_abss = np.empty(steps)
-    u_pls = np.empty((steps, m))
-    for j in range(steps):
-        km = held[0, n_a + j]
-        kc = held[1, n_a + j]
-        y_abss[j] = vals[km if km >= 0 else last, 0]
-        for r in range(m):
-            u_pls[j, r] = vals[kc if kc >= 0 else last, 1 + r]
-    run_segment(n_a, n_b, record_end, s, u_obs, u_pls, y_abss, par, K, road, noise, st, A0,
-                Ath, B, C, L, rec, events, acc)
-
-
 __all__ = ["EVENT_FIELDS", "EXTRA_FIELDS", "MAX_EVENTS_PER_STEP", "NP", "NPAR", "run_segment",
-           "run_span"]
+           "run_span", "work_size"]
