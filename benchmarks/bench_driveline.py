@@ -3,14 +3,21 @@ loop, in the same run; and the cost per simulated second of a 0.5 s and a 5 s ru
 
 The ideal run is ``tipin-can`` with its ``[driveline]`` table removed (the compiled loop of
 ``camt_mpc.sim.engine``), the driveline run is ``tipin-can`` as shipped (the event loop of
-``camt_mpc.sim.driveline_engine``). Runs alternate; the minimum ``info["wall_time_s"]`` over the
-repeats of each (the least disturbed by other load on the machine; the median is in the JSON)
-is reported with the part spent outside the controller (the loop's own cost), and the load
-average; "lash/no lash" is the 5 s run against the same run without lash (the cost of the
-contact events), "per sim s 5/0.5" the wall time per simulated second of the 5 s run over the
-0.5 s run (in brackets: the same for the ideal loop). Usage::
+``camt_mpc.sim.driveline_engine``), each with its own controller instance (reset by every run).
+The runs are interleaved repeat by repeat (ideal, driveline, 0.5 s, ..., then the next repeat),
+so that a change of the machine's load hits all of them alike. Per run it takes the loop's wall
+time ``info["wall_time_s"]`` and this thread's CPU time over the same span
+``info["cpu_time_s"]`` (``time.thread_time``: what the run itself costs, without the time the
+scheduler gave to other processes), and the controller's share of both (its ``control`` calls
+timed by a wrapper), so "loop" is the run minus its controller (the loop's own cost). The
+minimum over the repeats is reported (the median is in the JSON) with the involuntary context
+switches of the thread during the run (``getrusage(RUSAGE_THREAD).ru_nivcsw``: how often the
+run was preempted, which wall time pays and CPU time does not) and the load average.
+"lash/no lash" is the 5 s run against the same run without lash (the cost of the contact
+events), "per sim s 5/0.5" the time per simulated second of the 5 s run over the 0.5 s run.
+Usage::
 
-    python benchmarks/bench_driveline.py [--repeats 3] [--controllers lqr,proposed] [--json]
+    python benchmarks/bench_driveline.py [--repeats 5] [--controllers lqr,proposed] [--json]
 """
 
 from __future__ import annotations
@@ -18,13 +25,39 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
+import time
 from dataclasses import replace
+from typing import Any
 
 from camt_mpc.serialize import versions
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 from camt_mpc.sim.driveline_config import DrivelineConfig
+
+
+class _Timed:
+    """A controller with its ``control`` calls' wall and CPU time summed (everything else is
+    the wrapped controller's)."""
+
+    def __init__(self, ctrl: Any) -> None:
+        self._ctrl = ctrl
+        self.wall_s = self.cpu_s = 0.0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._ctrl, name)
+
+    def reset(self) -> None:
+        self.wall_s = self.cpu_s = 0.0
+        self._ctrl.reset()
+
+    def control(self, *args: Any) -> Any:
+        w, c = time.perf_counter(), time.thread_time()
+        u = self._ctrl.control(*args)
+        self.cpu_s += time.thread_time() - c
+        self.wall_s += time.perf_counter() - w
+        return u
 
 
 def _short(cfg, t_end: float):
@@ -34,17 +67,44 @@ def _short(cfg, t_end: float):
                    reference=replace(cfg.reference, steps=steps))
 
 
-def _wall(setup, kind: str) -> tuple[float, float, int]:
-    r = simulate(setup, kind)
-    ctrl = float(r.compute_times_s.sum())
-    return r.info["wall_time_s"], r.info["wall_time_s"] - ctrl, r.info.get(
-        "driveline", {}).get("n_events", 0)
+def _one(setup, ctrl: _Timed) -> dict[str, float]:
+    cs0 = resource.getrusage(resource.RUSAGE_THREAD).ru_nivcsw
+    r = simulate(setup, ctrl)
+    cs = resource.getrusage(resource.RUSAGE_THREAD).ru_nivcsw - cs0
+    wall, cpu = r.info["wall_time_s"], r.info["cpu_time_s"]
+    return {"wall_s": wall, "cpu_s": cpu, "loop_wall_s": wall - ctrl.wall_s,
+            "loop_cpu_s": cpu - ctrl.cpu_s, "preemptions": cs,
+            "events": r.info.get("driveline", {}).get("n_events", 0)}
+
+
+def _row(vals: list[dict[str, float]], t_end: float) -> dict[str, float]:
+    out: dict[str, float] = {"t_end_s": t_end, "events": vals[0]["events"]}
+    for key in ("wall_s", "cpu_s", "loop_wall_s", "loop_cpu_s"):
+        out[key] = min(v[key] for v in vals)
+        out[key.replace("_s", "_median_s")] = statistics.median(v[key] for v in vals)
+    out["preemptions_median"] = statistics.median(v["preemptions"] for v in vals)
+    return out
+
+
+def _ratios(row: dict[str, dict]) -> dict[str, float]:
+    d, i, d05, i05, nl = (row[k] for k in ("driveline", "ideal", "driveline_0.5s",
+                                           "ideal_0.5s", "driveline_no_lash"))
+    out = {}
+    for t in ("wall", "cpu"):
+        out[f"ratio_{t}"] = d[f"{t}_s"] / i[f"{t}_s"]
+        out[f"ratio_loop_{t}"] = d[f"loop_{t}_s"] / i[f"loop_{t}_s"]
+        out[f"per_sim_s_5s_over_0.5s_{t}"] = (d[f"{t}_s"] / d["t_end_s"]) / (
+            d05[f"{t}_s"] / d05["t_end_s"])
+        out[f"ideal_per_sim_s_5s_over_0.5s_{t}"] = (i[f"{t}_s"] / i["t_end_s"]) / (
+            i05[f"{t}_s"] / i05["t_end_s"])
+        out[f"ratio_lash_events_{t}"] = d[f"{t}_s"] / nl[f"{t}_s"]
+    return out
 
 
 def main() -> None:
     """Run the benchmark and print a table (or one JSON object)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--controllers", default="lqr,proposed")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -58,41 +118,40 @@ def main() -> None:
                   "ideal_0.5s": build(_short(ideal, 0.5)),
                   "driveline_no_lash": build(replace(full, driveline=replace(
                       full.driveline, lash_rad=0.0)))}
-        for s in setups.values():          # warm up: numba cache load, solver setup
-            simulate(replace(s, config=_short(s.config, 0.05)), kind)
+        ctrls = {k: _Timed(s.make_controller(kind, None)) for k, s in setups.items()}
+        for k, s in setups.items():          # warm up: numba cache load, solver setup
+            simulate(replace(s, config=_short(s.config, 0.05)), ctrls[k])
         res: dict[str, list] = {k: [] for k in setups}
         for _ in range(args.repeats):
             for name, s in setups.items():
-                res[name].append(_wall(s, kind))
-        row = {}
-        for name, vals in res.items():
-            t_end = setups[name].config.simulation.t_end_s
-            row[name] = {"wall_s": min(v[0] for v in vals),
-                         "wall_median_s": statistics.median(v[0] for v in vals),
-                         "loop_s": min(v[1] for v in vals),
-                         "events": vals[0][2], "t_end_s": t_end}
-            row[name]["wall_per_sim_s"] = row[name]["wall_s"] / t_end
-        row["ratio_wall"] = row["driveline"]["wall_s"] / row["ideal"]["wall_s"]
-        row["ratio_loop"] = row["driveline"]["loop_s"] / row["ideal"]["loop_s"]
-        row["per_sim_s_5s_over_0.5s"] = (row["driveline"]["wall_per_sim_s"]
-                                         / row["driveline_0.5s"]["wall_per_sim_s"])
-        row["ideal_per_sim_s_5s_over_0.5s"] = (row["ideal"]["wall_per_sim_s"]
-                                               / row["ideal_0.5s"]["wall_per_sim_s"])
-        row["ratio_lash_events"] = (row["driveline"]["wall_s"]
-                                    / row["driveline_no_lash"]["wall_s"])
+                res[name].append(_one(s, ctrls[name]))
+        row = {name: _row(vals, setups[name].config.simulation.t_end_s)
+               for name, vals in res.items()}
+        row.update(_ratios(row))
         out["controllers"][kind] = row
     out["load_average_end"] = os.getloadavg()[0]
     if args.json:
         print(json.dumps(out, indent=1))
         return
-    print(f"{'controller':12s} {'ideal s':>9s} {'driveline s':>12s} {'ratio':>6s} "
-          f"{'loop ratio':>10s} {'events':>7s} {'lash/no lash':>12s} "
-          f"{'per sim s 5/0.5 (ideal)':>24s}")
+    _print(out)
+
+
+def _print(out: dict) -> None:
+    print("time = minimum over the repeats; 'wall | cpu' = wall time | this thread's CPU time")
+    print(f"{'controller':10s} {'ideal s':>13s} {'driveline s':>13s} {'ratio':>11s} "
+          f"{'loop ratio':>11s} {'events':>6s} {'lash/no lash':>12s} "
+          f"{'per sim s 5/0.5':>15s} {'(ideal)':>11s} {'preempt 5s/0.5s':>15s}")
     for kind, r in out["controllers"].items():
-        print(f"{kind:12s} {r['ideal']['wall_s']:9.3f} {r['driveline']['wall_s']:12.3f} "
-              f"{r['ratio_wall']:6.2f} {r['ratio_loop']:10.2f} {r['driveline']['events']:7d} "
-              f"{r['ratio_lash_events']:12.2f} {r['per_sim_s_5s_over_0.5s']:15.2f} "
-              f"({r['ideal_per_sim_s_5s_over_0.5s']:.2f})")
+        d, i = r["driveline"], r["ideal"]
+        print(f"{kind:10s} {i['wall_s']:6.3f}|{i['cpu_s']:6.3f} "
+              f"{d['wall_s']:6.3f}|{d['cpu_s']:6.3f} "
+              f"{r['ratio_wall']:5.2f}|{r['ratio_cpu']:5.2f} "
+              f"{r['ratio_loop_wall']:5.2f}|{r['ratio_loop_cpu']:5.2f} {d['events']:6d} "
+              f"{r['ratio_lash_events_wall']:6.2f}|{r['ratio_lash_events_cpu']:5.2f} "
+              f"{r['per_sim_s_5s_over_0.5s_wall']:9.2f}|{r['per_sim_s_5s_over_0.5s_cpu']:5.2f} "
+              f"{r['ideal_per_sim_s_5s_over_0.5s_wall']:5.2f}|"
+              f"{r['ideal_per_sim_s_5s_over_0.5s_cpu']:5.2f} "
+              f"{d['preemptions_median']:9.0f}/{r['driveline_0.5s']['preemptions_median']:.0f}")
     print(f"load average (1 min) at start / end: {out['load_average_start']:.2f} / "
           f"{out['load_average_end']:.2f}")
 

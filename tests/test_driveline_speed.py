@@ -37,6 +37,7 @@ def _runs(cfg, kind: str):
 
 @pytest.mark.parametrize("name, t_end, edit", [
     ("tipin-can", 3.0, {}),                                   # every element on, events
+    ("tipin-can", 1.5, {"noise": 0.05}),                      # sensor noise drawn ahead
     ("tipin-can", 0.6, {"command_delay_s": 0.0, "frame_loss": 0.3}),   # same-instant frames
     ("tipin", 3.0, {}),                                       # sensor without a network
     ("tipin", 1.5, {"sensor_counts_per_rev": 0}),             # ideal measurement, lash on
@@ -44,7 +45,10 @@ def _runs(cfg, kind: str):
 def test_optimised_loop_equals_the_previous_one_bit_for_bit(name, t_end, edit):
     warmup()
     cfg = _cut(load_scenario(name), t_end)
-    cfg = replace(cfg, driveline=replace(cfg.driveline, **edit))
+    edit = dict(edit)
+    noise = edit.pop("noise", cfg.simulation.noise_std)
+    cfg = replace(cfg, driveline=replace(cfg.driveline, **edit),
+                  simulation=replace(cfg.simulation, noise_std=noise))
     (rec, times, log), (rec0, times0, log0) = _runs(cfg, "lqr")
     assert len(times) == len(times0)
     for key in rec0:

@@ -266,7 +266,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     if cfg.driveline.active or engine == "driveline":   # docs/driveline.md
         from camt_mpc.sim.driveline_engine import run_driveline
         engine = "driveline"
-    t0_wall = time.perf_counter()
+    t0_wall, t0_cpu = time.perf_counter(), time.thread_time()
     if engine == "driveline":
         rec, compute_times, dl_info = run_driveline(setup, ctrl, n_steps, per_sample, per_ctrl,
                                                     progress)
@@ -277,6 +277,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     if progress is not None:
         progress(1.0)
     wall = time.perf_counter() - t0_wall
+    cpu = time.thread_time() - t0_cpu   # this thread's CPU time: not the other jobs' load
     records = list(getattr(ctrl, "records", []))
     info = {
         "controller": kind,
@@ -290,6 +291,7 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
         "u_max": float(np.max(ctrl.u_max)),
         "estimator": getattr(ctrl, "estimator", None),
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
         "engine": engine,
         "solver_setup_s": getattr(ctrl, "setup_time_s", None),
         "warmup_ms": getattr(ctrl, "warmup_ms", None),   # kernels' first calls, before the loop

@@ -133,12 +133,14 @@ class _Path:
         self.command_delay_s = dl.command_delay_s
         self.y_abs = math.nan
         self.stamp = -math.inf
+        n_frames = (n_steps - 1) // self.per_ctrl + 1   # samples (frames sent) at n < n_steps
+        if self.sampled and self.noise > 0:   # the run's only draws from ``rng``
+            self.sensor_noise = rng.normal(0.0, self.noise, size=n_frames).tolist()
         if not self.net:
             self.held = np.zeros((2, n_steps + 1), dtype=np.int64)
             self.vals = np.zeros((1, 1 + m))
             self.vals[0, 0] = math.nan
             return
-        n_frames = (n_steps - 1) // self.per_ctrl + 1   # frames sent at n < n_steps
         t_send = np.arange(n_frames) * self.per_ctrl * dt
         seed = cfg.simulation.seed
         self.meas_arr = Link(dl.measurement_delay_s, dl.measurement_jitter_s, dl.frame_loss,
@@ -152,7 +154,8 @@ class _Path:
         self.vals[:, 0] = math.nan
 
     def reading(self, n: int, s: np.ndarray, rec: np.ndarray) -> float:
-        """The sensor's wheel speed (rad/s) at grid point ``n`` (plus one noise draw)."""
+        """The sensor's wheel speed (rad/s) at grid point ``n`` (a sample instant), plus its
+        noise draw (drawn for every sample at the start, in the order of the samples)."""
         if self._ppr > 0:
             if n == 0:
                 y = math.floor(s[1] / self._res) * self._res
@@ -163,7 +166,7 @@ class _Path:
         else:
             y = float(s[1])
         if self.noise > 0:
-            y += float(self.rng.normal(0.0, self.noise))
+            y += self.sensor_noise[n // self.per_ctrl]
         return y
 
     def counts(self) -> dict[str, dict[str, int]]:
