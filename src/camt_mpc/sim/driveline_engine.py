@@ -152,6 +152,9 @@ class _Path:
         self.held = np.ascontiguousarray(np.vstack([held_m, held_c]))
         self.vals = np.zeros((n_frames + 1, 1 + m))
         self.vals[:, 0] = math.nan
+        # the same on the Python side (list look-ups, no numpy scalars per sample)
+        self.held_meas = held_m.tolist()
+        self.meas = self.vals[:, 0].tolist()
 
     def reading(self, n: int, s: np.ndarray, rec: np.ndarray) -> float:
         """The sensor's wheel speed (rad/s) at grid point ``n`` (a sample instant), plus its
@@ -235,8 +238,8 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
             par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
             par[_Z0:_Z0 + 3] = zref
             ss_in_par = ss
-            if path.net:
-                vals[-1, 0] = zref[1]   # what the observer sees before the first frame
+            if path.net:   # what the observer sees before the first frame
+                vals[-1, 0] = path.meas[-1] = float(zref[1])
         if n == n_steps:
             nxt = n
         else:
@@ -279,9 +282,9 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     if path.sampled:
         y = path.reading(n, s, rec)
         if path.net:
-            vals[k, 0] = y
-            k0 = int(path.held[0, n])   # the frame in force now (maybe this one, delay 0)
-            path.y_abs = float(vals[k0, 0])
+            vals[k, 0] = path.meas[k] = y
+            k0 = path.held_meas[n]   # the frame in force now (maybe this one, delay 0)
+            path.y_abs = path.meas[k0]
             path.stamp = k0 * path.per_ctrl * path.dt if k0 >= 0 else -math.inf
         else:
             path.y_abs, path.stamp = y, t
@@ -300,7 +303,10 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     times.append(time.perf_counter() - tc)
     check_interrupt()
     u_hold = np.ascontiguousarray(u, dtype=float).reshape(-1)
-    vals[k if path.net else 0, 1:] = u_hold
+    if u_hold.shape[0] == 1:
+        vals[k if path.net else 0, 1] = u_hold[0]
+    else:
+        vals[k if path.net else 0, 1:] = u_hold
     return u_hold
 
 
