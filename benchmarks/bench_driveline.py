@@ -9,8 +9,9 @@ so that a change of the machine's load hits all of them alike. Per run it takes 
 time ``info["wall_time_s"]`` and this thread's CPU time over the same span
 ``info["cpu_time_s"]`` (``time.thread_time``: what the run itself costs, without the time the
 scheduler gave to other processes), and the controller's share of both (its ``control`` calls
-timed by a wrapper; the JSON has its CPU time per sample over the run and over its first
-0.5 s), so "loop" is the run minus its controller (the loop's own cost). The
+timed by a wrapper; the JSON has its CPU time and, for the online MPC, its interior-point and
+tie-break iterations per sample, the load-independent measure of its work, over the run and
+over its first 0.5 s), so "loop" is the run minus its controller (the loop's own cost). The
 minimum over the repeats is reported (the median is in the JSON) with the involuntary context
 switches of the thread during the run (``getrusage(RUSAGE_THREAD).ru_nivcsw``: how often the
 run was preempted, which wall time pays and CPU time does not) and the load average.
@@ -78,7 +79,10 @@ def _one(setup, ctrl: _Timed) -> dict[str, float]:
     wall, cpu = r.info["wall_time_s"], r.info["cpu_time_s"]
     calls = ctrl.cpu_per_call
     n05 = max(1, len(calls) * 0.5 // setup.config.simulation.t_end_s)   # samples in 0.5 s
+    work = [x.ipm_iterations_total + x.tie_break_iterations for x in r.mpc_records]
     return {"wall_s": wall, "cpu_s": cpu, "loop_wall_s": wall - ctrl.wall_s,
+            "ipm_iterations_per_sample": sum(work) / max(len(work), 1),
+            "ipm_iterations_per_sample_first_0.5s": sum(work[:int(n05)]) / n05,
             "loop_cpu_s": cpu - ctrl.cpu_s, "preemptions": cs,
             "ctrl_cpu_ms_per_sample": 1e3 * ctrl.cpu_s / max(len(calls), 1),
             "ctrl_cpu_ms_per_sample_first_0.5s": 1e3 * sum(calls[:int(n05)]) / n05,
@@ -90,7 +94,8 @@ def _row(vals: list[dict[str, float]], t_end: float) -> dict[str, float]:
     for key in ("wall_s", "cpu_s", "loop_wall_s", "loop_cpu_s"):
         out[key] = min(v[key] for v in vals)
         out[key.replace("_s", "_median_s")] = statistics.median(v[key] for v in vals)
-    for key in ("preemptions", "ctrl_cpu_ms_per_sample", "ctrl_cpu_ms_per_sample_first_0.5s"):
+    for key in ("preemptions", "ctrl_cpu_ms_per_sample", "ctrl_cpu_ms_per_sample_first_0.5s",
+                "ipm_iterations_per_sample", "ipm_iterations_per_sample_first_0.5s"):
         out[f"{key}_median"] = statistics.median(v[key] for v in vals)
     return out
 
