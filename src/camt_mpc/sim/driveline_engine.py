@@ -345,11 +345,6 @@ def warmup() -> float:
     t0 = time.perf_counter()
     z33 = np.zeros((3, 3))
     ns = dk.NP + 3
-    dk.run_segment(0, 0, False, np.zeros(ns), np.zeros(1), np.zeros((1, 1)), np.zeros(1),
-                   np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)), np.zeros(1),
-                   np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
-                   np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
-                   np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3))
     dk.run_span(0, 0, False, np.zeros(ns), np.zeros(1), np.zeros((2, 1), dtype=np.int64),
                 np.zeros((1, 2)), np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)),
                 np.zeros(1), np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
