@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+import types
+
 import numpy as np
 import pytest
 from conftest import X0_ERR, online_settings
@@ -126,15 +129,31 @@ def test_gain_hold_inside_terminal_ellipsoid(paper_model):
 
 
 @pytest.mark.parametrize("solver", ["reference", "ipm"])
-def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver):
+def test_time_budget_keeps_previous_gain_and_is_counted(paper_model, solver, monkeypatch):
     from dataclasses import replace
 
     from camt_mpc.sim.closed_loop import build, simulate
     from camt_mpc.sim.config import load_scenario
 
+    # a fake clock far ahead of time.perf_counter that advances 1 s per reading: every solve
+    # takes "1 s" against a 5 ms budget whatever the machine's speed (the IPM's in-kernel
+    # deadline, compared with perf_counter, is never reached; its end check decides)
+    readings = itertools.count()
+
+    def clock() -> float:
+        return 1e9 + next(readings)
+
+    if solver == "ipm":
+        from camt_mpc.online.solvers.ipm import InteriorPointSolver
+
+        monkeypatch.setattr(InteriorPointSolver, "clock", staticmethod(clock))
+    else:
+        from camt_mpc.online.solvers import reference
+
+        monkeypatch.setattr(reference, "time", types.SimpleNamespace(perf_counter=clock))
     cfg = load_scenario("scenario1")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=0.05),
-                  controller=replace(cfg.controller, time_budget_ms=1e-6, solver=solver))
+                  controller=replace(cfg.controller, time_budget_ms=5.0, solver=solver))
     res = simulate(build(cfg), "proposed")
     m = res.metrics()
     assert m["mpc_steps"] == 5
