@@ -29,9 +29,14 @@ def test_settling_time_rules():
     t = np.arange(11) * 0.1
     ref = np.full(11, 10.0)
     y = np.array([0, 5, 9, 9.9, 10.1, 10.5, 10.1, 10.0, 10.0, 10.0, 10.0])
-    # last sample outside the 2 % band (|err| <= 0.2) is t = 0.5: settled from t = 0.6
-    assert M.settling_time(t, y, ref, 0.0) == pytest.approx(0.6)
-    assert M.settling_time(t, y, ref, 0.3) == pytest.approx(0.3)      # measured from t_from
+    # last sample outside the 2 % band (|err| <= 0.2) is t = 0.5: settled from t = 0.6 if the
+    # 0.4 s in the band to the end of the run are enough (hold_s), not with the default hold
+    # max(0.5 s, 10 % of the run) = 0.5 s
+    assert M.settling_time(t, y, ref, 0.0, hold_s=0.0) == pytest.approx(0.6)
+    assert M.settling_time(t, y, ref, 0.0, hold_s=0.4) == pytest.approx(0.6)
+    assert M.settling_time(t, y, ref, 0.0, hold_s=0.45) == math.inf
+    assert M.settling_time(t, y, ref, 0.0) == math.inf
+    assert M.settling_time(t, y, ref, 0.3, hold_s=0.0) == pytest.approx(0.3)   # from t_from
     assert M.settling_time(t, ref, ref, 0.0) == 0.0                   # never outside
     assert M.settling_time(t, y, ref, 0.0, band=0.06) == pytest.approx(0.3)
     y2 = y.copy()
@@ -39,7 +44,7 @@ def test_settling_time_rules():
     assert M.settling_time(t, y2, ref, 0.0) == math.inf               # outside at the end
     y3 = y.copy()
     y3[7] = np.nan
-    assert M.settling_time(t, y3, ref, 0.0) == pytest.approx(0.8)     # NaN counts outside
+    assert M.settling_time(t, y3, ref, 0.0, hold_s=0.0) == pytest.approx(0.8)   # NaN: outside
     edge = ref.copy()
     edge[4] = 10.2                                                    # exactly on the band
     assert M.settling_time(t, edge, ref, 0.0) == 0.0
@@ -60,7 +65,8 @@ def _synthetic():
     d["x3"] = 0.1 * t
     d["u"] = np.where(t < 0.5, 100.0, np.where(t < 1.9, -30.0, 20.0))
     d["T_m"] = d["T_m_ref"] + d["u"]
-    d["theta"] = np.where(t < 1.0, 0.0, 0.7)        # outside [-0.58, 0.58] for 1 s
+    lo, hi = r.config.observer.theta_bounds         # the scenario's box (derived from the car)
+    d["theta"] = np.where(t < 1.0, 0.5 * (lo + hi), hi + 0.1)   # outside the box for 1 s
     d["est_err_norm"] = np.exp(-t)
     return r
 
@@ -90,7 +96,8 @@ def test_tracking_input_twist_scheduling_by_hand():
     tw = M.twist_metrics(r)
     assert tw["peak_abs_twist_dev_rad"] == pytest.approx(0.2)
     s = M.scheduling_metrics(r)
-    assert s == {"theta_min": 0.0, "theta_max": 0.7,
+    lo, hi = r.config.observer.theta_bounds
+    assert s == {"theta_min": pytest.approx(0.5 * (lo + hi)), "theta_max": pytest.approx(hi + 0.1),
                  "theta_outside_box_s": pytest.approx(1.0, abs=1e-9)}
     assert M.estimation_metrics(r) == {"estimation_error_final": pytest.approx(math.exp(-2))}
 
@@ -168,7 +175,7 @@ def test_boundaries_of_the_windows_and_bands():
     ref = np.full(11, 50.0)                         # band 2 % of 50 = 1.0, exact
     y = ref.copy()
     y[5] = 52.0
-    assert M.settling_time(t, y, ref, 0.5) == pytest.approx(0.1)   # the sample at t_from counts
+    assert M.settling_time(t, y, ref, 0.5, hold_s=0.0) == pytest.approx(0.1)   # t_from counts
     y[5] = 51.0                                     # exactly on the band: inside
     assert M.settling_time(t, y, ref, 0.0) == 0.0
     with pytest.raises(ValueError, match=r"\(1.0 s\)"):
