@@ -120,14 +120,22 @@ def test_all_claims_evaluated(runs, paper_model):
     # S1-8: from the per-sample log of both runs
     sol = [x for k in ("s1_proposed", "s2_proposed") for x in runs[k].mpc_records
            if x.branch in ("solved", "fallback")]
+    # the verdict uses the machine-independent cost model of the solves (attempts, IPM and
+    # tie-break iterations), not their wall-clock times (camt_mpc.study.compute_cost)
+    from camt_mpc.study.compute_cost import load_cost_model
+
+    cost = load_cost_model()
+    model_ms = max(cost.predict_ms(x.attempts, x.ipm_iterations_total, x.tie_break_iterations)
+                   for x in sol)
     T_ms = 1e3 * runs["s1_proposed"].config.controller.T
     ok = (all(x.branch == "solved" for x in sol)
           and not any(x.status.startswith("infeasible") or x.status == "time_limit"
                       for x in sol)
-          and max(x.solve_time_ms for x in sol) < T_ms)
+          and model_ms < T_ms)
     s18 = claims["S1-8"].proposed
     assert s18["solves"] == len(sol)
-    assert s18["max_solve_ms"] == max(x.solve_time_ms for x in sol)
+    assert s18["max_model_ms"] == pytest.approx(model_ms)
+    assert s18["info_max_wall_ms"] == pytest.approx(max(x.solve_time_ms for x in sol))
     assert claims["S1-8"].passed == ok
     text = format_claims_table(list(claims.values()))
     assert "evaluated claims pass" in text and "why:" in text
