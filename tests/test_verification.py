@@ -149,3 +149,15 @@ def test_gain_is_y_times_q_inverse(paper_problem):
         gain_from_solution(prob, _point(prob, np.diag([1.0, 0.0, 2.0])))
     with pytest.raises(ValueError, match="^z must be real"):
         gain_from_solution(prob, _point(prob, np.eye(3)) + 0j)
+
+
+@pytest.mark.parametrize("form", ["verify", "Verifier"])
+def test_complex_data_is_an_error_naming_the_argument(paper_problem, form):
+    prob = paper_problem
+    xs, Fs = _data(prob)
+    z = _point(prob, np.eye(3))
+    check = _checks(prob)[form]
+    for args, name in (((xs + 1j, Fs, z), "xs"), ((xs, Fs + 1j, z), "Fs_prev"),
+                       ((xs, Fs, z + 1j), "z")):
+        with pytest.raises(ValueError, match=f"^{name} must be real"):
+            check(*args)
