@@ -350,3 +350,21 @@ def test_settings_come_from_tol_ipm(probs):
     assert r.status == "max_iter" and r.iterations == 2 and r.z is None
     with pytest.raises(ValueError):
         InteriorPointSolver(prob, warm_weight=1.0)
+
+
+def test_blas_fingerprint_ignores_later_environment_changes(monkeypatch):
+    """The BLAS part of the fingerprint describes this process's libraries: an environment
+    variable set after they started (dask's nannies leak OPENBLAS_NUM_THREADS=1 into the
+    parent process) must not change it, or the bit-for-bit comparison is skipped for nothing
+    (it was, in the full suite, after a dask campaign test)."""
+    from camt_mpc import fingerprint as fp
+
+    fp.blas_libraries.cache_clear()
+    before = fp.blas_libraries()
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Prescott")
+    fp.blas_libraries.cache_clear()
+    try:
+        assert before is not None and fp.blas_libraries() == before
+    finally:
+        fp.blas_libraries.cache_clear()

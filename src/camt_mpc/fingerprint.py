@@ -12,8 +12,8 @@ underneath is the same:
 * the versions of numpy, scipy, numba, llvmlite, Python and the C library (libm).
 
 The BLAS part is read from ``threadpoolctl`` (the ``[test]`` extra), which reports the loaded
-libraries with their kernel ("architecture"), in a fresh interpreter that loads only numpy and
-scipy (:func:`blas_libraries`); without threadpoolctl the kernel is ``None`` (unknown) and
+libraries with their kernel ("architecture"), kept to the libraries numpy's and scipy's wheels
+ship (:func:`blas_libraries`); without threadpoolctl the kernel is ``None`` (unknown) and
 :func:`same_arithmetic` never calls two fingerprints equal. The CPU model name is kept for
 information; two machines of one model name may still choose different kernels (an "AMD EPYC"
 with AVX-512 takes ``SkylakeX``, one without takes ``Zen``), which is why the kernel itself is
@@ -51,15 +51,44 @@ else:
 """
 
 
+def _own_blas(infos: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The entries of ``threadpool_info()`` that numpy's and scipy's own wheels ship (their
+    ``numpy.libs`` / ``scipy.libs`` folders or a file inside the two packages)."""
+    import numpy
+    import scipy
+
+    homes = [Path(m.__file__).resolve().parent for m in (numpy, scipy)]
+    own = []
+    for info in infos:
+        path = Path(str(info.get("filepath", ""))).resolve()
+        if path.parent.name in ("numpy.libs", "scipy.libs") or any(
+                h in path.parents for h in homes):
+            own.append(info)
+    return own
+
+
+def _probe_fresh() -> list[dict[str, Any]] | None:
+    try:
+        out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                             timeout=120, check=True).stdout
+        return json.loads(out.strip().splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+        return None
+
+
 @functools.lru_cache(maxsize=1)
 def blas_libraries() -> list[dict[str, Any]] | None:
     """The BLAS/LAPACK libraries loaded by numpy and scipy, with the kernel each chose.
 
-    Read in a fresh interpreter that imports only numpy and ``scipy.linalg`` (same executable,
-    same environment, so the same ``OPENBLAS_CORETYPE``): in this process other packages may
-    have loaded BLAS libraries of their own (scs, imported by cvxpy, brings an OpenBLAS 0.3.15
-    that chooses its own kernel; the solvers of this package never call it), and thread limits
-    set at run time would enter. Cached for the process.
+    Read in this process (the thread count and kernel the running code uses), keeping only the
+    libraries that numpy's and scipy's wheels ship: other packages may have loaded BLAS
+    libraries of their own (scs, imported by cvxpy, brings an OpenBLAS 0.3.15 that chooses its
+    own kernel; the solvers of this package never call it). Where numpy and scipy link a
+    system BLAS instead (no library of their own is found), a fresh interpreter that imports
+    only numpy and ``scipy.linalg`` is asked. A fresh interpreter is not the first choice: it
+    inherits the environment as it is now, which other packages may have changed after this
+    process's BLAS started (dask sets ``OPENBLAS_NUM_THREADS=1`` for its workers). Cached for
+    the process.
 
     Returns
     -------
@@ -70,11 +99,11 @@ def blas_libraries() -> list[dict[str, Any]] | None:
         be read).
     """
     try:
-        out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                             timeout=120, check=True).stdout
-        infos = json.loads(out.strip().splitlines()[-1])
-    except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+        import scipy.linalg  # noqa: F401  (loads scipy's LAPACK)
+        import threadpoolctl
+    except ImportError:
         return None
+    infos = _own_blas(threadpoolctl.threadpool_info()) or _probe_fresh()
     if infos is None:
         return None
     libs = []
