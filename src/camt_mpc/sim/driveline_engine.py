@@ -37,17 +37,15 @@ from camt_mpc.sim.engine import (
     _DT,
     _HI,
     _KNOM,
-    _KSS,
     _LO,
     _PC,
-    _TM,
     _UMAX,
-    _WN,
-    _Z0,
     RECORD_FIELDS,
     ReferenceTracker,
     compiled_gain,
     initial_estimate,
+    load_steady_state,
+    next_stop,
     observer_of,
     road_tables,
 )
@@ -234,18 +232,10 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
             s[dk.NP:] = tracker.update(t, s[dk.NP:], ctrl)
         ss = tracker.ss
         if ss is not ss_in_par:
-            zref = ss.z
-            par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
-            par[_Z0:_Z0 + 3] = zref
-            ss_in_par = ss
+            zref, ss_in_par = load_steady_state(par, ss), ss
             if path.net:   # what the observer sees before the first frame
                 vals[-1, 0] = path.meas[-1] = float(zref[1])
-        if n == n_steps:
-            nxt = n
-        else:
-            nxt = min(n_steps, (n // per_sample + 1) * per_sample)
-            if not cont:
-                nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
+        nxt = next_stop(n, n_steps, per_sample, per_ctrl)
         w = (rng.normal(0.0, sim.noise_std, size=max(nxt - n, 1)) if ideal_noise
              else no_noise)
         if not cont and n % per_ctrl == 0 and n < n_steps:

@@ -257,6 +257,26 @@ def compiled_gain(ctrl: Any) -> tuple[np.ndarray, np.ndarray] | None:
     return K, np.ascontiguousarray(np.broadcast_to(np.asarray(u_max, dtype=float), (1,)))
 
 
+def next_stop(n: int, n_steps: int, per_sample: int, per_ctrl: int) -> int:
+    """The next grid index at which a compiled loop returns to Python: the next sample of the
+    reference and observer (every ``per_sample`` steps) or of a sampled controller (every
+    ``per_ctrl`` steps, 0: continuous), ``n`` itself at the last grid point."""
+    if n == n_steps:
+        return n
+    nxt = min(n_steps, (n // per_sample + 1) * per_sample)
+    if per_ctrl:
+        nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
+    return nxt
+
+
+def load_steady_state(par: np.ndarray, ss: Any) -> np.ndarray:
+    """Write the steady state (5) of the current reference (T_m*, nominal load, k_a, z*) into
+    the kernel parameters ``par``; returns z*."""
+    par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
+    par[_Z0:_Z0 + 3] = ss.z
+    return ss.z
+
+
 def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
                   progress: Callable[[float], None] | None = None
                   ) -> tuple[dict[str, np.ndarray], list[float]]:
@@ -313,16 +333,8 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
             s[3:] = tracker.update(t, s[3:], ctrl)
         ss = tracker.ss
         if ss is not ss_in_par:
-            zref = ss.z
-            par[[_TM, _WN, _KSS]] = ss.T_m, ss.w_nominal, ss.k_a
-            par[_Z0:_Z0 + 3] = zref
-            ss_in_par = ss
-        if n == n_steps:
-            nxt = n
-        else:
-            nxt = min(n_steps, (n // per_sample + 1) * per_sample)
-            if not cont:
-                nxt = min(nxt, (n // per_ctrl + 1) * per_ctrl)
+            zref, ss_in_par = load_steady_state(par, ss), ss
+        nxt = next_stop(n, n_steps, per_sample, per_ctrl)
         steps = nxt - n
         # one draw per step, and one for the last grid point (as the Python loop draws)
         w = rng.normal(0.0, noise, size=max(steps, 1)) if noise > 0 else no_noise
@@ -345,4 +357,5 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
 
 
 __all__ = ["RECORD_FIELDS", "ReferenceTracker", "compiled_gain", "compiled_loop",
-           "initial_estimate", "observer_of", "road_tables", "run_interval", "warmup"]
+           "initial_estimate", "load_steady_state", "next_stop", "observer_of", "road_tables",
+           "run_interval", "warmup"]
