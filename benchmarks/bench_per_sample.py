@@ -1,15 +1,17 @@
 """Per-sample cost of the online MPC in the closed loop, and where it goes.
 
 Runs scenario 1 and scenario 2 with the proposed controller (ipm, solving at every sample, the
-tie-break on) under three policies, alternating them on the same setup:
+tie-break on) under four policies, alternating them on the same setup:
 
-* ``current`` -- the defaults: gamma* to ``Tolerances.gamma_star_rel_tol`` (1e-5), the
+* ``current`` -- the defaults: gamma* to ``Tolerances.gamma_star_rel_tol`` (1e-7), the
   tie-break's Newton method to ``Tolerances.newton_tol`` (1e-7), the warm start's blend chosen
   per solve with a centred kappa (``IPMSettings.warm_adaptive``, ``warm_centred_kappa``);
 * ``fixed``   -- the same with the fixed blend ``warm_weight`` and kappa = 1 (the warm start
   before the per-solve choice);
-* ``tight``   -- gamma* to the solver's own tolerances (``gamma_star_rel_tol = 1e-6``, no
-  change) and Newton to 1e-9: the accuracy before these two settings existed.
+* ``g*=1e-5`` -- the defaults with gamma* to 1e-5 (the default before issue 24: the
+  termination flips of the C and numba then moved the torque by up to 3.5e-6);
+* ``tight``   -- gamma* to the solver's own tolerances (``gamma_star_rel_tol = 1e-6``, the
+  solver's ``gap_tol``) and Newton to 1e-9: the accuracy before these two settings existed.
 
 For each it prints the median / p90 / p99 of the per-sample controller time (the whole call:
 solve, tie-break, verification and bookkeeping, ``compute_time_ms`` of metrics.json), the mean
@@ -40,6 +42,7 @@ POLICIES = {
     "current": DEFAULT_TOLERANCES,
     "fixed": replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm, warm_adaptive=False,
                                                      warm_centred_kappa=False)),
+    "g*=1e-5": replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-5),
     "tight": replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-6, newton_tol=1e-9),
 }
 

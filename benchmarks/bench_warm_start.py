@@ -18,7 +18,10 @@ Policies: ``current`` (the defaults: the blend chosen per solve, centred kappa) 
 (``warm_adaptive = False``, ``warm_centred_kappa = False``: the fixed blend 0.9999 with kappa =
 1, the warm start before the per-solve choice). Usage::
 
-    python benchmarks/bench_warm_start.py [--udds] [--json]
+    python benchmarks/bench_warm_start.py [--udds] [--json] [--gamma-star-rel-tol 1e-5] [--no-fixed]
+
+``--gamma-star-rel-tol R[,R...]`` adds a policy ``g*=R`` per value (the defaults with
+``Tolerances.gamma_star_rel_tol = R``); ``--no-fixed`` leaves out ``fixed``.
 """
 
 from __future__ import annotations
@@ -83,19 +86,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--udds", action="store_true", help="add the first 300 s of UDDS")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--gamma-star-rel-tol", default="", help="comma-separated extra policies")
+    ap.add_argument("--no-fixed", action="store_true", help="leave out the fixed policy")
     args = ap.parse_args()
+    policies = {p: t for p, t in POLICIES.items() if not (args.no_fixed and p == "fixed")}
+    for r in filter(None, args.gamma_star_rel_tol.split(",")):
+        policies[f"g*={r}"] = replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=float(r))
     out: dict = {"versions": versions(True), "loops": {}}
     for name, cfg in cases(args.udds):
         setup = build(cfg)
-        out["loops"][name] = {p: run(setup, tol) for p, tol in POLICIES.items()}
+        out["loops"][name] = {p: run(setup, tol) for p, tol in policies.items()}
     if args.json:
         print(json.dumps(out))
         return
-    print(f"{'loop':12} {'policy':8} {'solved':>6} {'fallb':>5} {'cold':>4} {'rest':>4} "
+    print(f"{'loop':12} {'policy':9} {'solved':>6} {'fallb':>5} {'cold':>4} {'rest':>4} "
           f"{'it mean':>7} {'med':>4} {'p90':>4} {'max':>4} {'ms med':>7} {'ms p99':>7}")
     for name, rows in out["loops"].items():
         for p, r in rows.items():
-            print(f"{name:12} {p:8} {r['solved']:6d} {r['fallback']:5d} {r['cold_retries']:4d} "
+            print(f"{name:12} {p:9} {r['solved']:6d} {r['fallback']:5d} {r['cold_retries']:4d} "
                   f"{r['restarts']:4d} {r['it_mean']:7.2f} {r['it_median']:4.0f} "
                   f"{r['it_p90']:4.0f} {r['it_max']:4.0f} {r['compute_median_ms']:7.3f} "
                   f"{r['compute_p99_ms']:7.2f}")

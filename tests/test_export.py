@@ -115,17 +115,6 @@ def test_sil_equals_default_proposed_without_tie_break():
     assert [r.iterations for r in c.records] == [r.iterations for r in p.records]
 
 
-def _first_divergence(c, p) -> int:
-    """The first sample at which the C and the Python took a different discrete decision:
-    another iteration count of the minimum-gamma solve or the tie-break, or the tie-break
-    failed in one of them only (len(records) if none)."""
-    for k, (a, b) in enumerate(zip(c.records, p.records, strict=True)):
-        if ((a.iterations, a.tie_break_iterations) != (b.iterations, b.tie_break_iterations)
-                or (a.tie_break == "centre") != (b.tie_break == "centre")):
-            return k
-    return len(c.records)
-
-
 def test_sil_equals_default_proposed_vehicle_with_an_ill_conditioned_tie_break():
     """r_w 0.3, i_g 3.2: at k = 4 the infeasible start of the tie-break drives its slacks
     towards the boundary and the Jacobi-scaled Newton system reaches condition 1e15-1e17
@@ -141,22 +130,7 @@ def test_sil_equals_default_proposed_vehicle_with_an_ill_conditioned_tie_break()
     assert [r.branch for r in c.records] == [r.branch for r in p.records]
 
 
-def test_sil_other_vehicle_equal_until_a_rounding_decision():
-    """With k_f 4500, c_f 60 the default proposed takes a decision that rounding can flip, so
-    no other implementation reproduces it to 1e-6 at every sample: a termination test of the
-    minimum-gamma solve flips at k = 21 (gamma* is computed to 1e-5 only; the same numba code
-    with loops instead of BLAS products differs from the default run by 3.1e-6,
-    ``benchmarks/sil_equality.py scenario2 --t-end 3 --vehicle k_f=4500,c_f=60 --floor``).
-    The C equals proposed to 1e-6 up to the first such decision, takes the same branches
-    throughout and stays within 1e-4 after it."""
-    setup = _short("scenario2", 3.0, k_f=4500.0, c_f=60.0)
-    u_p, p = _torques(setup, "proposed")
-    u_c, c = _torques(setup, "proposed-c")
-    k = _first_divergence(c, p)
-    assert k >= 4
-    assert _max_rel(u_c[:k + 1], u_p[:k + 1], 100.0) <= MAX_REL
-    assert _max_rel(u_c, u_p, 100.0) <= 1e-4
-    assert [r.branch for r in c.records] == [r.branch for r in p.records]
+# k_f 4500, c_f 60 (where gamma* to 1e-5 gave 3.5e-6): tests/test_sil_vehicles.py
 
 
 @pytest.mark.slow

@@ -161,29 +161,36 @@ def test_warning_when_theta_leaves_the_box():
 
 
 def test_minimum_before_the_tie_break_is_accurate_enough(paper_problem):
-    """gamma* is computed to tol.gamma_star_rel_tol (looser gap, same feasibility and acceptance
-    test): the tolerances are only raised, the point still verifies, its gamma is within that
-    tolerance of the tight solve, and the centre built on it gives the same gain to 1e-4."""
+    """gamma* is computed to tol.gamma_star_rel_tol: the gap tolerance is set to it (raised or
+    lowered), the reduced-accuracy and suboptimality tolerances only raised, the feasibility
+    tolerances and the acceptance test unchanged. Loosened to 1e-5 (the default before issue
+    24) the point still verifies, its gamma is within that tolerance of the tight solve, the
+    centre built on it gives the same gain to 1e-4 and it costs no more iterations; the
+    default (1e-7) is within the solver's own gap (1e-6) of the tight solve."""
     from camt_mpc.online.tiebreak import minimum_tolerances
-    from camt_mpc.settings import DEFAULT_TOLERANCES, IPMSettings, Tolerances
+    from camt_mpc.settings import DEFAULT_TOLERANCES
 
-    loose = minimum_tolerances(DEFAULT_TOLERANCES)
-    assert loose.ipm.gap_tol == DEFAULT_TOLERANCES.gamma_star_rel_tol
-    assert loose.ipm.feas_tol == DEFAULT_TOLERANCES.ipm.feas_tol
-    already = Tolerances(ipm=IPMSettings(gap_tol=1e-3))
-    assert minimum_tolerances(already).ipm.gap_tol == 1e-3          # never lowered
+    default = minimum_tolerances(DEFAULT_TOLERANCES)
+    assert default.ipm.gap_tol == DEFAULT_TOLERANCES.gamma_star_rel_tol == 1e-7     # lowered
+    assert default.ipm.reduced_tol == DEFAULT_TOLERANCES.ipm.reduced_tol            # not lowered
+    assert default.ipm.subopt_tol == DEFAULT_TOLERANCES.ipm.subopt_tol
+    loose = minimum_tolerances(replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-5))
+    assert loose.ipm.gap_tol == loose.ipm.reduced_tol == 1e-5                       # raised
+    assert loose.ipm.feas_tol == default.ipm.feas_tol == DEFAULT_TOLERANCES.ipm.feas_tol
     rng = np.random.default_rng(5)
-    tight_ipm, loose_ipm = (InteriorPointSolver(paper_problem, t, warm_start=False)
-                            for t in (DEFAULT_TOLERANCES, loose))
+    tight_ipm, loose_ipm, default_ipm = (InteriorPointSolver(paper_problem, t, warm_start=False)
+                                         for t in (DEFAULT_TOLERANCES, loose, default))
     iters = {"tight": 0, "loose": 0}
     for _ in range(6):
         xs = rng.normal(size=3) * 0.5
         Fs = rng.normal(size=(1, 3)) * 0.3
-        a, b = tight_ipm.solve(xs, Fs), loose_ipm.solve(xs, Fs)
-        assert a.solved and b.solved and verify(paper_problem, xs, Fs, b.z).ok
+        a, b, d = tight_ipm.solve(xs, Fs), loose_ipm.solve(xs, Fs), default_ipm.solve(xs, Fs)
+        assert a.solved and b.solved and d.solved
+        assert verify(paper_problem, xs, Fs, b.z).ok and verify(paper_problem, xs, Fs, d.z).ok
         iters["tight"] += a.iterations
         iters["loose"] += b.iterations
         assert abs(b.z[-2] - a.z[-2]) <= 2 * loose.gamma_star_rel_tol * a.z[-2]
+        assert abs(d.z[-2] - a.z[-2]) <= 2 * DEFAULT_TOLERANCES.ipm.gap_tol * a.z[-2]
         ca = AnalyticCentre(paper_problem, 0.01, warm_start=False).solve(xs, Fs, a.z)
         cb = AnalyticCentre(paper_problem, 0.01, warm_start=False).solve(xs, Fs, b.z)
         Fa, Fb = _F(paper_problem, ca.z), _F(paper_problem, cb.z)

@@ -181,12 +181,14 @@ class Tolerances:
     gamma_star_rel_tol : float
         Relative accuracy to which the tailored solver computes the minimum gamma* when the
         online tie-break follows (:func:`camt_mpc.online.tiebreak.minimum_tolerances`): the
-        gap, reduced-accuracy and suboptimality tolerances of ``ipm`` are raised to this value
-        for that solve (never lowered). gamma* only sets the tie-break level
-        ``(1 + delta) gamma*``, so an error of 1e-5 moves the level by 1e-5 relative, a
-        thousandth of delta = 0.01. The feasibility tolerances of an ``optimal`` answer are
-        not changed (the reduced-accuracy fallback's are, to this value; its point must still
-        pass the acceptance test).
+        relative gap tolerance of ``ipm`` is set to this value for that solve, its
+        reduced-accuracy and suboptimality tolerances are raised to it (never lowered).
+        gamma* sets the tie-break level ``(1 + delta) gamma*``, and the applied centre's
+        torque follows a relative change of the level almost undamped (sensitivity up to about
+        2.8): 1e-7 keeps the torques of two roundings of the same algorithm (numba, the
+        exported C) within 1e-6 where a termination test is at its edge (docs/deploy.md; 1e-5,
+        the default before, gave up to 3.5e-6). The feasibility tolerances of an ``optimal``
+        answer are not changed.
     newton_tol : float
         Convergence of the tie-break's Newton method: Newton decrement ``lambda <= newton_tol``
         (the centre is then accurate to about ``lambda`` in the local norm).
@@ -198,7 +200,7 @@ class Tolerances:
     certify_tol: float = 0.0
     verify_rel_tol: float = 1e-7
     bisection_tol: float = 1e-3
-    gamma_star_rel_tol: float = 1e-5
+    gamma_star_rel_tol: float = 1e-7
     newton_tol: float = 1e-7
     clarabel: ClarabelSettings = field(default_factory=ClarabelSettings)
     ipm: IPMSettings = field(default_factory=IPMSettings)

@@ -104,18 +104,23 @@ of the barrier, its decrement and self-concordance stop) keeps the exact H."""
 def minimum_tolerances(tol: Tolerances) -> Tolerances:
     """Tolerances of the minimum-gamma solve that precedes the tie-break.
 
-    The gap, reduced-accuracy and suboptimality tolerances of the tailored solver are raised to
-    ``tol.gamma_star_rel_tol`` (never lowered): gamma* only sets the level ``(1 + delta)
-    gamma*`` of the near-optimal set, so it needs far less accuracy than delta, and a looser
-    gap saves about one interior-point iteration per sample. The full feasibility tolerances
-    of an ``optimal`` answer and the acceptance test are unchanged (only the reduced-accuracy
-    fallback iterate may now have a primal residual up to ``gamma_star_rel_tol``, and it must
-    pass the acceptance test too), so the point is still verified and feasible. A
-    within-radius infeasibility certificate is not strengthened by a cold repetition
-    (``strengthen_certificates = False``): the controller treats it as the plain verdict.
+    The relative gap tolerance of the tailored solver is set to ``tol.gamma_star_rel_tol``
+    (raised or lowered), its reduced-accuracy and suboptimality tolerances are raised to it
+    (never lowered). gamma* sets the level ``(1 + delta) gamma*`` of the near-optimal set, and
+    the applied centre's torque moves with it almost undamped (relative sensitivity up to
+    about 2.8, ``benchmarks/centre_sensitivity.py``): where a termination test is at its edge,
+    two roundings of the same iteration (numba with BLAS, the exported C) stop one iteration
+    apart and their gamma* differ by up to about this tolerance. The default 1e-7 keeps that
+    below 3e-7 in the torque (docs/deploy.md, software in the loop). The full feasibility
+    tolerances of an ``optimal`` answer and the acceptance test are unchanged (only the
+    reduced-accuracy fallback iterate may have a primal residual up to
+    ``max(reduced_tol, gamma_star_rel_tol)``, and it must pass the acceptance test too), so
+    the point is still verified and feasible. A within-radius infeasibility certificate is not
+    strengthened by a cold repetition (``strengthen_certificates = False``): the controller
+    treats it as the plain verdict.
     """
     r = float(tol.gamma_star_rel_tol)
-    ipm = replace(tol.ipm, gap_tol=max(tol.ipm.gap_tol, r),
+    ipm = replace(tol.ipm, gap_tol=r,
                   reduced_tol=max(tol.ipm.reduced_tol, r),
                   subopt_tol=max(tol.ipm.subopt_tol, r), strengthen_certificates=False)
     return replace(tol, ipm=ipm)
