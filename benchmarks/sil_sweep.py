@@ -13,9 +13,10 @@ and tie-break Newton steps of ``proposed``. Usage::
 
     python benchmarks/sil_sweep.py --out sweep.jsonl [--vehicles 0,1,2] \\
         [--cases scenario2:3,scenario1:3,udds:30] [--gamma-star-rel-tol 1e-5,1e-6]
+    python benchmarks/sil_sweep.py --summarise sweep.jsonl    # one line per run, then the worst
 
-A vehicle whose closed loop cannot be built (e.g. no certified offline design) is recorded with
-its error and skipped.
+A vehicle whose closed loop cannot be built (e.g. no certified offline design, or a cycle whose
+reference fixes another wheel radius) is recorded with its error and skipped.
 """
 
 from __future__ import annotations
@@ -66,13 +67,13 @@ def one_case(scenario: str, t_end: float, vehicle: dict[str, float], rel_tol: fl
              gap_tol: float | None = None) -> dict:
     """The numbers of one (scenario window, vehicle, gamma_star_rel_tol) run; ``gap_tol``
     overrides ``IPMSettings.gap_tol`` (the floor of the minimum-gamma solve's gap)."""
-    cfg = load_scenario(scenario)
-    cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end),
-                  vehicle=replace(cfg.vehicle, **vehicle))
     row: dict = {"scenario": scenario, "t_end": t_end, "vehicle": vehicle,
                  "gamma_star_rel_tol": rel_tol}
     t0 = time.process_time()
     try:
+        cfg = load_scenario(scenario)
+        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end),
+                      vehicle=replace(cfg.vehicle, **vehicle))
         tol = replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=rel_tol)
         if gap_tol is not None:
             tol = replace(tol, ipm=replace(tol.ipm, gap_tol=gap_tol))
@@ -92,9 +93,36 @@ def one_case(scenario: str, t_end: float, vehicle: dict[str, float], rel_tol: fl
     return row
 
 
+def summarise(path: str) -> None:
+    """Print one line per run of a JSON-lines file (the last row of a repeated run), then per
+    gamma_star_rel_tol the worst run and the runs above 1e-6."""
+    rows: dict = {}
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            r = json.loads(line)
+            key = (r["vehicle_index"], r["scenario"], r["t_end"], r["gamma_star_rel_tol"],
+                   r.get("ipm_gap_tol"))
+            rows[key] = r
+    for key, r in sorted(rows.items(), key=lambda kv: (kv[0][3], kv[0][0], kv[0][1])):
+        head = f"{key[3]:7.0e} vehicle {key[0]} {key[1]:9} {key[2]:5.0f} s"
+        if "error" in r:
+            print(f"{head}  not run: {r['error'][:80]}")
+            continue
+        print(f"{head}  max {r['max_rel']:.2e} (k {r['k_max']}), above 1e-6: "
+              f"{r['above_1e6']}/{r['samples']}, same iterations {r['same_iterations']:.3f}, "
+              f"IPM it {r['ipm_mean']:.2f}")
+    for tol in sorted({k[3] for k in rows}):
+        ok = [r for k, r in rows.items() if k[3] == tol and "error" not in r]
+        worst = max(ok, key=lambda r: r["max_rel"])
+        print(f"gamma_star_rel_tol {tol:.0e}: {len(ok)} runs, "
+              f"{sum(r['above_1e6'] > 0 for r in ok)} above 1e-6, largest {worst['max_rel']:.2e} "
+              f"(vehicle {worst['vehicle_index']}, {worst['scenario']})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", required=True, help="JSON-lines file (appended)")
+    ap.add_argument("--out", help="JSON-lines file (appended)")
+    ap.add_argument("--summarise", default="", help="print the summary of a JSON-lines file")
     ap.add_argument("--vehicles", default="", help="indices into VEHICLES (default: all)")
     ap.add_argument("--cases", default="scenario2:3,scenario1:3",
                     help="comma-separated SCENARIO:T_END_S")
@@ -102,6 +130,11 @@ def main() -> None:
     ap.add_argument("--ipm-gap-tol", type=float, default=None,
                     help="override IPMSettings.gap_tol (default: unchanged)")
     a = ap.parse_args()
+    if a.summarise:
+        summarise(a.summarise)
+        return
+    if not a.out:
+        ap.error("--out is required (or --summarise FILE)")
     idx = [int(i) for i in a.vehicles.split(",")] if a.vehicles else range(len(VEHICLES))
     cases = [(s, float(t)) for s, t in (c.split(":") for c in a.cases.split(","))]
     tols = [float(r) for r in a.gamma_star_rel_tol.split(",")]
