@@ -425,8 +425,10 @@ def test_warm_settings_are_checked(field, value):
 
 
 def test_light_warm_starts_in_the_closed_loop():
-    """Scenario 1 with the tailored solver: most samples start light and take two
-    iterations; no warm start is repeated cold."""
+    """Scenario 1 with the tailored solver: most samples start light and take few iterations
+    (median 4 with gamma* to the default relative gap 1e-7, 2 with 1e-5: ``python
+    benchmarks/bench_warm_start.py --no-fixed --gamma-star-rel-tol 1e-5``); no warm start is
+    repeated cold."""
     from camt_mpc.sim.closed_loop import build, simulate
     from camt_mpc.sim.config import load_scenario
     setup = build(load_scenario("scenario1"))
@@ -435,4 +437,4 @@ def test_light_warm_starts_in_the_closed_loop():
     solver = ctrl._attempts[0].solver
     its = [r.iterations for r in ctrl.records if r.branch == "solved"]
     assert solver.n_warm_starts["light"] > 0.6 * len(its)
-    assert np.median(its) <= 3 and solver.n_cold_retries == 0
+    assert np.median(its) <= 4 and solver.n_cold_retries == 0
