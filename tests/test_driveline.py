@@ -250,15 +250,33 @@ def test_off_by_default_and_listed_when_on():
 
 def test_tip_scenario_metrics():
     """The shipped tip-in scenario opens and closes the lash: contacts, impact velocity, jerk,
-    shuffle and time in the gap are reported."""
-    assert "tip" in "tipin"
+    shuffle and time in the gap are reported, and agree with the recorded trajectory (the gap
+    |phi| < a / 2, the twist rate omega_m / i - omega_w, the acceleration from T_f)."""
     cfg = load_scenario("tipin")
     cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=3.0))
-    m = simulate(build(cfg), "pi").metrics()
+    r = simulate(build(cfg), "pi")
+    m = r.metrics()
     assert "driveline" in m["metric_groups"]
-    assert m["lash_contacts"] >= 2 and m["impact_velocity_max_rad_s"] > 0
-    assert m["time_in_lash_s"] > 0 and m["jerk_peak_m_s3"] >= m["jerk_rms_m_s3"] > 0
-    assert m["shuffle_amplitude_m_s2"] is not None and m["shuffle_amplitude_m_s2"] > 0
+    d, v, half = r.data, cfg.true_vehicle, 0.5 * cfg.driveline.lash_rad
+    t = d["t"]
+    dt = float(t[1] - t[0])
+    gap = np.abs(d["phi"]) < half
+    enter = np.flatnonzero(gap[:-1] & ~gap[1:])          # the grid step of each contact
+    assert m["lash_contacts"] == len(enter) >= 2
+    assert m["lash_separations"] == int(np.sum(~gap[:-1] & gap[1:]))
+    # each separation and contact located inside a step: the gap's time to the grid's
+    assert abs(m["time_in_lash_s"] - gap.sum() * dt) <= 2 * dt * (len(enter) + 1)
+    rate = np.abs(d["omega_m"] / v.i - d["omega_w"])
+    at_contact = [(min(rate[k], rate[k + 1]), max(rate[k], rate[k + 1])) for k in enter]
+    worst = max(at_contact, key=lambda ab: ab[1])
+    assert 0.95 * worst[0] <= m["impact_velocity_max_rad_s"] <= 1.05 * worst[1]
+    assert m["first_impact_s"] == pytest.approx(t[enter[0]], abs=dt)
+    acc = v.r_w * (d["T_f"] - d["T_road"]) / v.J_v
+    jerk = np.diff(acc) / dt
+    assert m["jerk_peak_m_s3"] == pytest.approx(np.max(np.abs(jerk)), rel=1e-9)
+    assert m["jerk_rms_m_s3"] == pytest.approx(np.sqrt(np.mean(jerk**2)), rel=1e-9)
+    after = acc[t >= cfg.reference.steps[-1][0]]           # from the tip-in (2.5 s)
+    assert 0 < m["shuffle_amplitude_m_s2"] <= 0.5 * np.ptp(after)
 
 
 def test_degradation_study_rows_breakdown_and_files(tmp_path):
