@@ -162,6 +162,19 @@ def _run(cfg, kind="conventional-shift"):
     return simulate_shift(setup, get_controller(kind).factory(setup))
 
 
+def _assert_engaged_inside_the_window(run, m):
+    """The speed difference at the sleeve, omega_m / i_g - i_o omega_o, read from the recorded
+    trajectory on the last neutral row before each entry into a gear (not the kernel's event
+    record that ``engagements_outside_window`` counts), is inside the window every time."""
+    d, gb, win = run.data, run.setup.gb_plant, run.setup.tr.speed_window_rad_s
+    mode = d["mode"]
+    rows = np.flatnonzero((mode[:-1] == 0) & (mode[1:] > 0))
+    dw = [abs(d["omega_m"][k] / gb.ratios[int(mode[k + 1]) - 1] - gb.i_o * d["omega_o"][k])
+          for k in rows]
+    assert len(dw) == m["engagements"]
+    assert m["engagements_outside_window"] == 0 and all(x <= win for x in dw), (dw, win)
+
+
 @pytest.mark.slow
 @given(v_kmh=st.floats(40.0, 90.0), a=st.floats(0.3, 1.5))
 @settings(max_examples=6, deadline=None)
@@ -172,7 +185,8 @@ def test_no_engagement_outside_the_window_random_speeds(v_kmh, a):
                   initial=replace(cfg.initial, state=(w * 13.854, w, 0.05)))
     run = _run(cfg)
     m = run_metrics(run)
-    assert m["engagements"] >= 1 and m["engagements_outside_window"] == 0
+    assert m["engagements"] >= 1
+    _assert_engaged_inside_the_window(run, m)
 
 
 def test_abort_on_demand_reversal_returns_to_the_gear():
@@ -189,7 +203,7 @@ def test_abort_on_sensor_fault_and_on_sync_timeout():
     run = _run(_short(((0.0, 1.0),), timeout_sync_s=0.005))
     m = run_metrics(run)
     assert m["shifts_aborted"] == 1 and m["final_gear"] == 1
-    assert m["engagements_outside_window"] == 0
+    _assert_engaged_inside_the_window(run, m)
     assert any("sync timeout" in tr.reason for tr in run.transitions)
 
 
@@ -259,7 +273,8 @@ def test_sensor_fault_in_neutral_returns_to_the_original_gear_inside_the_window(
     run = _run(_short(((0.0, 1.0),), sensor_fault_at_s=0.27))   # just after the disengage
     m = run_metrics(run)
     assert m["shifts_aborted"] == 1 and m["final_gear"] == 1
-    assert m["engagements"] == 1 and m["engagements_outside_window"] == 0
+    assert m["engagements"] == 1
+    _assert_engaged_inside_the_window(run, m)
     assert any("sensor" in tr.reason and tr.source == "sync" for tr in run.transitions)
 
 
@@ -313,7 +328,7 @@ def test_three_speeds_shift_through_every_gear():
     run = _run(cfg)
     m = run_metrics(run)
     assert m["shifts_completed"] == 2 and m["final_gear"] == 3
-    assert m["engagements_outside_window"] == 0
+    _assert_engaged_inside_the_window(run, m)
 
 
 def test_three_speed_map_needs_increasing_upshift_rows():
