@@ -8,8 +8,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from lti_checks import hinf_below
 
+from camt_mpc.design import design_epsilon
+from camt_mpc.design.theorem2 import theorem2
 from camt_mpc.errors import ConfigError
+from camt_mpc.model.lpv import ParameterBox, PolytopicErrorModel
 from camt_mpc.paper import PAPER_L
 from camt_mpc.sim.loader import load_scenario
 from camt_mpc.sim.shift_design import dwell_time, gear_box, gear_certificates, gear_speed_range
@@ -43,6 +47,25 @@ def test_each_gear_is_certified_on_the_box_of_its_speed_range():
         lo, hi = gear_box(cfg, c.gear)
         # theta = k_a (omega_w + omega_w*) at both ends of the gear's speed range is inside
         assert lo <= 2 * k_a * w_lo <= hi and lo <= 2 * k_a * w_hi <= hi
+        # independent of the certificate's code (_margins, decay_rate): the gear's model built
+        # here (ratio i_g, motor inertia J_m + J_in, the box), the loop of each vertex pair
+        # written from (28)-(29) with the epsilon point's F* and L_j, and X = diag(X1, X2):
+        # A X + X A^T <= -decay_rate X, so every pole lies left of -decay_rate / 2, and the
+        # Hamiltonian test gives an L2 gain below gamma
+        veh = replace(cfg.vehicle, i_g=c.ratio, J_m=cfg.vehicle.J_m + cfg.transmission.J_in)
+        model = PolytopicErrorModel.from_vehicle(veh, ParameterBox(lo, hi))
+        des = design_epsilon(model, theorem2(model, refine_gain=cfg.observer.refine_gain))
+        F, L, X = des.epsilon_info.F_star, np.asarray(c.L), np.asarray(c.X)
+        assert np.allclose(des.L, L) and np.all(np.linalg.eigvalsh(X) > 0)
+        B, E, C = model.B, model.E, model.C
+        for Ai in model.A_vertices:
+            for j, Aj in enumerate(model.A_vertices):
+                A = np.block([[Aj + B @ F, L[j] @ C], [Ai - Aj, Ai - L[j] @ C]])
+                M = A @ X + X @ A.T + c.decay_rate * X
+                assert np.max(np.linalg.eigvalsh(0.5 * (M + M.T))) <= 1e-9 * np.abs(M).max()
+                assert np.max(np.linalg.eigvals(A).real) <= -0.5 * c.decay_rate
+                assert hinf_below(A, np.vstack([np.zeros((3, E.shape[1])), E]),
+                                  np.hstack([C, C]), c.gamma)
     # gear 1 ends at the highest upshift speed of the map, gear 2 starts at the lowest downshift
     r_w = cfg.vehicle.r_w
     assert gear_speed_range(cfg, 1)[1] * 3.6 * r_w == pytest.approx(90.0)
