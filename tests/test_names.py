@@ -32,13 +32,22 @@ def test_unsafe_names_are_one_line_errors(name):
     assert exc.value.field == "scenario.name" and "\n" not in msg and "folder" in msg
 
 
-def test_a_unicode_name_makes_its_folder(tmp_path):
+def test_a_unicode_name_makes_its_folder(tmp_path, monkeypatch):
+    """Without --out the results go to results/simulate/<name>: the folder is the NFC name
+    (given decomposed in the file here), and the run it holds is that scenario's."""
+    import json
+
     from camt_mpc.cli import main
 
     scen = tmp_path / "s.toml"
-    scen.write_text('[scenario]\nbase = "scenario1"\nname = "Überland"\n'
-                    '[simulation]\nt_end_s = 0.05\n', encoding="utf-8")
-    out = tmp_path / "out" / "Überland"
-    assert main(["simulate", str(scen), "--controllers", "baseline", "--no-figures", "--quiet",
-                 "--out", str(out)]) == 0
-    assert (out / "baseline" / "metrics.json").exists()
+    scen.write_text('[scenario]\nbase = "scenario1"\nname = "' + unicodedata.normalize(
+        "NFD", "Überland") + '"\n[simulation]\nt_end_s = 0.05\n', encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(scen), "--controllers", "baseline", "--no-figures",
+                 "--quiet"]) == 0
+    root = tmp_path / "results" / "simulate"
+    assert [p.name for p in root.iterdir()] == ["Überland"]          # NFC, one folder
+    run = root / "Überland" / "baseline"
+    cfg = json.loads((run / "config.json").read_text(encoding="utf-8"))
+    assert cfg["scenario"]["scenario"]["name"] == "Überland"
+    assert json.loads((run / "metrics.json").read_text())["controller"] == "baseline"
