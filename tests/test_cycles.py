@@ -59,6 +59,11 @@ def test_short_cycle_slice_tracks():
     })
     res = simulate(build(cfg), "proposed")
     d = res.data
-    assert d["omega_w_ref"].max() > 5.0                          # the vehicle pulls away
-    assert np.max(np.abs(d["x2"][d["t"] > 2.0])) < 0.1 * d["omega_w_ref"].max()
+    udds, t = load_cycle("udds"), d["t"]
+    trace = np.interp(20.0 + t, udds.time_s, udds.speed_mps) / cfg.vehicle.r_w
+    per = int(round(cfg.controller.T / cfg.simulation.dt_s))    # held between the samples
+    assert np.allclose(d["omega_w_ref"][::per], trace[::per])    # the reference is the trace
+    assert d["omega_w"][0] < 1.0 and d["omega_w"].max() > 5.0    # the vehicle pulls away
+    err = d["omega_w"] - d["omega_w_ref"]                         # the plant's, not x2
+    assert np.max(np.abs(err[t > 2.0])) < 0.1 * d["omega_w_ref"].max()
     assert np.ptp(d["T_m_ref"]) > 10.0                           # feed-forward follows the trace
