@@ -39,6 +39,13 @@ def test_scenario2_stays_inside_its_computed_box():
     res = simulate(build(cfg), "baseline")
     m = res.metrics()
     assert m["theta_outside_box_s"] == 0.0 and m["theta_max"] < cfg.observer.theta_bounds[1]
+    # theta = k_a(road at t) (omega_w + omega_w*) recomputed from the trajectory (eq. (4))
+    d, v = res.data, cfg.true_vehicle
+    theta = np.array([v.k_a(cfg.road.at(t)) for t in d["t"]]) * (d["omega_w"]
+                                                                 + d["omega_w_ref"])
+    lo, hi = cfg.observer.theta_bounds
+    assert np.allclose(d["theta"], theta, rtol=1e-9)
+    assert lo < theta.min() and theta.max() < hi and m["theta_max"] == pytest.approx(theta.max())
 
 
 def test_uncertified_computed_box_is_refused_with_the_box_and_the_lmi(monkeypatch):
