@@ -18,17 +18,34 @@ def _paper_problem():
     return OnlineProblem.from_model(model, st)
 
 
-def test_first_warmup_reports_the_constructors_first_kernel_call():
+def test_first_warmup_reports_the_constructors_first_kernel_call(monkeypatch):
+    """The constructor's kernel call (the solve of xs = 0 in _base_check) is what the first
+    warmup reports: a fake clock of the solver module that moves 5 s only inside that call
+    and stands still otherwise gives exactly 5000 ms for it and 0 ms for warmup's own solves
+    (no reading of the machine's speed decides the outcome)."""
+    import types
+
+    import camt_mpc.online.solvers.ipm.solver as mod
+
+    now = [100.0]
+    monkeypatch.setattr(mod, "time", types.SimpleNamespace(perf_counter=lambda: now[0],
+                                                           thread_time=lambda: now[0]))
+    base_check = InteriorPointSolver._base_check
+
+    def slow_first_call(self):
+        out = base_check(self)
+        now[0] += 5.0
+        return out
+
+    monkeypatch.setattr(InteriorPointSolver, "_base_check", slow_first_call)
     s = InteriorPointSolver(_paper_problem())
-    assert s.first_call_ms > 0
+    assert s.first_call_ms == 5000.0
     first = s.warmup()
     rep = s.warmup_report
-    assert rep["kernel_first_call_ms"] == s.first_call_ms
-    assert first == rep["kernel_first_call_ms"] + rep["warmup_solves_ms"]
-    assert rep["cold_status"] == "optimal"
-    s.warmup()
-    assert s.warmup_report["kernel_first_call_ms"] == 0.0      # paid once
-    assert ipm_warmup(_paper_problem()) > 0
+    assert rep == {"kernel_first_call_ms": 5000.0, "warmup_solves_ms": 0.0,
+                   "cold_status": "optimal"} and first == 5000.0
+    assert s.warmup() == 0.0 and s.warmup_report["kernel_first_call_ms"] == 0.0   # paid once
+    assert ipm_warmup(_paper_problem()) == 5000.0     # the function is a solver's first warmup
 
 
 def test_the_run_records_every_kernels_warmup():
