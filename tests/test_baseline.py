@@ -40,4 +40,5 @@ def test_saturation():
     assert b.law(np.array([-49.37, -5.0, -0.00812]))[0] == pytest.approx(np.clip(u0[0], -100, 100))
     u = b.law(np.array([0.0, 0.0, 1.0]))
     assert u[0] == pytest.approx(100.0)
+    assert b.law(np.array([0.0, 0.0, -1.0]))[0] == pytest.approx(-100.0)   # both bounds
     assert abs(b.law(np.array([0.01, 0.0, 0.0]))[0]) < 1.0
