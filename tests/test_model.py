@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -209,7 +207,9 @@ def test_plant_road_switch_changes_drag():
     assert plant.road_torque(1.5, 18.0) - plant.road_torque(0.5, 18.0) == pytest.approx(
         (VEH.k_a(ROAD1) - VEH.k_a(ROAD0)) * 18.0**2)
     assert plant.theta(1.5, 18.0, 18.0) == pytest.approx(0.5815, abs=1e-4)
-    assert math.isfinite(plant.shaft_torque(np.array([249.0, 18.0, 0.01])))
+    # T_f = c_f (omega_m / i - omega_w) + k_f phi, eq. (2)
+    assert plant.shaft_torque(np.array([249.0, 18.0, 0.01])) == pytest.approx(
+        VEH.c_f * (249.0 / VEH.i - 18.0) + VEH.k_f * 0.01, rel=1e-12)
 
 
 def test_road_with_grade_step():
