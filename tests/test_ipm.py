@@ -156,8 +156,11 @@ def test_infeasible_instances(model, prob, case):
     else:
         Fs = np.array([[5.0, 5.0, 5.0]])
     assert CvxpyClarabelSolver(p).solve(xs, Fs).status == "infeasible"
-    r = InteriorPointSolver(p).solve(xs, Fs)
+    solver = InteriorPointSolver(p)
+    r = solver.solve(xs, Fs)
     assert r.status == "infeasible" and r.z is None
+    # the solver's word checked: its Farkas certificate, from the dense LMI form
+    assert _farkas_radius(p, xs, Fs, r.certificate.W) >= solver.tol.ipm.plain_radius
 
 
 @pytest.mark.parametrize("case", ["origin_no_floor", "tiny_state_no_floor", "huge_state",
@@ -341,19 +344,10 @@ def test_recorded_post_step_sequence(scenario_prob):
     assert r.status == "time_limit" and r.z is None
 
 
-def test_infeasibility_certificate(scenario_prob):
-    """The Farkas certificate behind "infeasible" on a recorded post-step problem, checked
-    from the dense LMI form (not the solver's checker): every W_b >= 0, sum_b <F0_b, W_b> = -1
-    and g_i = sum_b <F_b[i], W_b> so small that no point with ||z|| < 1/||g|| is feasible;
-    the reported radius is that bound less a rounding allowance."""
-    prob = scenario_prob
-    k, xs, Fs = RECORDED[2]
-    assert k == 700
-    xs, Fs = np.asarray(xs), np.asarray(Fs)[None, :]
-    solver = InteriorPointSolver(prob, warm_start=False)
-    r = solver.solve(xs, Fs)
-    assert r.status == "infeasible"
-    W = r.certificate.W
+def _farkas_radius(prob, xs, Fs, W) -> float:
+    """The radius 1 / ||g|| within which the Farkas certificate W excludes every point, checked
+    from the dense LMI form (not the solver's checker): every W_b >= 0, sum_b <F0_b, W_b> = -1,
+    g_i = sum_b <F_b[i], W_b>."""
     F0, Fi = prob.lmi_form(xs, Fs)
     h, g, at = 0.0, np.zeros(prob.n_vars), 0
     for F0b, Fib in zip(F0, Fi, strict=True):
@@ -366,7 +360,22 @@ def test_infeasibility_certificate(scenario_prob):
         g += np.einsum("ijk,jk->i", Fib, Wb)
     assert at == W.size
     assert h == pytest.approx(-1.0, rel=1e-9)
-    radius = 1.0 / np.linalg.norm(g)
+    return 1.0 / np.linalg.norm(g)
+
+
+def test_infeasibility_certificate(scenario_prob):
+    """The Farkas certificate behind "infeasible" on a recorded post-step problem, checked
+    from the dense LMI form (not the solver's checker): every W_b >= 0, sum_b <F0_b, W_b> = -1
+    and g_i = sum_b <F_b[i], W_b> so small that no point with ||z|| < 1/||g|| is feasible;
+    the reported radius is that bound less a rounding allowance."""
+    prob = scenario_prob
+    k, xs, Fs = RECORDED[2]
+    assert k == 700
+    xs, Fs = np.asarray(xs), np.asarray(Fs)[None, :]
+    solver = InteriorPointSolver(prob, warm_start=False)
+    r = solver.solve(xs, Fs)
+    assert r.status == "infeasible"
+    radius = _farkas_radius(prob, xs, Fs, r.certificate.W)
     assert radius >= solver.tol.ipm.plain_radius
     # the reported radius is this bound less the rounding allowance (a few per cent here)
     assert 0.5 * radius <= r.radius <= radius
