@@ -97,6 +97,9 @@ def test_refined_gains_are_moderate_and_certified(model):
     fast = des.observer_poles().real.min()
     assert -1500 < fast < -100  # a moderate fast pole, same order as the note's -439.6
     assert des.observer_poles_max_real() < 0
+    for i in range(model.p):          # certified by another route than the LMI certificate
+        for j in range(model.p):
+            assert hinf_below(*_pair_loop(model, des, i, j), des.gamma), (i, j)
 
 
 def test_svd_change_of_variables_general_C():
@@ -127,6 +130,9 @@ def test_theorem2_general_two_output_model(model):
     des = D.theorem2(m2, state_scale=(50.0, 5.0, 1.0))
     assert des.L.shape == (2, 3, 2)
     assert des.certified and des.observer_poles_max_real() < 0
+    for i in range(m2.p):
+        for j in range(m2.p):
+            assert hinf_below(*_pair_loop(m2, des, i, j), des.gamma), (i, j)
     json.dumps(des.to_dict(), allow_nan=False)
 
 
@@ -198,6 +204,9 @@ def test_other_box_certifies(vehicle):
     m09 = PolytopicErrorModel.from_vehicle(vehicle, ParameterBox(0.0, 0.9))
     des = D.theorem2(m09)
     assert des.certified and des.observer_poles_max_real() < 0
+    for i in range(m09.p):
+        for j in range(m09.p):
+            assert hinf_below(*_pair_loop(m09, des, i, j), des.gamma), (i, j)
     assert 0.65 * 0.00303 < des.gamma < 1.2 * 0.00303
     assert des.box.to_list() == [[0.0], [0.9]]
 
