@@ -295,12 +295,26 @@ def test_ecu_step_tracks_the_python_run():
     assert np.max(np.abs(T_m - T_py)) <= 0.02 * 100.0
 
 
-def test_cli_export_writes_and_builds(tmp_path):
+def test_cli_export_writes_and_builds(scenario1, tmp_path):
+    """The folder holds the scenario's package (every file, its text) and a library built
+    from it that loads and answers as the package's own build does."""
     from camt_mpc.cli import main
+    from camt_mpc.export.binding import CController
+    from camt_mpc.export.package import build_shared, package_files
+    from camt_mpc.export.sil import _private_copy
 
     assert main(["export", "scenario1", "--out", str(tmp_path / "c"), "--quiet"]) == 0
-    assert (tmp_path / "c" / "camt_data.c").exists()
-    assert (tmp_path / "c" / "libcamt_mpc.so").exists()
+    files = package_files(scenario1)
+    for name, text in files.items():
+        assert (tmp_path / "c" / name).read_text() == text, name
+    got = CController(_private_copy(tmp_path / "c" / "libcamt_mpc.so"), 3, 1)
+    ref = CController(_private_copy(build_shared(files)), 3, 1)
+    assert got.init_status == ref.init_status == 0
+    got.reset()
+    ref.reset()
+    for x in ([-41.0, -4.0, -0.005], [-30.0, -3.0, -0.004]):
+        (u, st), (u_ref, st_ref) = got.mpc_step(np.array(x)), ref.mpc_step(np.array(x))
+        assert st == st_ref == 0 and np.array_equal(u, u_ref) and abs(u[0]) <= 100.0
     assert main(["export", "nosuch", "--out", str(tmp_path / "d"), "--quiet"]) == 2
 
 
