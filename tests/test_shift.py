@@ -194,6 +194,7 @@ def test_abort_on_demand_reversal_returns_to_the_gear():
     m = run_metrics(run)
     assert m["shifts_aborted"] == 1 and m["final_gear"] == 1 and m["engagements"] == 0
     assert any("demand reversal" in tr.reason for tr in run.transitions)
+    assert np.all(run.data["mode"] == 1)     # the trajectory: the sleeve never left gear 1
 
 
 def test_abort_on_sensor_fault_and_on_sync_timeout():
