@@ -43,13 +43,34 @@ def test_radius_is_where_the_certificate_stops(design):
     assert r["joint"] <= min(r["k_f"], r["c_f"], r["J_v"]) * 1.001
 
 
-def test_online_margin_per_sample_and_minimum_in_metrics():
+def test_online_margin_per_sample_and_minimum_in_metrics(monkeypatch):
+    """Each solved sample's lmi_margin is min_b lambda_min(G_b) / max(1, ||G_b||_2) of the
+    applied point, recomputed here with numpy from the LMI blocks (not the verifier's numbers);
+    the metrics report the minimum."""
+    from camt_mpc.control.mpc import LPVMPCController
+    from camt_mpc.online.problem import lmi_blocks
     from camt_mpc.sim.closed_loop import build, simulate
     from camt_mpc.sim.config import scenario_from_dict
+
+    applied = []
+    inner = LPVMPCController._applied_point
+
+    def spy(self, att, xs, Fs_prev, z_star):
+        out = inner(self, att, xs, Fs_prev, z_star)
+        if out[0] is not None:
+            applied.append((att.prob, xs.copy(), Fs_prev.copy(), out[0].copy()))
+        return out
+
+    monkeypatch.setattr(LPVMPCController, "_applied_point", spy)
     cfg = scenario_from_dict({"scenario": {"base": "scenario1"}, "simulation": {"t_end_s": 0.3}})
     res = simulate(build(cfg), "proposed")
     m = [x.lmi_margin for x in res.mpc_records if x.branch == "solved"]
     assert m and all(x > 0 for x in m)
+    assert len(applied) == len(m) + 1                 # the first is the solve of F(-1)
+    for x, (prob, xs, Fs, z) in zip(m, applied[1:], strict=True):
+        blocks = [0.5 * (G + G.T) for G in lmi_blocks(prob, xs, Fs, z)]
+        ref = min(np.linalg.eigvalsh(G)[0] / max(1.0, np.linalg.norm(G, 2)) for G in blocks)
+        assert x == pytest.approx(ref, rel=1e-6, abs=1e-12)
     assert res.metrics()["lmi_margin_min"] == pytest.approx(min(m))
     r = [x.lmi_radius for x in res.mpc_records if x.branch == "solved"]
     assert all(x > 0 for x in r)
