@@ -318,7 +318,7 @@ def test_campaign_fault_dimensions_drawn_and_off_by_default():
         CampaignSpec(loss_range=(0.0, 1.0))
 
 
-def test_delay_aware_prediction_and_certificate():
+def test_delay_aware_prediction_and_certificate(monkeypatch):
     """No delay: the plain MPC's input; a known delay: x_pred is the ZOH propagation of the
     error model over age + d_c with the command history; every sample is still certified."""
     from scipy.linalg import expm
@@ -342,7 +342,25 @@ def test_delay_aware_prediction_and_certificate():
     E = expm(M * 0.01)       # [0.09, 0.10]: the command of 0.08; [0.10, 0.11]: that of 0.09
     x1 = E[:3, :3] @ xhat + E[:3, 3:] @ [5.0]
     np.testing.assert_allclose(xp, E[:3, :3] @ x1 + E[:3, 3:] @ [-3.0], rtol=1e-9)
+    from camt_mpc.control.mpc import LPVMPCController
+    from camt_mpc.online.problem import lmi_blocks
+    from camt_mpc.settings import DEFAULT_TOLERANCES
+
+    applied, inner = [], LPVMPCController._applied_point
+
+    def spy(self, att, xs, Fs_prev, z_star):
+        out = inner(self, att, xs, Fs_prev, z_star)
+        if out[0] is not None:
+            applied.append(min(float(np.linalg.eigvalsh(0.5 * (G + G.T))[0])
+                               / max(1.0, np.linalg.norm(G, 2))
+                               for G in lmi_blocks(att.prob, xs, Fs_prev, out[0])))
+        return out
+
+    monkeypatch.setattr(LPVMPCController, "_applied_point", spy)
     res = simulate(setup, "proposed-delay")
     assert res.info["delay_aware"]["predictions"] == 30
     m = res.metrics()
     assert m["mpc_solved_steps"] >= 29 and m["mpc_fallback_steps"] == 0
+    # certified: every applied point's LMI blocks, from numpy, are positive semidefinite
+    assert len(applied) >= m["mpc_solved_steps"]
+    assert min(applied) >= -DEFAULT_TOLERANCES.verify_rel_tol
