@@ -206,7 +206,12 @@ def test_cli_export_fmu(tmp_path):
     fmu = tmp_path / f"{model_identifier('scenario1')}.fmu"
     assert validate_fmu(str(fmu)) == []
     assert validate_fmu(str(tmp_path / "camt_plant_scenario1.fmu")) == []
-    assert (tmp_path / "camt_data.c").exists()
+    from camt_mpc.export.package import package_files
+
+    data = package_files(_setup("scenario1"))["camt_data.c"]      # the scenario's data
+    assert (tmp_path / "camt_data.c").read_text() == data
+    with zipfile.ZipFile(fmu) as z:
+        assert z.read("sources/camt_data.c").decode() == data
 
 
 def test_fmpy_simulate_fmu_default_experiment(fmu2, scen2):
