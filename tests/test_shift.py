@@ -355,7 +355,12 @@ def test_cli_runs_a_shift_scenario(tmp_path):
     assert main(["simulate", str(p), "--out", str(out), "--no-figures"]) == 0
     m = json.loads((out / "proposed-shift" / "metrics.json").read_text())
     assert m["shifts_completed"] == 1 and m["engagements_outside_window"] == 0
-    assert (out / "conventional-shift" / "shifts.csv").is_file()
+    import csv
+
+    with open(out / "conventional-shift" / "shifts.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 1 and rows[0]["completed"] == "True" and rows[0]["gear_to"] == "2"
+    assert float(rows[0]["engagement_speed_diff_rad_s"]) <= m["speed_window_rad_s"]
     assert (out / "proposed-shift" / "transitions.csv").read_text().count("\n") >= 6
 
 
