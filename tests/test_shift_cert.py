@@ -167,6 +167,17 @@ def test_synchroniser_bound_covers_the_simulated_sync_times():
     run = _run(cfg, "conventional-shift")
     m = run_metrics(run)
     assert m["sync_certificate"]["bound_s"] == pytest.approx(cert["bound_s"])
+    # the simulated time in the sync phase of each shift, read from the trajectory's phase
+    # record, is within the bound
+    from camt_mpc.control.shift_supervisor import PHASE_CODE, Phase
+
+    d = run.data
+    dt = float(d["t"][1] - d["t"][0])
+    assert run.shifts
+    for rec in run.shifts:
+        sel = (d["t"] >= rec.t_start) & (d["t"] <= rec.t_end)
+        t_sync = float(np.sum(d["phase"][sel] == PHASE_CODE[Phase.SYNC])) * dt
+        assert 0 < t_sync <= cert["bound_s"], (t_sync, cert["bound_s"])
     # more friction than the certificate's range: no finite bound (the P synchroniser's offset)
     from camt_mpc.sim import sync_certificate as sc
 
