@@ -191,7 +191,16 @@ def test_upshift_lash_never_engages_outside_the_window():
     supervisor holds neutral rather than engage outside the window."""
     from camt_mpc.sim.shift_metrics import run_metrics
 
-    m = run_metrics(_run(load_scenario("upshift-lash")))
+    run = _run(load_scenario("upshift-lash"))
+    m = run_metrics(run)
     assert m["engagements_outside_window"] == 0
+    # from the trajectory, not the event record: the sleeve's speed difference on the last
+    # neutral row before each entry into a gear is inside the window
+    d, gb, win = run.data, run.setup.gb_plant, run.setup.tr.speed_window_rad_s
+    rows = np.flatnonzero((d["mode"][:-1] == 0) & (d["mode"][1:] > 0))
+    assert len(rows) == m["engagements"]
+    for k in rows:
+        g = int(d["mode"][k + 1])
+        assert abs(d["omega_m"][k] / gb.ratios[g - 1] - gb.i_o * d["omega_o"][k]) <= win
     assert m["shifts_aborted"] >= 1
     assert m["driveline"]["lash_contacts"] >= 1
