@@ -16,6 +16,7 @@ nav:
   - Driveline and faults: driveline.md
   - Deploy (C99 export): deploy.md
   - Testing: testing.md
+  - Test review ledger: test-review.md
   - API reference:
       - Overview: api/index.md
       - Model: api/model.md
