@@ -73,10 +73,17 @@ static void cholsolve(const double *L, double *y, int n)
     s_flops += 2.0 * n * n;
 }
 
-/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B row-major with
- * row stride br (contiguous rows: the inner loop vectorises). */
-static void gemm(const double *restrict A, int ar, int ac, const double *restrict B, int br,
-                 double *restrict C, int m, int k, int n)
+/* The products keep the plain triple loop's arithmetic: every entry C[i][j] is the sum of its
+ * products in the order q = 0, 1, ..., k-1 from 0.0 (no reassociation; a * b is the same
+ * number as b * a), so they are bit-identical to it; they are arranged so that the inner loop
+ * runs along contiguous rows (it vectorises) and several sums advance at once. */
+#define KB_MAX (KMAX > CKMAX ? KMAX : CKMAX)
+static double k_At[SS * KB_MAX];      /* syrk: A^T */
+
+/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], row q of B at
+ * B + (rows ? rows[q] : q) * br (contiguous rows: the inner loop vectorises). */
+static void gemm_rows(const double *restrict A, int ar, int ac, const double *restrict B,
+                      int br, const int *rows, double *restrict C, int m, int k, int n)
 {
     int i, j, q;
     for (i = 0; i + 1 < m; i += 2) {        /* two rows of C per pass over B */
@@ -84,7 +91,7 @@ static void gemm(const double *restrict A, int ar, int ac, const double *restric
         for (j = 0; j < n; ++j) C0[j] = C1[j] = 0.0;
         for (q = 0; q < k; ++q) {
             double a0 = A[i * ar + q * ac], a1 = A[(i + 1) * ar + q * ac];
-            const double *restrict Bq = B + q * br;
+            const double *restrict Bq = B + (rows ? rows[q] : q) * br;
             for (j = 0; j < n; ++j) {
                 C0[j] += a0 * Bq[j];
                 C1[j] += a1 * Bq[j];
@@ -96,36 +103,76 @@ static void gemm(const double *restrict A, int ar, int ac, const double *restric
         for (j = 0; j < n; ++j) Ci[j] = 0.0;
         for (q = 0; q < k; ++q) {
             double a = A[i * ar + q * ac];
-            const double *restrict Bq = B + q * br;
+            const double *restrict Bq = B + (rows ? rows[q] : q) * br;
             for (j = 0; j < n; ++j) Ci[j] += a * Bq[j];
         }
     }
     s_flops += 2.0 * m * k * n;
 }
+
+static void gemm(const double *restrict A, int ar, int ac, const double *restrict B, int br,
+                 double *restrict C, int m, int k, int n)
+{
+    gemm_rows(A, ar, ac, B, br, NULL, C, m, k, n);
+}
 #define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), (C), (s), (s), (s))
 #define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), (C), (s), (s), (s))
 
-/* C (m x m) = A A^T for A (m x k) row-major: the upper triangle by dot products, mirrored
- * (C[j][i] would be the same products in the same order). */
+/* C (m x m) = A A^T for A (m x k) row-major, m <= KB_MAX, k <= SS: the entries on and above
+ * the diagonal, two rows at a time along the rows of A^T, mirrored (C[j][i] would be the same
+ * products in the same order). */
 static void syrk(const double *A, int m, int k, double *C)
 {
     int i, j, q;
-    for (i = 0; i < m; ++i)
-        for (j = i; j < m; ++j) {
-            const double *Ai = A + i * k, *Aj = A + j * k;
-            double acc = 0.0;
-            for (q = 0; q < k; ++q) acc += Ai[q] * Aj[q];
-            C[i * m + j] = acc;
-            C[j * m + i] = acc;
+    double *restrict At = k_At;
+    for (q = 0; q < k; ++q)
+        for (i = 0; i < m; ++i) At[q * m + i] = A[i * k + q];
+    for (i = 0; i + 1 < m; i += 2) {
+        double *restrict C0 = C + i * m, *restrict C1 = C0 + m;
+        for (j = i; j < m; ++j) C0[j] = C1[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            const double *restrict r = At + q * m;
+            double a0 = r[i], a1 = r[i + 1];
+            for (j = i; j < m; ++j) {
+                C0[j] += a0 * r[j];
+                C1[j] += a1 * r[j];
+            }
         }
+    }
+    for (; i < m; ++i) {
+        double *restrict Ci = C + i * m;
+        for (j = i; j < m; ++j) Ci[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            const double *restrict r = At + q * m;
+            double a = r[i];
+            for (j = i; j < m; ++j) Ci[j] += a * r[j];
+        }
+    }
+    for (i = 0; i < m; ++i)
+        for (j = i + 1; j < m; ++j) C[j * m + i] = C[i * m + j];
     s_flops += (double)m * (m + 1) * k;
 }
 
-/* y = A x (A m x k). */
+/* y = A x (A m x k): four rows at a time (independent sums, each in the order of q). */
 static void gemv(const double *A, const double *x, double *y, int m, int k)
 {
     int i, q;
-    for (i = 0; i < m; ++i) {
+    for (i = 0; i + 3 < m; i += 4) {
+        const double *A0 = A + i * k, *A1 = A0 + k, *A2 = A1 + k, *A3 = A2 + k;
+        double c0 = 0.0, c1 = 0.0, c2 = 0.0, c3 = 0.0;
+        for (q = 0; q < k; ++q) {
+            double xq = x[q];
+            c0 += A0[q] * xq;
+            c1 += A1[q] * xq;
+            c2 += A2[q] * xq;
+            c3 += A3[q] * xq;
+        }
+        y[i] = c0;
+        y[i + 1] = c1;
+        y[i + 2] = c2;
+        y[i + 3] = c3;
+    }
+    for (; i < m; ++i) {
         double acc = 0.0;
         for (q = 0; q < k; ++q) acc += A[i * k + q] * x[q];
         y[i] = acc;
@@ -437,22 +484,32 @@ static void assemble_block(const lmi_t *L, const double *H0, int b, const double
 }
 
 /* The congruences R^T F_i R of the kb variables k0.. of a block of order s stacked at Ft
- * (kb s x s); P: scatter buffer (structure.congruence_stack). */
+ * (kb s x s); P: scatter buffer (structure.congruence_stack). F_i R has nonzero rows only at
+ * the rows of F_i's entries; the product R^T (F_i R) runs over those rows only (in ascending
+ * order, the order of the full product: the terms left out are exact zeros, so the result
+ * is the full product's for finite R, up to the sign of a zero). */
 static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double *R, double *P,
                              double *Ft)
 {
-    int ws_ = kb * s, kk, q, j;
-    for (j = 0; j < kb * s * s; ++j) P[j] = 0.0;
+    int kk, q, j, pos[SMAX], rows[SMAX];
     for (kk = 0; kk < kb; ++kk) {
-        int k = k0 + kk;
+        int k = k0 + kk, nq = 0;
+        for (j = 0; j < s; ++j) pos[j] = -1;
+        for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) pos[L->er[q]] = 0;
+        for (j = 0; j < s; ++j)
+            if (pos[j] == 0) {
+                pos[j] = nq;
+                rows[nq++] = j;
+            }
+        for (j = 0; j < nq * s; ++j) P[j] = 0.0;
         for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
             double val = L->ev[q];
-            double *prow = P + L->er[q] * ws_ + kk * s;
+            double *prow = P + pos[L->er[q]] * s;
             const double *rrow = R + L->ec[q] * s;
             for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
         }
+        gemm_rows(P, 1, s, R, s, rows, Ft + kk * s * s, s, nq, s);    /* P^T R(rows, :) */
     }
-    gemm(P, 1, ws_, R, s, Ft, ws_, s, s);      /* Ft = P^T R */
 }
 
 /* ===================================================================== IPM workspace */
