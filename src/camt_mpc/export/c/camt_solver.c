@@ -224,7 +224,26 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
         e[k] = alpha;
         if (vn == 0.0) continue;
         beta = 2.0 / vn;
-        for (i = k + 1; i < s; ++i) {
+        for (i = k + 1; i + 1 < s; i += 2) {     /* two independent sums at a time */
+            double t = 0.0, t1 = 0.0;
+            const double *A0 = A + i * s, *A1 = A0 + s;
+            for (j = k + 1; j < s; ++j) {
+                t += A0[j] * v[j];
+                t1 += A1[j] * v[j];
+            }
+            if (acc) {
+                t *= beta;
+                t1 *= beta;
+            } else {
+                t = 2.0 * t / vn;
+                t1 = 2.0 * t1 / vn;
+            }
+            p[i] = t;
+            p[i + 1] = t1;
+            kk += v[i] * t;
+            kk += v[i + 1] * t1;
+        }
+        for (; i < s; ++i) {
             double t = 0.0;
             for (j = k + 1; j < s; ++j) t += A[i * s + j] * v[j];
             if (acc) t *= beta; else t = 2.0 * t / vn;
@@ -701,17 +720,15 @@ static void unscale(const lmi_t *L, double tau)
     int b, i, j;
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
-        double *B1 = w_W, *B2 = w_W + SS, *B3 = w_W + 2 * SS;
+        double *B1 = w_W, *B2 = w_W + SS;
         for (j = 0; j < s; ++j) w_tq[j] = sqrt(w_lam[a1 + j] / tau);
         for (i = 0; i < s; ++i)
             for (j = 0; j < s; ++j) {
                 B1[i * s + j] = w_R[a2 + i * s + j] * w_tq[j];
                 B2[i * s + j] = w_Rti[a2 + i * s + j] * w_tq[j];
             }
-        transpose(B1, B3, s);
-        NN(B1, B3, w_Sm + a2, s);
-        transpose(B2, B3, s);
-        NN(B2, B3, w_Zm + a2, s);
+        syrk(B1, s, s, w_Sm + a2);     /* B1 B1^T: the product B1 (B1^T), symmetric */
+        syrk(B2, s, s, w_Zm + a2);
     }
 }
 
