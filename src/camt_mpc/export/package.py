@@ -26,6 +26,20 @@ C_SOURCES = ("camt_mpc.h", "camt_solver.h", "camt_solver.c", "camt_ctrl.c", "Mak
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror")
 """The compiler flags of every build (the issue's acceptance flags)."""
 
+OPT_FLAGS = ("-O3",)
+"""Added to :data:`CFLAGS` for the cached library of the SIL controller and the benchmarks
+(:func:`build_shared`; ``$CAMT_MPC_COPT`` replaces them, e.g. ``"-O3 -march=native"``). In ISO C
+mode (``-std=c99``) gcc contracts no multiply-add and without ``-ffast-math`` it reassociates
+no sum, so -O3 gives the -O2 results bit for bit (the same gains on the 7097 recorded problems
+of ``benchmarks/bench_export.py``); it vectorises the solver's row loops. ``-march`` is left to
+the user: an ECU build is cross-compiled with the target's flags (docs/deploy.md)."""
+
+
+def opt_flags() -> tuple[str, ...]:
+    """:data:`OPT_FLAGS`, or the words of ``$CAMT_MPC_COPT`` when it is set."""
+    env = os.environ.get("CAMT_MPC_COPT")
+    return tuple(env.split()) if env is not None else OPT_FLAGS
+
 
 class BuildError(CamtMpcError):
     """The C compiler is missing or failed (its output is in the message)."""
@@ -53,9 +67,9 @@ def package_files(setup, tol: Tolerances = DEFAULT_TOLERANCES) -> dict[str, str]
     return files
 
 
-def content_hash(files: dict[str, str]) -> str:
+def content_hash(files: dict[str, str], opt: tuple[str, ...] = ()) -> str:
     """SHA-256 of the file names and texts (sorted), with the compiler flags."""
-    h = hashlib.sha256(" ".join(CFLAGS).encode())
+    h = hashlib.sha256(" ".join(CFLAGS + tuple(opt)).encode())
     for name in sorted(files):
         h.update(name.encode() + b"\0" + files[name].encode() + b"\0")
     return h.hexdigest()
@@ -82,13 +96,15 @@ def cache_dir() -> Path:
     return Path(base) / "camt-mpc"
 
 
-def compile_shared(src_dir: Path, out: Path, extra: tuple[str, ...] = ()) -> Path:
-    """``gcc CFLAGS -fPIC -shared`` the package's C files in ``src_dir`` into ``out``."""
+def compile_shared(src_dir: Path, out: Path, extra: tuple[str, ...] = (),
+                   opt: tuple[str, ...] = ()) -> Path:
+    """``gcc CFLAGS opt -fPIC -shared`` the package's C files in ``src_dir`` into ``out``
+    (``opt`` after the -O2 of CFLAGS: the last -O wins)."""
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise BuildError(f"C compiler {cc!r} not found (set CC or install gcc)")
     srcs = sorted(str(p) for p in Path(src_dir).glob("*.c"))
-    cmd = [cc, *CFLAGS, "-fPIC", "-shared", "-o", str(out), *srcs, *extra, "-lm"]
+    cmd = [cc, *CFLAGS, *opt, "-fPIC", "-shared", "-o", str(out), *srcs, *extra, "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         raise BuildError(f"{' '.join(cmd)} failed:\n{res.stdout}{res.stderr}")
@@ -96,8 +112,10 @@ def compile_shared(src_dir: Path, out: Path, extra: tuple[str, ...] = ()) -> Pat
 
 
 def build_shared(files: dict[str, str]) -> Path:
-    """The shared library of ``files``, built once per content hash in :func:`cache_dir`."""
-    key = content_hash(files)
+    """The shared library of ``files`` (CFLAGS + :func:`opt_flags`), built once per content
+    hash in :func:`cache_dir`."""
+    opt = opt_flags()
+    key = content_hash(files, opt)
     root = cache_dir() / "c" / key[:24]
     lib = root / "libcamt_mpc.so"
     if lib.exists():
@@ -105,6 +123,6 @@ def build_shared(files: dict[str, str]) -> Path:
     root.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=root) as tmp:
         write_package(files, Path(tmp))
-        built = compile_shared(Path(tmp), Path(tmp) / "libcamt_mpc.so")
+        built = compile_shared(Path(tmp), Path(tmp) / "libcamt_mpc.so", opt=opt)
         os.replace(built, lib)     # atomic: a concurrent build finds a complete file
     return lib

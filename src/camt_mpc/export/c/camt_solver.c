@@ -78,7 +78,7 @@ static void cholsolve(const double *L, double *y, int n)
  * number as b * a), so they are bit-identical to it; they are arranged so that the inner loop
  * runs along contiguous rows (it vectorises) and several sums advance at once. */
 #define KB_MAX (KMAX > CKMAX ? KMAX : CKMAX)
-static double k_At[SS * KB_MAX];      /* syrk: A^T */
+static double k_At[SS * KB_MAX];      /* syrk: A^T; also the congruences' scatter buffer w_Tt */
 
 /* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], row q of B at
  * B + (rows ? rows[q] : q) * br (contiguous rows: the inner loop vectorises). */
@@ -536,8 +536,8 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
 static double w_R[T2N], w_Rti[T2N], w_Ht[T2N], w_rzt[T2N], w_U[T2N], w_dzt[T2N], w_dst[T2N];
 /* the scaled F_i and their scatter buffer; shared with the tie-break's dense route */
 #define FT_LEN (NFT > CKMAX * SS ? NFT : CKMAX * SS)
-#define TT_LEN ((KMAX > CKMAX ? KMAX : CKMAX) * SS)
-static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN], w_Tt[TT_LEN];
+#define w_Tt k_At      /* the scatter buffer is dead when syrk runs */
+static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN];
 static double w_W[8 * SS], w_WN[6 * SS], w_td[SMAX], w_te[SMAX], w_tv[SMAX], w_tp[SMAX];
 static double w_tq[SMAX], w_vb[KMAX], w_vf[SS], w_Mb[KMAX * KMAX], w_M[NV * NV], w_LM[NV * NV];
 static double w_x[NV], w_rx[NV], w_hrx[NV], w_rhs[NV], w_dx[NV], w_x1[NV], w_xbest[NV];
