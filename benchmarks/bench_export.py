@@ -14,9 +14,14 @@ p99, max; the CPU time excludes the time a sample waits for a core on a shared m
 and their ratios, the iterations (interior-point iterations of the accepted rung plus the
 tie-break's Newton steps; p99, worst) of both and the C's interior-point iterations over all
 rungs, the C's counted flops per
-sample, the static RAM and code size of the C (binutils ``size`` of the -O2 objects), and the
-estimate of the sample time on a 300 MHz Cortex-R5F (double-precision VFPv3-D16 FPU) at an
-assumed 4 cycles per double-precision flop. Usage::
+sample, the static RAM and code size of the C (binutils ``size`` of the -O2 objects; the code
+size at -O3 too), the estimate of the sample time on a 300 MHz Cortex-R5F (double-precision
+VFPv3-D16 FPU) at an assumed 4 cycles per double-precision flop, and what the tail consists of:
+the C's work counters (``camt_solver_counters``: kernel runs, cold repetitions, restarts, alpha
+rungs, tie-break runs and Newton steps, verifications and their Jacobi sweeps, the flops of the
+IPM, the tie-break and the verification) averaged over the samples at or above the C's CPU-time
+p99, against the same over all samples. The C library is the SIL's (CFLAGS + OPT_FLAGS, -O3;
+``$CAMT_MPC_COPT`` replaces OPT_FLAGS). Usage::
 
     python benchmarks/bench_export.py [--udds-seconds 60] [--json]
 """
@@ -35,7 +40,13 @@ from pathlib import Path
 import numpy as np
 
 from camt_mpc.export.binding import CController
-from camt_mpc.export.package import CFLAGS, build_shared, package_files, write_package
+from camt_mpc.export.package import (
+    CFLAGS,
+    OPT_FLAGS,
+    build_shared,
+    package_files,
+    write_package,
+)
 from camt_mpc.export.sil import _private_copy
 from camt_mpc.serialize import versions
 from camt_mpc.sim.closed_loop import build, simulate
@@ -47,13 +58,18 @@ MCU = {"core": "ARM Cortex-R5F", "clock_hz": 300e6, "fpu": "VFPv3-D16, double in
 double multiply-accumulate is not pipelined like single, plus loads and loop overhead)."""
 
 
-def _size(files: dict[str, str]) -> dict[str, int]:
+COUNTERS = ("kernel_runs", "cold_repeats", "restarts", "centre_runs", "verifications",
+            "jacobi_sweeps", "flops_ipm", "flops_centre", "flops_verify")
+"""``camt_solver_counters`` of the C (the CAMT_CNT_* of camt_solver.h, in order)."""
+
+
+def _size(files: dict[str, str], opt: tuple[str, ...] = ()) -> dict[str, int]:
     with tempfile.TemporaryDirectory() as d:
         write_package(files, Path(d))
         objs = []
         for c in sorted(Path(d).glob("*.c")):
             o = c.with_suffix(".o")
-            subprocess.run(["gcc", *CFLAGS, "-c", str(c), "-o", str(o)], check=True)
+            subprocess.run(["gcc", *CFLAGS, *opt, "-c", str(c), "-o", str(o)], check=True)
             objs.append(str(o))
         out = subprocess.run(["size", *objs], capture_output=True, text=True, check=True).stdout
     tot = {"text": 0, "data": 0, "bss": 0}
@@ -81,10 +97,13 @@ def _scenario(name: str, udds_s: float) -> dict:
     cc = CController(_private_copy(build_shared(files)), setup.model.n, setup.model.m)
     dp = ctypes.POINTER(ctypes.c_double)
     cc.lib.camt_solve_problem.argtypes = [dp, dp, dp, ctypes.POINTER(cc.Info)]
+    cc.lib.camt_solver_counters.restype = dp
+    cnt = cc.lib.camt_solver_counters()
     cc.reset()
     ctrl.reset()
     t_c, t_n, it_c, it_n, it_all, flops = [], [], [], [], [], []
     u_c, u_n = [], []      # thread CPU time (the time the sample ran, not waited: shared machine)
+    work = []              # per sample: rungs, centre Newton steps, then COUNTERS
     Fs = np.zeros((setup.model.m, setup.model.n))
     z1 = np.zeros(1)
     for k, (xs, Fp) in enumerate(log):
@@ -104,8 +123,25 @@ def _scenario(name: str, udds_s: float) -> dict:
         r = ctrl.records[-1]
         it_n.append(r.iterations + r.tie_break_iterations)
         flops.append(cc.info.flops)
+        work.append([cc.info.attempts, cc.info.newton_centre,
+                     *(cnt[i] for i in range(len(COUNTERS)))])
     return {"files": files, "t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
-            "it_all": it_all, "flops": flops, "u_c": u_c, "u_n": u_n}
+            "it_all": it_all, "flops": flops, "u_c": u_c, "u_n": u_n, "work": work}
+
+
+def _tail(d: dict) -> dict:
+    """Mean work of the samples at or above the C's CPU-time p99, and of all samples."""
+    uc = np.array(d["u_c"])
+    w = np.column_stack([np.array(d["it_all"]), np.array(d["work"])])
+    names = ("ipm_iterations_all_rungs", "rungs", "centre_newton_steps", *COUNTERS)
+    tail = uc >= np.percentile(uc, 99)
+    out = {"samples": int(tail.sum()),
+           "cpu_ms_tail_min": float(1e3 * uc[tail].min())}
+    for sel, key in ((tail, "tail_mean"), (np.ones_like(tail), "all_mean")):
+        out[key] = {n: float(v) for n, v in zip(names, w[sel].mean(axis=0), strict=True)}
+    fl = w[tail][:, -3:].sum(axis=0)
+    out["tail_flop_share_ipm_centre_verify"] = [float(x) for x in fl / max(fl.sum(), 1.0)]
+    return out
 
 
 def _summary(d: dict) -> dict:
@@ -119,6 +155,15 @@ def _summary(d: dict) -> dict:
             "C_cpu_ms": [float(np.median(uc)), float(np.percentile(uc, 99)), float(uc.max())],
             "numba_cpu_ms": [float(np.median(un)), float(np.percentile(un, 99)),
                              float(un.max())],
+            "cpu_ms_median_p90_p99_max": {
+                k: [float(np.median(v)), float(np.percentile(v, 90)),
+                    float(np.percentile(v, 99)), float(v.max())]
+                for k, v in (("C", uc), ("numba", un))},
+            "ratio_cpu_numba_over_C_median_p90_p99_max": [
+                float(np.median(un) / np.median(uc)),
+                float(np.percentile(un, 90) / np.percentile(uc, 90)),
+                float(np.percentile(un, 99) / np.percentile(uc, 99)), float(un.max() / uc.max())],
+            "tail": _tail(d),
             "ratio_cpu_numba_over_C_median": float(np.median(un) / np.median(uc)),
             "ratio_cpu_numba_over_C_p99": float(np.percentile(un, 99) / np.percentile(uc, 99)),
             "ratio_numba_over_C_median": float(np.median(tn) / np.median(tc)),
@@ -141,11 +186,12 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "it_all": [], "flops": [],
-                     "u_c": [], "u_n": []}
+                     "u_c": [], "u_n": [], "work": []}
     size = None
     for name in ("scenario1", "scenario2", "udds"):
         d = _scenario(name, a.udds_seconds)
-        size = size or _size(d["files"])
+        size = size or {**_size(d["files"]), "code_bytes_O3": _size(d["files"], OPT_FLAGS)[
+            "code_bytes"], "opt_flags": list(OPT_FLAGS)}
         out[name] = _summary(d)
         for k in allv:
             allv[k] += d[k]
@@ -172,6 +218,21 @@ def main() -> None:
               f"rungs {s['C_ipm_all_rungs_p99_max']}  kflop med/p99/max "
               f"{'/'.join(f'{x / 1e3:.0f}' for x in s['C_flops_median_p99_max'])}  R5F ms "
               f"{'/'.join(f'{x:.1f}' for x in s['mcu_ms_median_p99_max'])}")
+    for name, s in out.items():
+        if name in ("memory", "mcu", "versions"):
+            continue
+        c, n = s["cpu_ms_median_p90_p99_max"]["C"], s["cpu_ms_median_p90_p99_max"]["numba"]
+        t = s["tail"]
+        print(f"{name:10s} CPU ms med/p90/p99/max C {'/'.join(f'{x:.3f}' for x in c)} numba "
+              f"{'/'.join(f'{x:.3f}' for x in n)} numba/C "
+              f"{'/'.join(f'{x:.2f}' for x in s['ratio_cpu_numba_over_C_median_p90_p99_max'])}")
+        print(f"{'':10s} tail (>= p99, {t['samples']} samples) mean: "
+              + ", ".join(f"{k} {v:.1f}" for k, v in t["tail_mean"].items()
+                          if not k.startswith("flops"))
+              + "; flop share IPM/centre/verify "
+              + "/".join(f"{x:.2f}" for x in t["tail_flop_share_ipm_centre_verify"]))
+        print(f"{'':10s} all mean: " + ", ".join(f"{k} {v:.1f}" for k, v in t["all_mean"].items()
+                                                 if not k.startswith("flops")))
     print("memory (bytes):", size)
 
 

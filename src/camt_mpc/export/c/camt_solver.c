@@ -30,8 +30,14 @@
 #define CKMAX CAMT_CT_KMAX
 
 static double s_flops;
+static double s_cnt[CAMT_NCOUNT];   /* the work of the sample (CAMT_CNT_*) */
 double camt_solver_flops(void) { return s_flops; }
-void camt_solver_reset_flops(void) { s_flops = 0.0; }
+const double *camt_solver_counters(void) { return s_cnt; }
+void camt_solver_reset_flops(void)
+{
+    s_flops = 0.0;
+    memset(s_cnt, 0, sizeof(s_cnt));
+}
 
 /* ===================================================================== small dense kernels */
 
@@ -1248,6 +1254,7 @@ static const double s_zeroN[NV];
 static int ipm_run(int a, const double *H0, int warm, int expon, int *iters)
 {
     ipm_cfg_t cfg;
+    s_cnt[CAMT_CNT_KERNEL_RUNS] += 1.0;
     cfg_default(&cfg);
     if (expon > 0) cfg.expon = expon;
     if (warm) {
@@ -1372,7 +1379,16 @@ static double cert_check(int a, const lmi_t *L, const double *H0, const double *
  * a warm give-up repeated cold, stalls restarted with the centring exponents 2 and 1. The
  * certificate of the data xs = 0 (global_certificate) is not used: the kernel finds the
  * verdict itself then. Returns a CAMT_IPM_* code; INFEASIBLE also for a within-radius one. */
+static int ipm_solve(int a, const double *H0, double *z, int *iters);
 int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
+{
+    double f0 = s_flops;
+    int code = ipm_solve(a, H0, z, iters);
+    s_cnt[CAMT_CNT_FLOPS_IPM] += s_flops - f0;
+    return code;
+}
+
+static int ipm_solve(int a, const double *H0, double *z, int *iters)
 {
     static const int expons[2] = {2, 1};
     static double Wc[T2N], Wbest[T2N];
@@ -1396,6 +1412,7 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
         if (rad < 0.0) code = CAMT_IPM_STALL;
     }
     if (warm && !is_final(code)) {      /* a give-up: repeat cold */
+        s_cnt[CAMT_CNT_COLD_REPEATS] += 1.0;
         code = ipm_run(a, H0, 0, 0, &it);
         total += it;
         if (code == CAMT_IPM_INFEASIBLE) {
@@ -1409,6 +1426,7 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
     }
     for (e = 0; e < 2; ++e) {           /* restarts with another centring exponent */
         if (!is_restart(code)) break;
+        s_cnt[CAMT_CNT_RESTARTS] += 1.0;
         code = ipm_run(a, H0, 0, expons[e], &it);
         total += it;
         if (code == CAMT_IPM_INFEASIBLE) {
@@ -1668,8 +1686,19 @@ static centre_state_t s_ct[CAMT_NA];
 
 /* AnalyticCentre.solve: starts warm (the previous centre, else hint, else home; at most
  * CAMT_CT_WARM_NEWTON steps), blend, then the minimum-gamma point. */
+static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                        double *z, int *iters);
 int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
                       double *z, int *iters)
+{
+    double f0 = s_flops;
+    int ok = centre_solve(a, H0, z_star, hint, z, iters);
+    s_cnt[CAMT_CNT_FLOPS_CENTRE] += s_flops - f0;
+    return ok;
+}
+
+static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                        double *z, int *iters)
 {
     lmi_t L;
     centre_state_t *cs = &s_ct[a];
@@ -1686,6 +1715,7 @@ int camt_centre_solve(int a, const double *H0, const double *z_star, const doubl
             z0[i] = (kind == 0) ? warm[i] : (kind == 2) ? z_star[i]
                     : CAMT_CT_BLEND * warm[i] + (1.0 - CAMT_CT_BLEND) * z_star[i];
         code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL, c_z, &it);
+        s_cnt[CAMT_CNT_CENTRE_RUNS] += 1.0;
         *iters += it;
         if (code == 0 || code == 4 || code == 5) break;
     }
@@ -1765,6 +1795,7 @@ static void jacobi_eigs(const double *A, int s, double *ev)
                 if (i != j) off += a[i * s + j] * a[i * s + j];
             }
         if (off <= 1e-32 * tot || off == 0.0 || !isfinite(tot)) break;
+        s_cnt[CAMT_CNT_JACOBI_SWEEPS] += 1.0;
         for (p = 0; p < s - 1; ++p)
             for (q = p + 1; q < s; ++q) {
                 double apq = a[p * s + q], th, t, c, sn;
@@ -1799,7 +1830,17 @@ static void jacobi_eigs(const double *A, int s, double *ev)
 
 /* Verifier.check: every block's lambda_min >= -verify_rel_tol max(1, max |lambda|), Q > 0,
  * z finite. 1 if accepted; *viol the largest relative violation. */
+static int verify(int a, const double *H0, const double *z, double *viol);
 int camt_verify(int a, const double *H0, const double *z, double *viol)
+{
+    double f0 = s_flops;
+    int ok = verify(a, H0, z, viol);
+    s_cnt[CAMT_CNT_VERIFY] += 1.0;
+    s_cnt[CAMT_CNT_FLOPS_VERIFY] += s_flops - f0;
+    return ok;
+}
+
+static int verify(int a, const double *H0, const double *z, double *viol)
 {
     lmi_t L;
     double ev[SMAX], worst = 0.0, Q[CAMT_N * CAMT_N], G[SS];

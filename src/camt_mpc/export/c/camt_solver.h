@@ -45,6 +45,18 @@ int camt_gain(const double *z, double *Fs);
 void camt_unpack_Q(const double *z, double *Q);
 double camt_ellipsoid(const double *z, const double *xs);
 double camt_solver_flops(void);
-void camt_solver_reset_flops(void);
+void camt_solver_reset_flops(void);     /* also the counters */
+/* The work of the sample since camt_solver_reset_flops (benchmarks/bench_export.py): */
+#define CAMT_CNT_KERNEL_RUNS 0      /* interior-point kernel runs (warm, cold, restarts) */
+#define CAMT_CNT_COLD_REPEATS 1     /* cold repetitions after a warm give-up */
+#define CAMT_CNT_RESTARTS 2         /* restarts with another centring exponent */
+#define CAMT_CNT_CENTRE_RUNS 3      /* tie-break Newton runs (warm, blend, minimum-gamma starts) */
+#define CAMT_CNT_VERIFY 4           /* a posteriori verifications */
+#define CAMT_CNT_JACOBI_SWEEPS 5    /* Jacobi sweeps of the verifications */
+#define CAMT_CNT_FLOPS_IPM 6        /* flops of camt_ipm_solve, camt_centre_solve, camt_verify */
+#define CAMT_CNT_FLOPS_CENTRE 7
+#define CAMT_CNT_FLOPS_VERIFY 8
+#define CAMT_NCOUNT 9
+const double *camt_solver_counters(void);
 
 #endif /* CAMT_SOLVER_H */
