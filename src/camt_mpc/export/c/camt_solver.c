@@ -30,8 +30,14 @@
 #define CKMAX CAMT_CT_KMAX
 
 static double s_flops;
+static double s_cnt[CAMT_NCOUNT];   /* the work of the sample (CAMT_CNT_*) */
 double camt_solver_flops(void) { return s_flops; }
-void camt_solver_reset_flops(void) { s_flops = 0.0; }
+const double *camt_solver_counters(void) { return s_cnt; }
+void camt_solver_reset_flops(void)
+{
+    s_flops = 0.0;
+    memset(s_cnt, 0, sizeof(s_cnt));
+}
 
 /* ===================================================================== small dense kernels */
 
@@ -73,10 +79,17 @@ static void cholsolve(const double *L, double *y, int n)
     s_flops += 2.0 * n * n;
 }
 
-/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], B row-major with
- * row stride br (contiguous rows: the inner loop vectorises). */
-static void gemm(const double *restrict A, int ar, int ac, const double *restrict B, int br,
-                 double *restrict C, int m, int k, int n)
+/* The products keep the plain triple loop's arithmetic: every entry C[i][j] is the sum of its
+ * products in the order q = 0, 1, ..., k-1 from 0.0 (no reassociation; a * b is the same
+ * number as b * a), so they are bit-identical to it; they are arranged so that the inner loop
+ * runs along contiguous rows (it vectorises) and several sums advance at once. */
+#define KB_MAX (KMAX > CKMAX ? KMAX : CKMAX)
+static double k_At[SS * KB_MAX];      /* syrk: A^T; also the congruences' scatter buffer w_Tt */
+
+/* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], row q of B at
+ * B + (rows ? rows[q] : q) * br (contiguous rows: the inner loop vectorises). */
+static void gemm_rows(const double *restrict A, int ar, int ac, const double *restrict B,
+                      int br, const int *rows, double *restrict C, int m, int k, int n)
 {
     int i, j, q;
     for (i = 0; i + 1 < m; i += 2) {        /* two rows of C per pass over B */
@@ -84,7 +97,7 @@ static void gemm(const double *restrict A, int ar, int ac, const double *restric
         for (j = 0; j < n; ++j) C0[j] = C1[j] = 0.0;
         for (q = 0; q < k; ++q) {
             double a0 = A[i * ar + q * ac], a1 = A[(i + 1) * ar + q * ac];
-            const double *restrict Bq = B + q * br;
+            const double *restrict Bq = B + (rows ? rows[q] : q) * br;
             for (j = 0; j < n; ++j) {
                 C0[j] += a0 * Bq[j];
                 C1[j] += a1 * Bq[j];
@@ -96,36 +109,76 @@ static void gemm(const double *restrict A, int ar, int ac, const double *restric
         for (j = 0; j < n; ++j) Ci[j] = 0.0;
         for (q = 0; q < k; ++q) {
             double a = A[i * ar + q * ac];
-            const double *restrict Bq = B + q * br;
+            const double *restrict Bq = B + (rows ? rows[q] : q) * br;
             for (j = 0; j < n; ++j) Ci[j] += a * Bq[j];
         }
     }
     s_flops += 2.0 * m * k * n;
 }
+
+static void gemm(const double *restrict A, int ar, int ac, const double *restrict B, int br,
+                 double *restrict C, int m, int k, int n)
+{
+    gemm_rows(A, ar, ac, B, br, NULL, C, m, k, n);
+}
 #define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), (C), (s), (s), (s))
 #define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), (C), (s), (s), (s))
 
-/* C (m x m) = A A^T for A (m x k) row-major: the upper triangle by dot products, mirrored
- * (C[j][i] would be the same products in the same order). */
+/* C (m x m) = A A^T for A (m x k) row-major, m <= KB_MAX, k <= SS: the entries on and above
+ * the diagonal, two rows at a time along the rows of A^T, mirrored (C[j][i] would be the same
+ * products in the same order). */
 static void syrk(const double *A, int m, int k, double *C)
 {
     int i, j, q;
-    for (i = 0; i < m; ++i)
-        for (j = i; j < m; ++j) {
-            const double *Ai = A + i * k, *Aj = A + j * k;
-            double acc = 0.0;
-            for (q = 0; q < k; ++q) acc += Ai[q] * Aj[q];
-            C[i * m + j] = acc;
-            C[j * m + i] = acc;
+    double *restrict At = k_At;
+    for (q = 0; q < k; ++q)
+        for (i = 0; i < m; ++i) At[q * m + i] = A[i * k + q];
+    for (i = 0; i + 1 < m; i += 2) {
+        double *restrict C0 = C + i * m, *restrict C1 = C0 + m;
+        for (j = i; j < m; ++j) C0[j] = C1[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            const double *restrict r = At + q * m;
+            double a0 = r[i], a1 = r[i + 1];
+            for (j = i; j < m; ++j) {
+                C0[j] += a0 * r[j];
+                C1[j] += a1 * r[j];
+            }
         }
+    }
+    for (; i < m; ++i) {
+        double *restrict Ci = C + i * m;
+        for (j = i; j < m; ++j) Ci[j] = 0.0;
+        for (q = 0; q < k; ++q) {
+            const double *restrict r = At + q * m;
+            double a = r[i];
+            for (j = i; j < m; ++j) Ci[j] += a * r[j];
+        }
+    }
+    for (i = 0; i < m; ++i)
+        for (j = i + 1; j < m; ++j) C[j * m + i] = C[i * m + j];
     s_flops += (double)m * (m + 1) * k;
 }
 
-/* y = A x (A m x k). */
+/* y = A x (A m x k): four rows at a time (independent sums, each in the order of q). */
 static void gemv(const double *A, const double *x, double *y, int m, int k)
 {
     int i, q;
-    for (i = 0; i < m; ++i) {
+    for (i = 0; i + 3 < m; i += 4) {
+        const double *A0 = A + i * k, *A1 = A0 + k, *A2 = A1 + k, *A3 = A2 + k;
+        double c0 = 0.0, c1 = 0.0, c2 = 0.0, c3 = 0.0;
+        for (q = 0; q < k; ++q) {
+            double xq = x[q];
+            c0 += A0[q] * xq;
+            c1 += A1[q] * xq;
+            c2 += A2[q] * xq;
+            c3 += A3[q] * xq;
+        }
+        y[i] = c0;
+        y[i + 1] = c1;
+        y[i + 2] = c2;
+        y[i + 3] = c3;
+    }
+    for (; i < m; ++i) {
         double acc = 0.0;
         for (q = 0; q < k; ++q) acc += A[i * k + q] * x[q];
         y[i] = acc;
@@ -177,7 +230,26 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
         e[k] = alpha;
         if (vn == 0.0) continue;
         beta = 2.0 / vn;
-        for (i = k + 1; i < s; ++i) {
+        for (i = k + 1; i + 1 < s; i += 2) {     /* two independent sums at a time */
+            double t = 0.0, t1 = 0.0;
+            const double *A0 = A + i * s, *A1 = A0 + s;
+            for (j = k + 1; j < s; ++j) {
+                t += A0[j] * v[j];
+                t1 += A1[j] * v[j];
+            }
+            if (acc) {
+                t *= beta;
+                t1 *= beta;
+            } else {
+                t = 2.0 * t / vn;
+                t1 = 2.0 * t1 / vn;
+            }
+            p[i] = t;
+            p[i + 1] = t1;
+            kk += v[i] * t;
+            kk += v[i + 1] * t1;
+        }
+        for (; i < s; ++i) {
             double t = 0.0;
             for (j = k + 1; j < s; ++j) t += A[i * s + j] * v[j];
             if (acc) t *= beta; else t = 2.0 * t / vn;
@@ -437,22 +509,32 @@ static void assemble_block(const lmi_t *L, const double *H0, int b, const double
 }
 
 /* The congruences R^T F_i R of the kb variables k0.. of a block of order s stacked at Ft
- * (kb s x s); P: scatter buffer (structure.congruence_stack). */
+ * (kb s x s); P: scatter buffer (structure.congruence_stack). F_i R has nonzero rows only at
+ * the rows of F_i's entries; the product R^T (F_i R) runs over those rows only (in ascending
+ * order, the order of the full product: the terms left out are exact zeros, so the result
+ * is the full product's for finite R, up to the sign of a zero). */
 static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double *R, double *P,
                              double *Ft)
 {
-    int ws_ = kb * s, kk, q, j;
-    for (j = 0; j < kb * s * s; ++j) P[j] = 0.0;
+    int kk, q, j, pos[SMAX], rows[SMAX];
     for (kk = 0; kk < kb; ++kk) {
-        int k = k0 + kk;
+        int k = k0 + kk, nq = 0;
+        for (j = 0; j < s; ++j) pos[j] = -1;
+        for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) pos[L->er[q]] = 0;
+        for (j = 0; j < s; ++j)
+            if (pos[j] == 0) {
+                pos[j] = nq;
+                rows[nq++] = j;
+            }
+        for (j = 0; j < nq * s; ++j) P[j] = 0.0;
         for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
             double val = L->ev[q];
-            double *prow = P + L->er[q] * ws_ + kk * s;
+            double *prow = P + pos[L->er[q]] * s;
             const double *rrow = R + L->ec[q] * s;
             for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
         }
+        gemm_rows(P, 1, s, R, s, rows, Ft + kk * s * s, s, nq, s);    /* P^T R(rows, :) */
     }
-    gemm(P, 1, ws_, R, s, Ft, ws_, s, s);      /* Ft = P^T R */
 }
 
 /* ===================================================================== IPM workspace */
@@ -460,8 +542,8 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
 static double w_R[T2N], w_Rti[T2N], w_Ht[T2N], w_rzt[T2N], w_U[T2N], w_dzt[T2N], w_dst[T2N];
 /* the scaled F_i and their scatter buffer; shared with the tie-break's dense route */
 #define FT_LEN (NFT > CKMAX * SS ? NFT : CKMAX * SS)
-#define TT_LEN ((KMAX > CKMAX ? KMAX : CKMAX) * SS)
-static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN], w_Tt[TT_LEN];
+#define w_Tt k_At      /* the scatter buffer is dead when syrk runs */
+static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN];
 static double w_W[8 * SS], w_WN[6 * SS], w_td[SMAX], w_te[SMAX], w_tv[SMAX], w_tp[SMAX];
 static double w_tq[SMAX], w_vb[KMAX], w_vf[SS], w_Mb[KMAX * KMAX], w_M[NV * NV], w_LM[NV * NV];
 static double w_x[NV], w_rx[NV], w_hrx[NV], w_rhs[NV], w_dx[NV], w_x1[NV], w_xbest[NV];
@@ -644,17 +726,15 @@ static void unscale(const lmi_t *L, double tau)
     int b, i, j;
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], a2 = L->o2[b], a1 = camt_ipm_o1[b];
-        double *B1 = w_W, *B2 = w_W + SS, *B3 = w_W + 2 * SS;
+        double *B1 = w_W, *B2 = w_W + SS;
         for (j = 0; j < s; ++j) w_tq[j] = sqrt(w_lam[a1 + j] / tau);
         for (i = 0; i < s; ++i)
             for (j = 0; j < s; ++j) {
                 B1[i * s + j] = w_R[a2 + i * s + j] * w_tq[j];
                 B2[i * s + j] = w_Rti[a2 + i * s + j] * w_tq[j];
             }
-        transpose(B1, B3, s);
-        NN(B1, B3, w_Sm + a2, s);
-        transpose(B2, B3, s);
-        NN(B2, B3, w_Zm + a2, s);
+        syrk(B1, s, s, w_Sm + a2);     /* B1 B1^T: the product B1 (B1^T), symmetric */
+        syrk(B2, s, s, w_Zm + a2);
     }
 }
 
@@ -1174,6 +1254,7 @@ static const double s_zeroN[NV];
 static int ipm_run(int a, const double *H0, int warm, int expon, int *iters)
 {
     ipm_cfg_t cfg;
+    s_cnt[CAMT_CNT_KERNEL_RUNS] += 1.0;
     cfg_default(&cfg);
     if (expon > 0) cfg.expon = expon;
     if (warm) {
@@ -1298,7 +1379,16 @@ static double cert_check(int a, const lmi_t *L, const double *H0, const double *
  * a warm give-up repeated cold, stalls restarted with the centring exponents 2 and 1. The
  * certificate of the data xs = 0 (global_certificate) is not used: the kernel finds the
  * verdict itself then. Returns a CAMT_IPM_* code; INFEASIBLE also for a within-radius one. */
+static int ipm_solve(int a, const double *H0, double *z, int *iters);
 int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
+{
+    double f0 = s_flops;
+    int code = ipm_solve(a, H0, z, iters);
+    s_cnt[CAMT_CNT_FLOPS_IPM] += s_flops - f0;
+    return code;
+}
+
+static int ipm_solve(int a, const double *H0, double *z, int *iters)
 {
     static const int expons[2] = {2, 1};
     static double Wc[T2N], Wbest[T2N];
@@ -1322,6 +1412,7 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
         if (rad < 0.0) code = CAMT_IPM_STALL;
     }
     if (warm && !is_final(code)) {      /* a give-up: repeat cold */
+        s_cnt[CAMT_CNT_COLD_REPEATS] += 1.0;
         code = ipm_run(a, H0, 0, 0, &it);
         total += it;
         if (code == CAMT_IPM_INFEASIBLE) {
@@ -1335,6 +1426,7 @@ int camt_ipm_solve(int a, const double *H0, double *z, int *iters)
     }
     for (e = 0; e < 2; ++e) {           /* restarts with another centring exponent */
         if (!is_restart(code)) break;
+        s_cnt[CAMT_CNT_RESTARTS] += 1.0;
         code = ipm_run(a, H0, 0, expons[e], &it);
         total += it;
         if (code == CAMT_IPM_INFEASIBLE) {
@@ -1594,8 +1686,19 @@ static centre_state_t s_ct[CAMT_NA];
 
 /* AnalyticCentre.solve: starts warm (the previous centre, else hint, else home; at most
  * CAMT_CT_WARM_NEWTON steps), blend, then the minimum-gamma point. */
+static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                        double *z, int *iters);
 int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
                       double *z, int *iters)
+{
+    double f0 = s_flops;
+    int ok = centre_solve(a, H0, z_star, hint, z, iters);
+    s_cnt[CAMT_CNT_FLOPS_CENTRE] += s_flops - f0;
+    return ok;
+}
+
+static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
+                        double *z, int *iters)
 {
     lmi_t L;
     centre_state_t *cs = &s_ct[a];
@@ -1612,6 +1715,7 @@ int camt_centre_solve(int a, const double *H0, const double *z_star, const doubl
             z0[i] = (kind == 0) ? warm[i] : (kind == 2) ? z_star[i]
                     : CAMT_CT_BLEND * warm[i] + (1.0 - CAMT_CT_BLEND) * z_star[i];
         code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL, c_z, &it);
+        s_cnt[CAMT_CNT_CENTRE_RUNS] += 1.0;
         *iters += it;
         if (code == 0 || code == 4 || code == 5) break;
     }
@@ -1691,6 +1795,7 @@ static void jacobi_eigs(const double *A, int s, double *ev)
                 if (i != j) off += a[i * s + j] * a[i * s + j];
             }
         if (off <= 1e-32 * tot || off == 0.0 || !isfinite(tot)) break;
+        s_cnt[CAMT_CNT_JACOBI_SWEEPS] += 1.0;
         for (p = 0; p < s - 1; ++p)
             for (q = p + 1; q < s; ++q) {
                 double apq = a[p * s + q], th, t, c, sn;
@@ -1725,7 +1830,17 @@ static void jacobi_eigs(const double *A, int s, double *ev)
 
 /* Verifier.check: every block's lambda_min >= -verify_rel_tol max(1, max |lambda|), Q > 0,
  * z finite. 1 if accepted; *viol the largest relative violation. */
+static int verify(int a, const double *H0, const double *z, double *viol);
 int camt_verify(int a, const double *H0, const double *z, double *viol)
+{
+    double f0 = s_flops;
+    int ok = verify(a, H0, z, viol);
+    s_cnt[CAMT_CNT_VERIFY] += 1.0;
+    s_cnt[CAMT_CNT_FLOPS_VERIFY] += s_flops - f0;
+    return ok;
+}
+
+static int verify(int a, const double *H0, const double *z, double *viol)
 {
     lmi_t L;
     double ev[SMAX], worst = 0.0, Q[CAMT_N * CAMT_N], G[SS];
