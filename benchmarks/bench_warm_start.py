@@ -14,7 +14,9 @@ restarts, the fallback samples and the per-sample controller time:
   other vehicles, i.e. other online problems;
 * ``udds`` (``--udds``): the first 300 s of UDDS (30,000 samples, about 35 s per policy).
 
-Policies: ``current`` (the defaults: the blend chosen per solve, centred kappa) and ``fixed``
+Policies: ``current`` (the defaults: the blend chosen per solve, centred kappa, the nearest of
+the last 8 solutions after a data jump), ``last`` (the same from the last solution only,
+``warm_history = 1``, the policy before 2026-12-21) and ``fixed``
 (``warm_adaptive = False``, ``warm_centred_kappa = False``: the fixed blend 0.9999 with kappa =
 1, the warm start before the per-solve choice). Usage::
 
@@ -37,6 +39,7 @@ from camt_mpc.study.campaign import CampaignSpec, draw
 
 POLICIES = {
     "current": DEFAULT_TOLERANCES,
+    "last": replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm, warm_history=1)),
     "fixed": replace(DEFAULT_TOLERANCES, ipm=replace(DEFAULT_TOLERANCES.ipm, warm_adaptive=False,
                                                      warm_centred_kappa=False)),
 }

@@ -114,6 +114,21 @@ class IPMSettings:
         (:func:`camt_mpc.online.tiebreak.minimum_tolerances`): it treats both verdicts alike
         (not solved: next rung of its alpha ladder), so the repetition only costs time
         (:class:`camt_mpc.control.mpc.LPVMPCController` turns it off in any case).
+    warm_history : int
+        Number of previous solutions kept for warm starts (>= 1; 1: only the last). When the
+        data changed by at least ``warm_jump_rel`` since the last solution, the kept solution
+        whose data are nearest (in ``||F0 - F0_j||``) is the warm start's previous point if
+        it is nearer than ``warm_history_ratio`` times the last one's, with the blend chosen
+        from its own data change and iterations (docs/solver.md section 2: a quantised or
+        held measurement moves the estimate back and forth between a few values, so an
+        older solution is often much nearer than the last one). Only with ``warm_adaptive``.
+    warm_history_ratio : float
+        How much nearer (relative distance, in (0, 1]) an older kept solution must be than the
+        last one to be used.
+    warm_history_max_iter : int
+        Only kept solutions whose solve took at most this many iterations are reused (>= 0):
+        a slow solve marks a transient (the first samples of a run, a reference step), whose
+        data move monotonically, not back and forth.
     """
 
     max_iter: int = 100
@@ -138,6 +153,9 @@ class IPMSettings:
     relaxed_gap_tol: float = 5e-5
     plain_radius: float = 1e8
     strengthen_certificates: bool = True
+    warm_history: int = 8
+    warm_history_ratio: float = 0.5
+    warm_history_max_iter: int = 10
 
     def __post_init__(self) -> None:
         for name in ("warm_weight", "warm_weight_light", "warm_weight_jump"):
@@ -154,6 +172,17 @@ class IPMSettings:
                 isinstance(self.warm_light_max_iter, int) and self.warm_light_max_iter >= 0):
             raise ValueError("IPMSettings.warm_light_max_iter must be an integer >= 0, got "
                              f"{self.warm_light_max_iter!r}")
+        if isinstance(self.warm_history, bool) or not (
+                isinstance(self.warm_history, int) and self.warm_history >= 1):
+            raise ValueError("IPMSettings.warm_history must be an integer >= 1, got "
+                             f"{self.warm_history!r}")
+        if isinstance(self.warm_history_max_iter, bool) or not (
+                isinstance(self.warm_history_max_iter, int) and self.warm_history_max_iter >= 0):
+            raise ValueError("IPMSettings.warm_history_max_iter must be an integer >= 0, got "
+                             f"{self.warm_history_max_iter!r}")
+        if not 0.0 < self.warm_history_ratio <= 1.0:
+            raise ValueError("IPMSettings.warm_history_ratio must be in (0, 1], got "
+                             f"{self.warm_history_ratio}")
         if not 0.0 < self.step < 1.0:
             raise ValueError(f"IPMSettings.step must be in (0, 1), got {self.step}")
         if self.max_iter < 1:

@@ -149,6 +149,8 @@ class InteriorPointSolver:
                                   else adaptive_warm)
         #: warm starts by kind: standard, light (after a quick solve), jump (after a data jump)
         self.n_warm_starts = {"standard": 0, "light": 0, "jump": 0}
+        #: warm starts from an older kept solution than the last (:meth:`warm_start_for`)
+        self.n_history_starts = 0
         #: number of warm-started solves that had to be repeated cold
         self.n_cold_retries = 0
         #: number of cold solves restarted with another centring exponent after a stall
@@ -188,6 +190,8 @@ class InteriorPointSolver:
         self._zero_x = np.zeros(N)
         self._zero_S = np.zeros_like(H0)
         self._prev = None
+        #: the last ``tol.ipm.warm_history`` solutions (oldest first; the last is ``_prev``)
+        self._history: list[tuple] = []
         self._omega = 0.0
         # constant cold start of the base data (xs = 0), blended into warm starts
         x0c = np.linalg.solve(M0, -np.array([sum(float(np.sum(Db[i] * (0.5 * (f + f.T))))
@@ -258,9 +262,44 @@ class InteriorPointSolver:
     def reset(self) -> None:
         """Forget the previous solution and certificate (the next solve starts cold)."""
         self._prev = None
+        self._history = []
         self._last_cert = None
 
-    def warm_weight_for(self, H0: np.ndarray) -> tuple[float, str]:
+    def warm_start_for(self, H0: np.ndarray) -> tuple:
+        """The kept solution a warm start for the data ``H0`` blends with the cold point.
+
+        The last solution, unless the data changed by at least ``warm_jump_rel`` since it and
+        one of the other ``warm_history`` kept solutions that took at most
+        ``warm_history_max_iter`` iterations has data nearer than ``warm_history_ratio`` times
+        the last one's (``||H0 - H0_j||``): then the nearest of those. A quantised or held
+        measurement moves the estimate back and forth between a few values, so the data of an
+        older sample are often much nearer than the last sample's; a slow solve's solution (a
+        transient: the first samples of a run, a reference step) is not reused
+        (docs/solver.md section 2). Needs a previous solution; only with ``adaptive_warm``.
+
+        Returns
+        -------
+        tuple
+            ``(x, S, Z, H0, iterations)`` of the chosen solution.
+        """
+        last = self._prev
+        ipm = self.tol.ipm
+        if not self.adaptive_warm or len(self._history) < 2:
+            return last
+        n_H = max(1.0, float(np.linalg.norm(H0)))
+        d_last = float(np.linalg.norm(H0 - last[3]))
+        if d_last < ipm.warm_jump_rel * n_H:
+            return last
+        best, d_best = last, ipm.warm_history_ratio * d_last
+        for e in reversed(self._history[:-1]):          # the newest of equally near ones
+            if e[4] <= ipm.warm_history_max_iter:       # not a transient's solution
+                d = float(np.linalg.norm(H0 - e[3]))
+                if d < d_best:
+                    best, d_best = e, d
+        return best
+
+    def warm_weight_for(self, H0: np.ndarray,
+                        start: tuple | None = None) -> tuple[float, str]:
         """The blend weight omega of a warm start for the data ``H0``, and its kind.
 
         With ``d = ||H0 - H0_prev|| / max(1, ||H0||)`` the relative change of the LMI data
@@ -280,6 +319,9 @@ class InteriorPointSolver:
         ----------
         H0 : ndarray
             The flat F0 data of the solve (:meth:`_h0`).
+        start : tuple, optional
+            The kept solution the blend starts from (:meth:`warm_start_for`; default the
+            last solution).
 
         Returns
         -------
@@ -291,7 +333,7 @@ class InteriorPointSolver:
         ipm = self.tol.ipm
         if not self.adaptive_warm:
             return self.warm_weight, "standard"
-        H_prev, iters_prev = self._prev[3], self._prev[4]
+        H_prev, iters_prev = (self._prev if start is None else start)[3:5]
         change = float(np.linalg.norm(H0 - H_prev)) / max(1.0, float(np.linalg.norm(H0)))
         if not change < ipm.warm_jump_rel:
             return float(ipm.warm_weight_jump), "jump"
@@ -466,6 +508,7 @@ class InteriorPointSolver:
             if not is_numerical_error(err):
                 raise                     # a programming error is never a numerical failure
             self._prev = None
+            self._history = []
             return Solution(SolverStatus.NUMERICAL_ERROR, None, -1, self.clock() - t0,
                             f"{type(err).__name__}: {err}")
         dt = self.clock() - t0
@@ -487,6 +530,8 @@ class InteriorPointSolver:
                             "infeasibility certificate rejected by the numpy check")
         if code in _POINT:
             self._prev = (z.copy(), S_out.copy(), Z_out.copy(), H0, total)
+            self._history = [*self._history[1 - self.tol.ipm.warm_history:], self._prev] \
+                if self.tol.ipm.warm_history > 1 else [self._prev]
         status, detail = STATUS_OF_CODE.get(int(code),
                                             (SolverStatus.NUMERICAL_ERROR, f"code {code}"))
         if code in _POINT and self.time_budget_s is not None and dt > self.time_budget_s:
@@ -495,10 +540,12 @@ class InteriorPointSolver:
 
     def _run(self, H0: np.ndarray, warm: bool, deadline: float, expon: int | None = None):
         if warm:
-            omega, kind = self.warm_weight_for(H0)   # kappa: cfg.centred_kappa
+            start = self.warm_start_for(H0)
+            omega, kind = self.warm_weight_for(H0, start)   # kappa: cfg.centred_kappa
             self.n_warm_starts[kind] += 1
+            self.n_history_starts += start is not self._prev
             self._omega = omega
-            xp, Sp, Zp = self._prev[:3]
+            xp, Sp, Zp = start[:3]
         else:
             omega, xp, Sp, Zp = 0.0, self._zero_x, self._zero_S, self._zero_S
         if self._cfg.verbose != self.verbose:
