@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.errors import ConfigError, check_interrupt
-from camt_mpc.model.driveline import encoder_speed
 from camt_mpc.model.plant import plant_constants
 from camt_mpc.sim import driveline_kernel as dk
 from camt_mpc.sim.engine import (
@@ -100,6 +99,14 @@ def _params(setup: Any, obs: Any, cont: bool, K_umax: tuple) -> np.ndarray:
     return par
 
 
+def _sensor_params(par: np.ndarray, path: _Path) -> None:
+    """Let the kernel take the sensor's reading (:func:`~camt_mpc.sim.driveline_kernel.run_span`
+    writes it at each controller sample): counts per revolution, window and period in steps."""
+    par[dk._PPR] = path._ppr if path._ppr > 0 else 0.0
+    par[dk._NW] = float(path.n_w)
+    par[dk._PER] = float(path.per_ctrl)
+
+
 class _Path:
     """Sensor and links of one run: the measurement the observer and controller see and the
     input the inverter holds.
@@ -125,7 +132,6 @@ class _Path:
         self.n_w = int(round(self.enc.window_s / dt))
         self._ppr = float(self.enc.counts_per_rev)
         self._res = self.enc.resolution if self._ppr > 0 else 0.0
-        self._row_theta = len(RECORD_FIELDS)
         self.sampled = dl.sensor_counts_per_rev > 0 or dl.has_network
         self.net = dl.has_network
         self.command_delay_s = dl.command_delay_s
@@ -154,16 +160,16 @@ class _Path:
         self.held_meas = held_m.tolist()
         self.meas = self.vals[:, 0].tolist()
 
-    def reading(self, n: int, s: np.ndarray, rec: np.ndarray) -> float:
+    def reading(self, n: int, s: np.ndarray, acc: np.ndarray) -> float:
         """The sensor's wheel speed (rad/s) at grid point ``n`` (a sample instant), plus its
-        noise draw (drawn for every sample at the start, in the order of the samples)."""
+        noise draw (drawn for every sample at the start, in the order of the samples). After
+        the first sample the count difference over the window is the kernel's
+        (``acc[ACC_READING]``, written at the end of the span that ends at ``n``)."""
         if self._ppr > 0:
             if n == 0:
                 y = math.floor(s[1] / self._res) * self._res
             else:
-                back = self.n_w if n >= self.n_w else n
-                y = encoder_speed(s[3], rec[self._row_theta, n - back], self._ppr,
-                                  back * self.dt)
+                y = float(acc[dk.ACC_READING])
         else:
             y = float(s[1])
         if self.noise > 0:
@@ -207,6 +213,8 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     par = _params(setup, obs, cont, (K, u_max))
     rng = np.random.default_rng(sim.seed)
     path = _Path(setup, n_steps, per_ctrl, rng)
+    if not cont:
+        _sensor_params(par, path)
     hook = getattr(ctrl, "receive", None)
     path.hook = hook if callable(hook) else None
     no_noise = np.zeros(max(per_sample, per_ctrl, 1))
@@ -219,7 +227,8 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     s = np.concatenate([z0, [0.0, T0], initial_estimate(cfg, obs)])
     st = np.array([float(dk_region(z0[2], dl.backlash.half))])
     events = np.empty((MAX_EVENTS, len(dk.EVENT_FIELDS)))
-    acc = np.zeros(3)
+    acc = np.zeros(4)
+    path.acc = acc
     u_hold = np.zeros(m)
     rec = np.empty((len(FIELDS), n_steps + 1))
     work = np.empty(dk.work_size(s.shape[0], m))
@@ -270,7 +279,7 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     x_meas = s[:3] - zref
     vals = path.vals
     if path.sampled:
-        y = path.reading(n, s, rec)
+        y = path.reading(n, s, path.acc)
         if path.net:
             vals[k, 0] = path.meas[k] = y
             k0 = path.held_meas[n]   # the frame in force now (maybe this one, delay 0)
@@ -339,7 +348,7 @@ def warmup() -> float:
                 np.zeros((1, 2)), np.zeros(dk.NPAR), np.zeros((1, 3)), np.zeros((4, 1)),
                 np.zeros(1), np.zeros(1), z33, z33, np.zeros((3, 1)), np.zeros((1, 3)),
                 np.zeros((2, 3, 1)), np.zeros((len(FIELDS), 1)),
-                np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(3), np.zeros(dk.work_size(ns, 1)))
+                np.zeros((1, len(dk.EVENT_FIELDS))), np.zeros(4), np.zeros(dk.work_size(ns, 1)))
     _WARM = True
     return time.perf_counter() - t0
 

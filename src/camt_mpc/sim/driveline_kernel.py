@@ -18,7 +18,13 @@ import numpy as np
 
 from camt_mpc.control.observer import observer_rhs
 from camt_mpc.jit import jit
-from camt_mpc.model.driveline import envelope_limit, lash_region, lash_torque, motor_torque_rate
+from camt_mpc.model.driveline import (
+    encoder_speed,
+    envelope_limit,
+    lash_region,
+    lash_torque,
+    motor_torque_rate,
+)
 from camt_mpc.model.plant import plant_rhs
 from camt_mpc.sim.engine import (
     _CONT,
@@ -40,9 +46,14 @@ _NREC = len(RECORD_FIELDS)
 NP = 5
 """Plant states in the joint state (``omega_m, omega_w, phi, theta_w, T_d``)."""
 
-# extra entries of the parameter vector after the ideal loop's ``_NPAR``
-_A, _LASH, _TAU, _RATE, _TPK, _PPK, _LAG, _ENV = range(_NPAR, _NPAR + 8)
-NPAR = _NPAR + 8
+# extra entries of the parameter vector after the ideal loop's ``_NPAR``; the sensor's counts
+# per revolution (0: no reading in the kernel), window (grid steps) and controller period (steps)
+_A, _LASH, _TAU, _RATE, _TPK, _PPK, _LAG, _ENV, _PPR, _NW, _PER = range(_NPAR, _NPAR + 11)
+NPAR = _NPAR + 11
+
+ACC_READING = 3
+"""Entry of the counters ``acc`` into which :func:`run_span` writes the sensor's reading at
+its last grid point when that point is a controller sample (and ``par[_PPR] > 0``)."""
 
 MAX_EVENTS_PER_STEP = 8
 """Events located in one RK4 step before the rest of the step is accepted as it is (counted)."""
@@ -379,7 +390,22 @@ def run_span(n_a, n_b, record_end, s, u_obs, held, vals, par, K, road, noise, st
             continue
         for j in range(ns):
             s[j] = s[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    _sensor_reading(n_a, n_b, s, par, rec, acc)
 
 
-__all__ = ["EVENT_FIELDS", "EXTRA_FIELDS", "MAX_EVENTS_PER_STEP", "NP", "NPAR", "run_segment",
-           "run_span", "work_size"]
+@jit
+def _sensor_reading(n_a, n_b, s, par, rec, acc):
+    """The encoder's count difference over its window ending at grid point ``n_b``, as a
+    speed (rad/s, without noise: docs/driveline.md section 3), into ``acc[ACC_READING]``, when
+    ``n_b > n_a`` is a controller sample and the sensor is on (``par[_PPR] > 0``); the wheel
+    angle at the window's start is the recorded one."""
+    per = int(par[_PER])
+    if par[_PPR] <= 0.0 or per <= 0 or n_b <= n_a or n_b % per != 0:
+        return
+    n_w = int(par[_NW])
+    back = n_w if n_b >= n_w else n_b
+    acc[ACC_READING] = encoder_speed(s[3], rec[_NREC, n_b - back], par[_PPR], back * par[_DT])
+
+
+__all__ = ["ACC_READING", "EVENT_FIELDS", "EXTRA_FIELDS", "MAX_EVENTS_PER_STEP", "NP", "NPAR",
+           "run_segment", "run_span", "work_size"]
