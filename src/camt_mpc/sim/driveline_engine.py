@@ -242,6 +242,7 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
         ss = tracker.ss
         if ss is not ss_in_par:
             zref, ss_in_par = load_steady_state(par, ss), ss
+            path.zref1 = float(zref[1])
             if path.net:   # what the observer sees before the first frame
                 vals[-1, 0] = path.meas[-1] = float(zref[1])
         nxt = next_stop(n, n_steps, per_sample, per_ctrl)
@@ -279,7 +280,12 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
     x_meas = s[:3] - zref
     vals = path.vals
     if path.sampled:
-        y = path.reading(n, s, path.acc)
+        if path._ppr > 0 and n > 0:   # the kernel's count difference (Path.reading)
+            y = float(path.acc[dk.ACC_READING])
+            if path.noise > 0:
+                y += path.sensor_noise[k]
+        else:
+            y = path.reading(n, s, path.acc)
         if path.net:
             vals[k, 0] = path.meas[k] = y
             k0 = path.held_meas[n]   # the frame in force now (maybe this one, delay 0)
@@ -288,7 +294,7 @@ def _sample(ctrl: Any, path: _Path, n: int, t: float, s: np.ndarray, rec: np.nda
         else:
             path.y_abs, path.stamp = y, t
             vals[0, 0] = y
-        x_meas[1] = path.y_abs - zref[1]
+        x_meas[1] = path.y_abs - path.zref1
         age = t - path.stamp
     else:
         x_meas[1] += w[0]
