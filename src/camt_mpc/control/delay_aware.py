@@ -8,7 +8,8 @@ predicted to the instant its command will act:
     x_pred = x(t + d_c)  from  x(t - age) := xhat(t)
     over [t - age, t + d_c]:  x' = A(thetahat) x + B u_inv(s)        (error model (6)-(7))
 
-integrated exactly per segment (zero-order hold, matrix exponential of ``[[A, B], [0, 0]]``),
+integrated exactly per segment (zero-order hold, matrix exponential of ``[[A, B], [0, 0]]``,
+computed by :func:`zoh_expm`),
 where ``u_inv(s)`` is the input the inverter holds at ``s``: the last command sent at ``t_j``
 with ``t_j + d_c <= s`` (the controller's own command history and the known fixed delay; a lost
 frame is not known to the sender). ``thetahat = clip(k_a,nom (2 omega_w* + y))`` as in the
@@ -25,9 +26,55 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import matrix_balance
 
+from camt_mpc.jit import jit
 from camt_mpc.model.lpv import theta_hat_clipped
+
+TAYLOR_TERMS = 18
+"""Terms of the Taylor series of :func:`zoh_expm` after scaling to a 1-norm <= 1/2: the
+remainder is below ``0.5**19 / 19! < 2e-23`` (relative), far below double rounding."""
+
+
+@jit
+def zoh_expm(M, scale, h):
+    """``expm(M h)`` of the small augmented matrix ``M = [[A, B], [0, 0]]`` (the exact
+    zero-order-hold transition of one segment of length ``h`` s).
+
+    Scaling and squaring with a Taylor series (Moler and Van Loan, "Nineteen dubious ways to
+    compute the exponential of a matrix", SIAM Review 45(1), 2003, method 3) on the balanced
+    matrix ``D^-1 M D``, ``D = diag(scale)`` (the error model's columns differ by four orders
+    of magnitude: twist in rad, speeds in rad/s): ``expm(M h) = D expm(D^-1 M D h) D^-1``.
+    SciPy's ``expm`` gives the same to rounding (``tests/test_driveline.py``) at a thousandth
+    of the cost for a 4 x 4 matrix called a few times per sample.
+    """
+    n = M.shape[0]
+    X = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            X[i, j] = M[i, j] * h * scale[j] / scale[i]
+    nrm = 0.0
+    for j in range(n):
+        col = 0.0
+        for i in range(n):
+            col += abs(X[i, j])
+        nrm = max(nrm, col)
+    squarings = 0
+    while nrm > 0.5:
+        nrm *= 0.5
+        squarings += 1
+    X *= 0.5 ** squarings
+    E = np.eye(n)
+    T = np.eye(n)
+    for k in range(1, TAYLOR_TERMS + 1):
+        T = (T @ X) / k
+        E += T
+    for _ in range(squarings):
+        E = E @ E
+    for i in range(n):
+        for j in range(n):
+            E[i, j] = E[i, j] * scale[i] / scale[j]
+    return E
 
 
 class DelayAwareMPC:
@@ -52,6 +99,13 @@ class DelayAwareMPC:
         self.solver_name = getattr(mpc, "solver_name", None)
         self.setup_time_s = getattr(mpc, "setup_time_s", None)
         self.k_a_nominal = float(k_a_nominal)
+        n, nu = self.model.A0.shape[0], self.model.B.shape[1]
+        M0 = np.zeros((n + nu, n + nu))
+        M0[:n, :n], M0[:n, n:] = self.model.A0, self.model.B
+        # the balancing of the nominal matrix (theta only perturbs it); powers of 2, exact
+        self._scale = np.ascontiguousarray(
+            matrix_balance(M0, permute=False, separate=True)[1][0], dtype=float)
+        zoh_expm(M0, self._scale, 0.01)      # compile or load the kernel before the loop
         self.reset()
 
     @property
@@ -102,7 +156,7 @@ class DelayAwareMPC:
         xp = np.asarray(xhat[:n], dtype=float).copy()
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             u = self._input_at(a, d_c)
-            E = expm(M * (b - a))
+            E = zoh_expm(M, self._scale, b - a)
             xp = E[:n, :n] @ xp + E[:n, n:] @ u
         self.predictions += 1
         out = np.asarray(xhat, dtype=float).copy()
@@ -133,4 +187,4 @@ class DelayAwareMPC:
         return {"delay_aware": {"predictions": self.predictions}}
 
 
-__all__ = ["DelayAwareMPC"]
+__all__ = ["DelayAwareMPC", "zoh_expm"]
