@@ -265,7 +265,9 @@ def simulate(setup: ClosedLoopSetup, kind: str | Controller = "proposed",
     dl_info = None
     if cfg.driveline.active or engine == "driveline":   # docs/driveline.md
         from camt_mpc.sim.driveline_engine import run_driveline
+        from camt_mpc.sim.driveline_engine import warmup as warmup_driveline
         engine = "driveline"
+        engine_warm_s += warmup_driveline()   # its kernel's compile / cache load, not timed
     t0_wall, t0_cpu = time.perf_counter(), time.thread_time()
     if engine == "driveline":
         rec, compute_times, dl_info = run_driveline(setup, ctrl, n_steps, per_sample, per_ctrl,
