@@ -66,7 +66,7 @@ class _Timed:
         self.wall_s = self.cpu_s = 0.0
         self.cpu_per_call: list[float] = []
         self.parts = dict.fromkeys(PARTS, 0.0)
-        for att in getattr(ctrl, "_attempts", []):
+        for att in _attempts(ctrl):
             for obj, name, part in ((att.solver, "solve", "ipm"),
                                     (att.centre, "solve", "tie_break"),
                                     (att.verifier, "check", "verify"),
@@ -100,8 +100,13 @@ class _Timed:
         return u
 
     def history_starts(self) -> int:
-        return sum(getattr(a.solver, "n_history_starts", 0)
-                   for a in getattr(self._ctrl, "_attempts", []))
+        return sum(getattr(a.solver, "n_history_starts", 0) for a in _attempts(self._ctrl))
+
+
+def _attempts(ctrl: Any) -> list:
+    """The alpha rungs of an online MPC, or of the one a wrapper holds (``proposed-delay``)."""
+    inner = getattr(ctrl, "mpc", None)
+    return list(getattr(ctrl, "_attempts", None) or getattr(inner, "_attempts", None) or [])
 
 
 def _time_kernels() -> None:
