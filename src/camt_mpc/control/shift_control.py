@@ -64,6 +64,7 @@ class _Base:
         self.J_v, self.r_w = v.J_v, v.r_w
         self.jerk_rate = tr.jerk_margin * tr.jerk_limit_m_s3 / v.r_w   # rad/s^3 at the wheel
         self.T_max = tr.motor_torque_max_Nm
+        self.planner = None
         self.reset()
 
     def reset(self) -> None:
@@ -76,6 +77,36 @@ class _Base:
         self.last = None
         self.unload_ramped = False
         self.T_hat_last = math.nan
+        self.T_last = 0.0
+        self.plan_live = False
+        if self.planner is not None:
+            self.planner.reset(0.0, 0.0)
+
+    def configure_sync(self, motor, window_s: float) -> None:
+        """Give the synchroniser the controller's model of the motor (``MotorTorqueModel``:
+        lag, rate limit, envelope) and the counting window (s) of the motor speed sensor: with a
+        finite rate limit it plans its reference with :class:`~camt_mpc.control.sync_plan.
+        SyncPlanner` (docs/shift.md section 17); otherwise the reference of section 7."""
+        from camt_mpc.control.sync_plan import SyncPlanner
+
+        self.planner = None
+        if motor is not None and math.isfinite(motor.rate_limit_Nm_per_s):
+            self.planner = SyncPlanner(self.gb.J_n, self.gb.c_m, self.tr.sync_period_s,
+                                       self.T_max, motor.rate_limit_Nm_per_s,
+                                       motor.time_constant_s, motor.peak_torque_Nm,
+                                       motor.peak_power_W, window_s)
+
+    def _plan(self, t: float, target: int, omega_m: float, omega_o: float
+              ) -> tuple[float, float]:
+        """With the planner: ``(x, T_ff)``, the measured error to the windowed reference
+        (rad/s) and the feed-forward (N m) of this sample."""
+        pl = self.planner
+        if not self.plan_live:
+            pl.reset(t, omega_m, self.T_last - self.gb.c_m * omega_m)
+            self.plan_live = True
+        x = omega_m - pl.windowed(t)
+        T_ff = pl.step(t, self.gb.synchronous_speed(target, omega_o))
+        return x, T_ff
 
     def a_coast(self, gear: int, w: float) -> float:
         """Coasting wheel acceleration (rad/s^2) at wheel speed ``w``: zero shaft torque."""
@@ -172,6 +203,7 @@ class ProposedShiftController(_Base):
         That = self.shaft_torque_hat(gear, xhat)
         self.T_hat_last = That
         self.w_r = math.nan
+        self.T_last, self.plan_live = T_m, False
         return PhaseOutput(T_m, T_m - self.ss.T_m, True, self.ss.omega_w, unload, reload, That,
                            self.gb.k_f * self.ss.phi), xhat
 
@@ -179,6 +211,12 @@ class ProposedShiftController(_Base):
                 ) -> float:
         """One sample of the synchroniser (period ``dt``): motor torque (N m)."""
         gb = self.gb
+        if self.planner is not None:   # rate-limited motor (section 17)
+            x, T_ff = self._plan(t, target, omega_m, omega_o)
+            self.w_r = self.planner.w_r
+            u = float(self.sync_mpc.step(self.k_sync, t, np.array([x]))[0])
+            self.k_sync += 1
+            return min(max(T_ff + u, -self.T_max), self.T_max)
         w_sync = gb.synchronous_speed(target, omega_o)
         if math.isnan(self.w_r):
             self.w_r = omega_m
@@ -248,6 +286,7 @@ class ConventionalShiftController(_Base):
             if reload:
                 self.i_w = 0.0
         T_m = min(max(self.T_cmd, -self.T_max), self.T_max)
+        self.T_last, self.plan_live = T_m, False
         return PhaseOutput(T_m, T_m - self.ss.T_m, True, self.ss.omega_w, unload, reload,
                            0.0 if unload else math.inf, self.gb.k_f * self.ss.phi), xhat
 
@@ -255,9 +294,13 @@ class ConventionalShiftController(_Base):
                 ) -> float:
         """PI speed synchroniser on ``omega_m - i_target i_o omega_o`` (anti-windup clamp)."""
         gb = self.gb
-        e = omega_m - gb.synchronous_speed(target, omega_o)
         kp = gb.J_n * 100.0
         ki = kp * 100.0 / 4.0
+        if self.planner is not None:   # rate-limited motor (section 17)
+            e, T_ff = self._plan(t, target, omega_m, omega_o)
+            self.i_s = min(max(self.i_s + e * dt, -self.T_max / ki), self.T_max / ki)
+            return min(max(T_ff - kp * e - ki * self.i_s, -self.T_max), self.T_max)
+        e = omega_m - gb.synchronous_speed(target, omega_o)
         self.i_s = min(max(self.i_s + e * dt, -self.T_max / ki), self.T_max / ki)
         return min(max(gb.c_m * omega_m - kp * e - ki * self.i_s, -self.T_max), self.T_max)
 

@@ -97,8 +97,10 @@ def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_T
                                  time_budget_s=budget, tol=tol, tie_break=c.tie_break)
     sync = LPVMPCController(sync_model(setup.gb), sync_settings(setup), solver or c.solver,
                             alpha_retries=c.alpha_retries, tol=tol, tie_break=c.tie_break)
-    return ProposedShiftController(setup.gears, setup.tr, setup.gb, setup.config.road.nominal,
+    ctrl = ProposedShiftController(setup.gears, setup.tr, setup.gb, setup.config.road.nominal,
                                    c.T, sync)
+    ctrl.configure_sync(getattr(setup, "ctrl_motor", None), getattr(setup, "motor_window_s", 0.0))
+    return ctrl
 
 
 proposed_shift.shift_loop = True
@@ -114,8 +116,10 @@ def conventional_shift(setup, solver: str | None = None,
     for g in setup.gears:
         g.mpc = None
     c = setup.config.controller
-    return ConventionalShiftController(setup.gears, setup.tr, setup.gb,
+    ctrl = ConventionalShiftController(setup.gears, setup.tr, setup.gb,
                                        setup.config.road.nominal, c.T, c.u_max)
+    ctrl.configure_sync(getattr(setup, "ctrl_motor", None), getattr(setup, "motor_window_s", 0.0))
+    return ctrl
 
 
 conventional_shift.shift_loop = True

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.model.driveline import encoder_speed, lash_region
+from camt_mpc.model.driveline import EncoderModel, encoder_speed, lash_region
 from camt_mpc.sim.shift_dl_kernel import (
     DA,
     DHELD,
@@ -63,12 +63,17 @@ class ShiftDriveline:
         self.n_steps = int(round(sim.t_end_s / self.dt))
         self.enc = dl.encoder(config.controller.T)
         self.nw = max(1, int(round(self.enc.window_s / self.dt)))
+        self.enc_m = motor_sensor(config)      # the motor's own resolver (section 17)
+        self.nw_m = max(1, int(round(self.enc_m.window_s / self.dt)))
         self.noise_std = float(sim.noise_std)
         self.seed = sim.seed
         m = dl.motor
         self.D = np.array([dl.backlash.half, m.time_constant_s, m.rate_limit_Nm_per_s,
                            m.peak_torque_Nm, m.peak_power_W, 0.0, 0.0, 0.0, 0.0])
         self.D[DHELD] = float(self.enc.counts_per_rev > 0 or self.noise_std > 0)
+        if self.enc_m.counts_per_rev > 0 and self.nw_m * self.dt > self.n_steps * self.dt:
+            raise ConfigError("transmission.motor_sensor_window_s", self.enc_m.window_s,
+                              f"<= simulation.t_end_s = {sim.t_end_s:g} s")
         rng = np.random.default_rng((self.seed, NOISE_STREAM))
         self.noise = (rng.normal(0.0, 1.0, size=(3, self.n_steps + 1)) * self.noise_std
                       if self.noise_std > 0 else np.zeros((3, self.n_steps + 1)))
@@ -98,27 +103,32 @@ class ShiftDriveline:
     # ----------------------------------------------------------------- sensor
     def measure(self, n: int, s: np.ndarray) -> tuple[float, float, float]:
         """``(omega_m, omega_w, omega_o)`` (rad/s) as read at grid point ``n`` from the state
-        ``s``: counts of an ``N``-count sensor on the motor, the wheel and the output shaft
-        (``i_o omega_o``) over the window ending at ``t_n`` (docs/driveline.md section 3;
-        ``N = 0``: exact), plus ``noise_std`` white noise per reading (seeded)."""
-        N = self.enc.counts_per_rev
-        if N == 0:
-            v = [float(s[0]), float(s[1]), float(s[3])]
-        elif n == 0:
-            res = self.enc.resolution
-            v = [math.floor(float(s[j]) / res) * res for j in (0, 1)]
-            v.append(math.floor(self.gb.i_o * float(s[3]) / res) * res / self.gb.i_o)
-        else:
-            m = max(0, n - self.nw)
-            win = (n - m) * self.dt
-            th0 = self.rx[2:5, m] if m > 0 else np.zeros(3)
-            io = self.gb.i_o
-            v = [encoder_speed(float(s[ITM]), float(th0[1]), float(N), win),
-                 encoder_speed(float(s[ITW]), float(th0[0]), float(N), win),
-                 encoder_speed(io * float(s[ITO]), io * float(th0[2]), float(N), win) / io]
+        ``s``: counts of an ``N``-count sensor on the wheel and the output shaft (``i_o
+        omega_o``) over the window ending at ``t_n`` (docs/driveline.md section 3; ``N = 0``:
+        exact) and of the motor's own resolver (its counts and window, docs/shift.md section
+        17), plus ``noise_std`` white noise per reading (seeded)."""
+        v = [self._count(n, float(s[ITM]), float(s[0]), 3, self.enc_m, self.nw_m),
+             self._count(n, float(s[ITW]), float(s[1]), 2, self.enc, self.nw),
+             self._count(n, self.gb.i_o * float(s[ITO]), self.gb.i_o * float(s[3]), 4, self.enc,
+                         self.nw) / self.gb.i_o]
         v = [v[j] + float(self.noise[j, n]) for j in range(3)]
         self.meas[:, n] = v
         return v[0], v[1], v[2]
+
+    def _count(self, n: int, theta: float, omega: float, row: int, enc, nw: int) -> float:
+        """Speed (rad/s) of one counting sensor at grid point ``n``: angle ``theta`` now (rad),
+        the recorded angle row ``row`` of ``rx`` (times ``i_o`` for the output shaft) at the
+        window's start, ``omega`` the exact speed (``N = 0``, and the quantised one at n = 0)."""
+        N = enc.counts_per_rev
+        if N == 0:
+            return omega
+        if n == 0:
+            return math.floor(omega / enc.resolution) * enc.resolution
+        m = max(0, n - nw)
+        th0 = float(self.rx[row, m]) if m > 0 else 0.0
+        if row == 4:
+            th0 *= self.gb.i_o
+        return encoder_speed(theta, th0, float(N), (n - m) * self.dt)
 
     def hold(self, omega_w: float) -> None:
         """The wheel speed (rad/s) the observer sees until the next controller sample."""
@@ -169,6 +179,22 @@ class ShiftDriveline:
                     self.config, self.config.transmission.motor_torque_max_Nm)}
 
 
+def motor_sensor(config) -> EncoderModel:
+    """The motor speed sensor of a shift run: ``transmission.motor_sensor_counts_per_rev`` and
+    ``motor_sensor_window_s`` where given, else the ``[driveline]`` sensor's (docs/shift.md
+    section 17); a window that is not a multiple of ``simulation.dt_s`` is a ConfigError."""
+    tr, dl = config.transmission, config.driveline
+    base = dl.encoder(config.controller.T)
+    N = base.counts_per_rev if tr.motor_sensor_counts_per_rev is None else (
+        tr.motor_sensor_counts_per_rev)
+    w = base.window_s if tr.motor_sensor_window_s is None else tr.motor_sensor_window_s
+    dt = config.simulation.dt_s
+    if tr.motor_sensor_window_s is not None and abs(w / dt - round(w / dt)) > 1e-6:
+        raise ConfigError("transmission.motor_sensor_window_s", w,
+                          f"a multiple of simulation.dt_s = {dt:g} s")
+    return EncoderModel(int(N), float(w) if N > 0 else 0.0)
+
+
 def check_shift_driveline(config) -> None:
     """Refuse what the shift loop does not model (a network element: delay, jitter, frame
     loss) with a :class:`ConfigError` naming the key."""
@@ -183,7 +209,8 @@ def check_shift_driveline(config) -> None:
 def shift_driveline(config, gb) -> ShiftDriveline | None:
     """The driveline of a shift run, or None (ideal driveline, no noise: the unchanged loop)."""
     check_shift_driveline(config)
-    if not config.driveline.active and config.simulation.noise_std == 0:
+    if (not config.driveline.active and config.simulation.noise_std == 0
+            and not config.transmission.motor_sensor_counts_per_rev):
         return None
     return ShiftDriveline(config, gb)
 
@@ -234,5 +261,5 @@ def driveline_shift_metrics(run, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 __all__ = ["EXTRA_FIELDS", "MEAS_FIELDS", "NOISE_STREAM", "ShiftDriveline",
-           "check_shift_driveline", "driveline_shift_metrics", "envelope_speed",
+           "check_shift_driveline", "driveline_shift_metrics", "envelope_speed", "motor_sensor",
            "shift_driveline"]

@@ -68,6 +68,8 @@ class ShiftSetup:
     tau_a: float = 0.0
     allowed_gears: set[int] | None = None
     neutral_observer: Any = None
+    ctrl_motor: Any = None
+    motor_window_s: float = 0.0
 
 
 def gearbox_params(vehicle, tr) -> GearboxParams:
@@ -80,11 +82,13 @@ def gearbox_params(vehicle, tr) -> GearboxParams:
         r_d=tr.dog_radius_m)
 
 
-def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None
-                ) -> ShiftSetup:
+def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None,
+                ctrl_motor: Any = None) -> ShiftSetup:
     """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``);
     ``certs``: the per-gear certificates to use (default: computed for ``config``; a campaign
-    passes its base scenario's, the nominal design every draw keeps)."""
+    passes its base scenario's, the nominal design every draw keeps); ``ctrl_motor``: the
+    controllers' model of the motor (``MotorTorqueModel``; default the scenario's
+    ``[driveline]`` motor; a campaign passes its base's)."""
     tr = config.transmission
     if tr is None:
         raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
@@ -127,9 +131,13 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None
     except CamtMpcError as err:
         raise ConfigError("simulation.dt_s", config.simulation.dt_s,
                           f"a step the neutral observer is certified for ({err})") from None
+    from camt_mpc.sim.shift_driveline import motor_sensor
+
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
                       gearbox_params(config.true_vehicle, tr), gears, smap, tol, certs, dw,
-                      float(tau_a), allowed, nobs)
+                      float(tau_a), allowed, nobs,
+                      config.driveline.motor if ctrl_motor is None else ctrl_motor,
+                      motor_sensor(config).window_s)
 
 
 def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances

@@ -156,6 +156,13 @@ class TransmissionConfig:
         start in any window of length t (a burst of N0 shifts is allowed).
     dwell_factor : float
         ``tau_a / tau_d`` (> 1: the bound then decays at ``lambda (1 - 1/dwell_factor)``).
+    motor_sensor_counts_per_rev : int or None
+        Counts per motor revolution of the motor's own position sensor (the resolver the
+        supervisor and the synchroniser read, docs/shift.md section 17), 0 or in [1, 2^32];
+        None: ``driveline.sensor_counts_per_rev``.
+    motor_sensor_window_s : float or None
+        Its counting window (s), in (0, 1], a multiple of ``simulation.dt_s``; None:
+        ``driveline.sensor_window_s``.
     """
 
     gear_ratios: tuple[float, ...] = (3.778, 1.889)
@@ -191,10 +198,13 @@ class TransmissionConfig:
     dwell_time_s: float | None = None
     dwell_chatter: int = 2
     dwell_factor: float = 1.1
+    motor_sensor_counts_per_rev: int | None = None
+    motor_sensor_window_s: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         _check_dwell(self)
+        _check_motor_sensor(self)
         set_(self, "gear_ratios", _ratios(self.gear_ratios))
         n = len(self.gear_ratios)
         ig = self.initial_gear
@@ -268,6 +278,19 @@ def _check_dwell(tr: TransmissionConfig) -> None:
         raise ConfigError(f"{_S}.dwell_chatter", n0, "an integer in [1, 100]")
     set_(tr, "dwell_factor", check_real(f"{_S}.dwell_factor", tr.dwell_factor, lo=1.0,
                                         hi=100.0, lo_open=True))
+
+
+def _check_motor_sensor(tr: TransmissionConfig) -> None:
+    """Validate the motor speed sensor fields of ``tr`` (docs/shift.md section 17)."""
+    n = tr.motor_sensor_counts_per_rev
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int)
+                          or not (n == 0 or 1 <= n <= 2**32)):
+        raise ConfigError(f"{_S}.motor_sensor_counts_per_rev", n,
+                          "0 (ideal), an integer in [1, 4294967296] or absent")
+    if tr.motor_sensor_window_s is not None:
+        object.__setattr__(tr, "motor_sensor_window_s", check_real(
+            f"{_S}.motor_sensor_window_s", tr.motor_sensor_window_s, lo=0.0, hi=1.0, unit="s",
+            lo_open=True))
 
 
 def _plain(v: Any) -> Any:
