@@ -1,8 +1,11 @@
 """Shift campaign throughput: N shift runs (pairs of a draw and a controller) on J workers.
 
     PYTHONPATH=src python benchmarks/bench_shift_campaign.py [--runs 50] [--jobs 2]
+        [--base upshift-lash] [--out DIR]
 
-``--runs`` draws, each run by proposed-shift and conventional-shift (2 x runs shift runs), into a
+``--runs`` draws on the base (default ``upshift-lash``: mass, grade, shift speed, demand and the
+driveline's lash, motor lag and rate limit drawn, docs/shift.md section 18),
+each run by proposed-shift and conventional-shift (2 x runs shift runs), into a
 fresh temporary folder (the resumable store of the campaign). Prints the wall time, the
 per-controller mean wall time of one run, the 1-minute load average before and after (the
 machine is shared) and the extrapolation to 1,000 shift runs at the measured mix.
@@ -22,6 +25,7 @@ from camt_mpc.study.shift_campaign import (
     run_shift_campaign,
     summarise_shifts,
 )
+from camt_mpc.study.shift_campaign_dims import format_by_dimension, summarise_by_dimension
 
 
 def main() -> None:
@@ -30,8 +34,9 @@ def main() -> None:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="keep the campaign folder here (fresh)")
+    p.add_argument("--base", default="upshift-lash", help="base shift scenario")
     a = p.parse_args()
-    spec = ShiftCampaignSpec(runs=a.runs, seed=a.seed)
+    spec = ShiftCampaignSpec(base=a.base, runs=a.runs, seed=a.seed)
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -48,6 +53,19 @@ def main() -> None:
     out["max_mpc_fallback_fraction"] = max(fb, default=None)
     print(json.dumps(out, indent=1))
     print(format_shift_summary(summarise_shifts(rows)))
+    dims = summarise_by_dimension(rows)
+    print(format_by_dimension(dims))
+    if a.out:
+        from pathlib import Path
+
+        from camt_mpc.plotting import save_figure
+        from camt_mpc.plotting_shift import shift_campaign_dims_figure, shift_campaign_figure
+        from camt_mpc.serialize import atomic_write_json
+
+        atomic_write_json(Path(a.out) / "bench.json", out)
+        atomic_write_json(Path(a.out) / "by_dimension.json", dims)
+        save_figure(shift_campaign_figure(rows), a.out, "shift_campaign")
+        save_figure(shift_campaign_dims_figure(rows), a.out, "shift_campaign_dims")
 
 
 if __name__ == "__main__":

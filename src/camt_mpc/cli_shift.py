@@ -150,11 +150,18 @@ def campaign_cli(args) -> int:
     elapsed = time.perf_counter() - t0
     text = format_shift_summary(summarise_shifts(rows))
     atomic_write_text(out / "summary.txt", text + "\n")
+    from camt_mpc.serialize import atomic_write_json
+    from camt_mpc.study.shift_campaign_dims import format_by_dimension, summarise_by_dimension
+
+    dims = summarise_by_dimension(rows)     # section 18: per drawn dimension
+    atomic_write_json(out / "by_dimension.json", dims)
+    atomic_write_text(out / "by_dimension.txt", format_by_dimension(dims) + "\n")
     if not args.no_figures:
         from camt_mpc.plotting import save_figure
-        from camt_mpc.plotting_shift import shift_campaign_figure
+        from camt_mpc.plotting_shift import shift_campaign_dims_figure, shift_campaign_figure
 
         save_figure(shift_campaign_figure(rows), out, "shift_campaign")
+        save_figure(shift_campaign_dims_figure(rows), out, "shift_campaign_dims")
     write_manifest(out, wall_time_s=elapsed, extra={"status": "complete", "runs": spec.runs})
     print(text)
     print(f"{len(rows)} shift runs ({spec.runs} draws x {len(kinds)} controllers) in "

@@ -58,7 +58,7 @@ def shift_figure(run, k: int, margin_s: float = 0.15):
     return fig
 
 
-__all__ = ["shift_campaign_figure", "shift_figure"]
+__all__ = ["shift_campaign_dims_figure", "shift_campaign_figure", "shift_figure"]
 
 
 def shift_campaign_figure(rows, metrics=None):
@@ -83,5 +83,40 @@ def shift_campaign_figure(rows, metrics=None):
         ax.legend(fontsize=7)
     for ax in np.ravel(axes)[n:]:
         ax.set_visible(False)
+    fig.tight_layout()
+    return fig
+
+
+def shift_campaign_dims_figure(rows: list[dict]):
+    """Per-shift metrics and completion against every drawn dimension: one column per
+    dimension, one row per metric (duration, speed difference at the engagement, peak jerk,
+    sync time: points of the completed shifts) and a last row with the share of runs not
+    completed per bin, one colour per controller."""
+    from camt_mpc.study.shift_campaign import DIMENSIONS
+    from camt_mpc.study.shift_campaign_dims import bin_edges, summarise_by_dimension, val
+
+    dims = [d for d in DIMENSIONS if bin_edges(rows, d, 4) is not None]
+    mets = ("shift_duration_s", "engagement_speed_diff_rad_s", "peak_jerk_m_s3", "time_sync_s")
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    fig, axes = plt.subplots(len(mets) + 1, len(dims), figsize=(2.6 * len(dims), 9.5),
+                             squeeze=False)
+    summ = summarise_by_dimension(rows, bins=6)
+    for j, d in enumerate(dims):
+        for c in ctrls:
+            rs = [r for r in rows if r["controller"] == c and r["completed"]]
+            x = np.array([val(r, d) for r in rs])
+            for i, m in enumerate(mets):
+                axes[i, j].plot(x, [val(r, m) for r in rs], ".", ms=2, alpha=0.5, label=c)
+            bs = summ[c][d]
+            axes[-1, j].plot([0.5 * (b["lo"] + b["hi"]) for b in bs],
+                             [1.0 - b["completed_rate"] if b["runs"] else np.nan for b in bs],
+                             "o-", ms=3, label=c)
+        axes[-1, j].set_xlabel(d, fontsize=8)
+        for i, m in enumerate(list(mets) + ["not completed (share)"]):
+            if j == 0:
+                axes[i, j].set_ylabel(m, fontsize=7)
+            axes[i, j].grid(alpha=0.3)
+            axes[i, j].tick_params(labelsize=6)
+    axes[0, 0].legend(fontsize=6)
     fig.tight_layout()
     return fig

@@ -182,6 +182,8 @@ class ProposedShiftController(_Base):
 
     def __init__(self, gears, tr, gb, road, T, sync_mpc) -> None:
         self.sync_mpc = sync_mpc
+        self.sync_every = 1       # the MPC's period in synchroniser samples (section 17.3)
+        self.sync_lag_cert = None
         super().__init__(gears, tr, gb, road, T)
 
     def reset(self) -> None:
@@ -191,6 +193,8 @@ class ProposedShiftController(_Base):
         self.sync_mpc.reset()
         self.w_r = math.nan
         self.k_sync = 0
+        self.n_sub = 0
+        self.u_sync = 0.0
 
     def in_gear(self, k: int, t: float, gear: int, phase: Phase, xhat: np.ndarray,
                 w_drv: float, a_drv: float, omega_w: float) -> tuple[PhaseOutput, np.ndarray]:
@@ -212,11 +216,15 @@ class ProposedShiftController(_Base):
         """One sample of the synchroniser (period ``dt``): motor torque (N m)."""
         gb = self.gb
         if self.planner is not None:   # rate-limited motor (section 17)
+            if not self.plan_live:
+                self.n_sub = 0
             x, T_ff = self._plan(t, target, omega_m, omega_o)
             self.w_r = self.planner.w_r
-            u = float(self.sync_mpc.step(self.k_sync, t, np.array([x]))[0])
-            self.k_sync += 1
-            return min(max(T_ff + u, -self.T_max), self.T_max)
+            if self.n_sub % self.sync_every == 0:   # the MPC at its own (certified) period
+                self.u_sync = float(self.sync_mpc.step(self.k_sync, t, np.array([x]))[0])
+                self.k_sync += 1
+            self.n_sub += 1
+            return min(max(T_ff + self.u_sync, -self.T_max), self.T_max)
         w_sync = gb.synchronous_speed(target, omega_o)
         if math.isnan(self.w_r):
             self.w_r = omega_m

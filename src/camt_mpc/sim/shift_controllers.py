@@ -82,6 +82,22 @@ def sync_settings(setup) -> OnlineProblemSettings:
         q_min=0.0, state_scale=[10.0])
 
 
+def sync_period_factor(setup) -> tuple[int, dict | None]:
+    """The synchroniser MPC's period as a multiple of ``sync_period_s`` and its certificate
+    with the controller's motor lag and the motor sensor's window
+    (:func:`camt_mpc.sim.sync_lag_certificate.choose_period`, docs/shift.md section 17.3);
+    ``(1, None)`` without a lag and with an instantaneous reading (the certificate of
+    section 12 then holds as it is)."""
+    motor = getattr(setup, "ctrl_motor", None)
+    tau = motor.time_constant_s if motor is not None else 0.0
+    Tw = getattr(setup, "motor_window_s", 0.0)
+    if tau == 0 and Tw == 0:
+        return 1, None
+    from camt_mpc.sim.sync_lag_certificate import choose_period
+
+    return choose_period(setup.gb.J_n, setup.gb.c_m, tau, setup.tr.sync_period_s, Tw)
+
+
 @register_controller("proposed-shift")
 def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_TOLERANCES):
     """the proposed LPV-MPC per gear in unload/reload, a Theorem-1 MPC synchroniser in neutral"""
@@ -95,10 +111,17 @@ def proposed_shift(setup, solver: str | None = None, tol: Tolerances = DEFAULT_T
         g.mpc = LPVMPCController(g.model, gear_settings(setup, g), solver or c.solver,
                                  alpha_retries=c.alpha_retries, gain_hold=c.gain_hold,
                                  time_budget_s=budget, tol=tol, tie_break=c.tie_break)
-    sync = LPVMPCController(sync_model(setup.gb), sync_settings(setup), solver or c.solver,
+    k, lag_cert = sync_period_factor(setup)
+    st = sync_settings(setup)
+    if k > 1:
+        from dataclasses import replace
+
+        st = replace(st, T=k * st.T)
+    sync = LPVMPCController(sync_model(setup.gb), st, solver or c.solver,
                             alpha_retries=c.alpha_retries, tol=tol, tie_break=c.tie_break)
     ctrl = ProposedShiftController(setup.gears, setup.tr, setup.gb, setup.config.road.nominal,
                                    c.T, sync)
+    ctrl.sync_every, ctrl.sync_lag_cert = k, lag_cert
     ctrl.configure_sync(getattr(setup, "ctrl_motor", None), getattr(setup, "motor_window_s", 0.0))
     return ctrl
 

@@ -432,7 +432,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
                           holds=sup.holds),
             "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
-            "sync_F_range": _sync_gains(ctrl)}
+            "sync_F_range": _sync_gains(ctrl),
+            "sync_lag_certificate": getattr(ctrl, "sync_lag_cert", None)}
     if dl is not None:
         info["driveline"] = dl.info()
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)

@@ -139,8 +139,18 @@ def _sync_summary(run) -> dict[str, Any]:
     """The synchroniser certificate's bound and whether the applied gains were certified."""
     from camt_mpc.sim.sync_certificate import sync_certificate
 
-    c = sync_certificate(run.setup, run.info.get("sync_F_range"))
     syncs = [r.phase_times.get("sync", 0.0) for r in run.shifts]
+    lag = run.info.get("sync_lag_certificate")
+    if lag:     # motor lag / sensor window: the re-derived certificate (section 17.3)
+        from camt_mpc.sim.sync_lag_certificate import gains_inside
+
+        return {"bound_s": None, "certified": lag["certified"], "model": "lagged",
+                "rho": lag["rho"] if math.isfinite(lag["rho"]) else None,
+                "period_factor": lag["period_factor"], "tau_range_s": lag["tau_range_s"],
+                "F_range": lag["F_range"],
+                "gains_inside": gains_inside(lag, run.info.get("sync_F_range")),
+                "max_sync_time_s": max(syncs, default=None)}
+    c = sync_certificate(run.setup, run.info.get("sync_F_range"))
     return {"bound_s": c["bound_s"] if math.isfinite(c["bound_s"]) else None,
             "certified": c["certified"],
             "gains_inside": c.get("mpc_F_inside"), "max_sync_time_s": max(syncs, default=None)}

@@ -9,8 +9,11 @@ that speed and demand, one shift is commanded at ``t_request_s`` and the run end
 (computed once: :func:`camt_mpc.sim.shift_design.gear_certificates` on the base, passed to
 every draw), so every draw is a mismatch test of one certified design.
 
-Lash, shaft-torque delay and actuator time constant are *not* drawn: the driveline issue (lash
-and actuator lag) has not landed on this branch.
+When the base scenario has an active ``[driveline]`` table (``upshift-lash``), each draw also
+picks the plant's lash, motor lag time constant and torque rate limit (:data:`DRIVELINE_DIMS`,
+docs/shift.md section 18); the controllers keep the base's motor model (their synchroniser
+plans with the nominal lag and rate limit) and the base's sensors and envelope stay. The CAN
+delay is not drawn: the shift loop has no link (a ConfigError there).
 
 Storage, resume and the process pool are :mod:`camt_mpc.study.campaign`'s
 (:class:`~camt_mpc.study.campaign.CampaignStore`: one Parquet part per pair, atomic merges into
@@ -27,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from camt_mpc.errors import ConfigError
-from camt_mpc.model.params import RoadSchedule
+from camt_mpc.model.params import RoadSchedule, check_real
 from camt_mpc.serialize import jsonable
 from camt_mpc.stats import summary
 
@@ -36,6 +39,10 @@ SHIFT_KEYS = ("completed", "aborted", "shift_duration_s", "torque_gap_s",
               "speed_lost_kmh", "engagement_inside_window", "twist_estimate_err_max_rad",
               "time_sync_s")
 """Per-shift metrics copied into a campaign row."""
+DRIVELINE_DIMS = ("lash_rad", "motor_time_constant_s", "motor_rate_limit_Nm_per_s")
+"""Driveline dimensions a campaign on a base with a ``[driveline]`` table draws."""
+DIMENSIONS = ("m_v", "grade_rad", "speed_kmh", "accel_m_s2") + DRIVELINE_DIMS
+"""Every drawn dimension (row keys), for the per-dimension tables and figures."""
 SUMMARY_KEYS = ("shift_duration_s", "torque_gap_s", "engagement_speed_diff_rad_s",
                 "engagement_impact_Nms", "peak_jerk_m_s3", "speed_lost_kmh",
                 "twist_estimate_err_max_rad", "time_sync_s")
@@ -63,6 +70,14 @@ class ShiftCampaignSpec:
     t_request_s, t_end_s : float
         Time of the shift request and end of each run (s).
     controllers : tuple of str
+    lash_rad : tuple of float
+        Plant's total lash (rad), drawn when the base has a ``[driveline]`` (0.6-2.0 mm of
+        final-drive lash at ~0.1 m pitch radius: 0.006-0.02 rad, docs/driveline.md section 1;
+        down to 0).
+    motor_time_constant_s : tuple of float
+        Plant's motor lag (s): 2 ms (MathWorks EV example) to 20 ms (Powertrain Blockset).
+    motor_rate_limit_Nm_per_s : tuple of float
+        Plant's motor torque rate limit (N m/s): 1000-7000, the range of WEVJ 11(4):68, 2020.
     """
 
     base: str = "upshift"
@@ -77,6 +92,9 @@ class ShiftCampaignSpec:
     t_request_s: float = 0.1
     t_end_s: float = 1.6
     controllers: tuple[str, ...] = ("proposed-shift", "conventional-shift")
+    lash_rad: tuple[float, float] = (0.0, 0.02)
+    motor_time_constant_s: tuple[float, float] = (0.002, 0.02)
+    motor_rate_limit_Nm_per_s: tuple[float, float] = (1000.0, 7000.0)
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
@@ -87,14 +105,42 @@ class ShiftCampaignSpec:
             raise ConfigError("campaign.p_upshift", self.p_upshift, "a probability in [0, 1]")
         if not 0 < self.t_request_s < self.t_end_s:
             raise ConfigError("campaign.t_end_s", self.t_end_s, "> t_request_s > 0")
+        for key, lo, hi, unit in (("lash_rad", 0.0, 0.5, "rad"),
+                                  ("motor_time_constant_s", 5e-4, 1.0, "s"),
+                                  ("motor_rate_limit_Nm_per_s", 1.0, 1e7, "N m/s")):
+            object.__setattr__(self, key, _range(f"campaign.{key}", getattr(self, key), lo, hi,
+                                                 unit))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON data of the spec."""
         return jsonable(asdict(self))
 
 
+def _range(name: str, value: Any, lo: float, hi: float, unit: str) -> tuple[float, float]:
+    """A validated ``(low, high)`` range inside ``[lo, hi]``."""
+    if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ConfigError(name, value, f"a pair [low, high] in [{lo:g}, {hi:g}] {unit}")
+    a = check_real(f"{name}[0]", value[0], lo=lo, hi=hi, unit=unit)
+    b = check_real(f"{name}[1]", value[1], lo=lo, hi=hi, unit=unit)
+    if b < a:
+        raise ConfigError(f"{name}[1]", value[1], f">= {name}[0] = {a:g} {unit}")
+    return (a, b)
+
+
+def draw_driveline(spec: ShiftCampaignSpec, base, rng) -> tuple[Any, dict[str, Any]]:
+    """The plant's ``[driveline]`` of a draw (the base's with lash, lag and rate limit drawn)
+    and the drawn values; the base's table and ``None`` values without an active one."""
+    dl = base.driveline
+    if not dl.active:
+        return dl, dict.fromkeys(DRIVELINE_DIMS)
+    drawn = {k: float(rng.uniform(*getattr(spec, k))) for k in DRIVELINE_DIMS}
+    return replace(dl, **drawn), drawn
+
+
 def draw_shift(spec: ShiftCampaignSpec, base, k: int):
-    """The k-th draw: ``(scenario, drawn values)`` (module docstring)."""
+    """The k-th draw: ``(scenario, drawn values)`` (module docstring; the driveline values are
+    drawn after the others from the same stream, so a base without a driveline gives the draws
+    of before)."""
     from camt_mpc.control.shift_control import gear_vehicle
     from camt_mpc.model.lpv import steady_state
 
@@ -104,23 +150,25 @@ def draw_shift(spec: ShiftCampaignSpec, base, k: int):
     a = float(rng.uniform(*(spec.accel_up if up else spec.accel_down)))
     m_v = float(base.vehicle.m_v * (1.0 + rng.uniform(-spec.mass_rel, spec.mass_rel)))
     grade = float(rng.uniform(*spec.grade_range_rad))
+    dl, dl_drawn = draw_driveline(spec, base, rng)
     tr = base.transmission
     g0, g1 = (1, 2) if up else (2, 1)
     w = v_kmh / 3.6 / base.vehicle.r_w
     veh = gear_vehicle(base.vehicle, tr.gear_ratios[g0 - 1], tr.J_in)
     road0 = base.road.nominal
     ss = steady_state(veh, road0, w, a / base.vehicle.r_w)
+    z0 = [float(x) for x in ss.z]
+    z0[2] += math.copysign(0.5 * dl.lash_rad, z0[2])   # the lash closed on the loaded side
     road = RoadSchedule(((0.0, road0), (1e-3, replace(road0, grade_rad=grade))))
     tr2 = replace(tr, initial_gear=g0, map=None, accel_profile=((0.0, a),),
                   shift_commands=((spec.t_request_s, g1),))
     cfg = replace(base, name=f"{base.name}-sc{k}", plant=replace(base.vehicle, m_v=m_v),
                   road=road, transmission=tr2, vehicle=replace(base.vehicle, i_g=veh.i_g),
                   reference=replace(base.reference, steps=((0.0, w),)),
-                  initial=replace(base.initial, state=tuple(float(x) for x in ss.z),
-                                  estimate=(0.0, 0.0, 0.0)),
-                  simulation=replace(base.simulation, t_end_s=spec.t_end_s))
+                  initial=replace(base.initial, state=tuple(z0), estimate=(0.0, 0.0, 0.0)),
+                  simulation=replace(base.simulation, t_end_s=spec.t_end_s), driveline=dl)
     drawn = {"run": k, "seed": spec.seed + k, "direction": "up" if up else "down",
-             "speed_kmh": v_kmh, "accel_m_s2": a, "m_v": m_v, "grade_rad": grade}
+             "speed_kmh": v_kmh, "accel_m_s2": a, "m_v": m_v, "grade_rad": grade, **dl_drawn}
     return cfg, drawn
 
 
@@ -139,9 +187,10 @@ def run_shift_pair(cfg, drawn: dict, kind: str, solver: str | None, base_name: s
     from camt_mpc.study.campaign import _reset_fully
 
     if ("certs", base_name) not in _CACHE:
-        _CACHE[("certs", base_name)] = gear_certificates(load_scenario(base_name))
-    certs = _CACHE[("certs", base_name)]
-    setup = build_shift(cfg, certs=certs)
+        b = load_scenario(base_name)
+        _CACHE[("certs", base_name)] = gear_certificates(b), b.driveline.motor
+    certs, motor = _CACHE[("certs", base_name)]
+    setup = build_shift(cfg, certs=certs, ctrl_motor=motor)
     key = (base_name, kind, solver)
     if key in _CACHE:
         gears, ctrl = _CACHE[key]
