@@ -8,7 +8,9 @@ driveline's lash, motor lag and rate limit drawn, docs/shift.md section 18),
 each run by proposed-shift and conventional-shift (2 x runs shift runs), into a
 fresh temporary folder (the resumable store of the campaign). Prints the wall time, the
 per-controller mean wall time of one run, the 1-minute load average before and after (the
-machine is shared) and the extrapolation to 1,000 shift runs at the measured mix.
+machine is shared), the extrapolation to 1,000 shift runs at the measured mix, and the CPU time
+of every pair in its worker (set-up included): their sum over ``--jobs`` is the wall time on
+that many otherwise idle cores.
 """
 
 from __future__ import annotations
@@ -48,7 +50,12 @@ def main() -> None:
            / max(1, sum(r["controller"] == c for r in rows)) for c in spec.controllers}
     out = {"shift_runs": n, "jobs": a.jobs, "wall_s": wall, "per_run_wall_s": per,
            "load_1min_before": load0, "load_1min_after": load1, "cpus": os.cpu_count(),
-           "extrapolated_1000_runs_s": wall / n * 1000}
+           "extrapolated_1000_runs_s": wall / n * 1000,
+           "cpu_s_sum": sum(r["cpu_time_s"] for r in rows),
+           "cpu_bound_wall_s_on_jobs": sum(r["cpu_time_s"] for r in rows) / a.jobs,
+           "cpu_per_run_s": {c: sum(r["cpu_time_s"] for r in rows if r["controller"] == c)
+                             / max(1, sum(r["controller"] == c for r in rows))
+                             for c in spec.controllers}}
     fb = [r["mpc_fallback_fraction"] for r in rows if r["mpc_fallback_fraction"] is not None]
     out["max_mpc_fallback_fraction"] = max(fb, default=None)
     print(json.dumps(out, indent=1))

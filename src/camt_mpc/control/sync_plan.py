@@ -10,11 +10,14 @@ own model:
 
 * the planned net torque ``T_p`` (the feed-forward minus the loss ``c_m omega_r``) moves by at
   most ``R_p T_s`` per sample, ``R_p = RATE_SHARE R`` (the rest of the rate is the feedback's);
-* it aims at ``T* = sign(E) min(T_cap, sqrt(2 J_n R_p |E|), J_n |E| / TAIL_S)`` with ``E`` the
-  speed still to go corrected for the torque the lag will still deliver, ``E = omega_sync -
-  omega_r - (T_pd - T_p) tau_m / J_n``: the square root is the braking curve of a torque ramp
-  at ``R_p`` (the speed gained while ramping ``T`` to 0 is ``T^2 / (2 J_n R_p)``), the linear
-  tail a 10 ms approach near the target;
+* it aims at ``T* = sign(E) min(T_cap, T_brake(|E|), J_n |E| / (TAIL_SAMPLES T_s))`` with
+  ``E`` the speed still to go corrected for the lag: for ``tau_m T_pd' = T_p - T_pd`` the
+  delivered torque's integral until rest is the command's plus ``tau_m T_pd(now)`` (exact: the
+  integral of the lag equation), so ``E = omega_sync - omega_r - tau_m T_pd / J_n``;
+  ``T_brake`` is the braking curve of the sampled torque ramp: ramping ``T`` to 0 in steps
+  of ``R_p T_s`` gains ``T^2 / (2 J_n R_p) + T T_s / (2 J_n)`` of speed, so
+  ``T_brake(E) = R_p (sqrt(T_s^2 / 4 + 2 J_n E / R_p) - T_s / 2)``; the linear tail halves
+  the rest per sample near the target (``TAIL_SAMPLES = 2``);
 * the reference integrates the *lagged* planned torque ``T_pd`` exactly over a sample
   (``tau_m T_pd' = T_p - T_pd``, ``J_n omega_r' = T_pd``), so the error ``omega_m - omega_r``
   carries no systematic lag error;
@@ -36,8 +39,8 @@ from dataclasses import dataclass, field
 
 RATE_SHARE = 0.8
 """Share of the motor's torque rate limit the planned feed-forward may use (-)."""
-TAIL_S = 0.01
-"""Time constant (s) of the linear tail of the approach (the reference of section 7)."""
+TAIL_SAMPLES = 2.0
+"""Time constant of the linear tail of the approach, in synchroniser samples (-)."""
 
 
 @dataclass
@@ -93,9 +96,10 @@ class SyncPlanner:
 
     def target(self, w_sync: float) -> float:
         """Net torque (N m) the plan aims at for the synchronous speed ``w_sync`` (rad/s)."""
-        E = w_sync - self.w_r - (self.T_pd - self.T_p) * self.tau_m / self.J_n
-        mag = min(self.cap(), math.sqrt(2.0 * self.J_n * RATE_SHARE * self.rate * abs(E)),
-                  self.J_n * abs(E) / TAIL_S)
+        E = w_sync - self.w_r - self.T_pd * self.tau_m / self.J_n
+        Rp, h = RATE_SHARE * self.rate, self.T_s
+        brake = Rp * (math.sqrt(0.25 * h * h + 2.0 * self.J_n * abs(E) / Rp) - 0.5 * h)
+        mag = min(self.cap(), brake, self.J_n * abs(E) / (TAIL_SAMPLES * h))
         return math.copysign(mag, E)
 
     def step(self, t: float, w_sync: float) -> float:
@@ -138,4 +142,4 @@ class SyncPlanner:
         return acc / span if span > 0 else pts[-1][1]
 
 
-__all__ = ["RATE_SHARE", "TAIL_S", "SyncPlanner"]
+__all__ = ["RATE_SHARE", "TAIL_SAMPLES", "SyncPlanner"]

@@ -23,6 +23,7 @@ Storage, resume and the process pool are :mod:`camt_mpc.study.campaign`'s
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -186,6 +187,7 @@ def run_shift_pair(cfg, drawn: dict, kind: str, solver: str | None, base_name: s
     from camt_mpc.sim.shift_metrics import run_metrics
     from camt_mpc.study.campaign import _reset_fully
 
+    cpu0 = time.process_time()
     if ("certs", base_name) not in _CACHE:
         b = load_scenario(base_name)
         _CACHE[("certs", base_name)] = gear_certificates(b), b.driveline.motor
@@ -212,6 +214,7 @@ def run_shift_pair(cfg, drawn: dict, kind: str, solver: str | None, base_name: s
     row["final_gear"] = m["final_gear"]
     row["mpc_fallback_fraction"] = m["mpc_fallback_fraction"]
     row["wall_time_s"] = run.info["wall_time_s"]
+    row["cpu_time_s"] = time.process_time() - cpu0    # this pair in its worker (set-up included)
     return row
 
 
