@@ -116,3 +116,25 @@ def test_motor_sensor_fields_are_validated():
     bad = replace(cfg, transmission=replace(cfg.transmission, motor_sensor_window_s=0.0025))
     with pytest.raises(ConfigError, match="motor_sensor_window_s"):
         motor_sensor(bad)
+
+
+@pytest.mark.slow
+def test_upshift_with_the_real_driveline_completes_for_both_controllers():
+    """upshift-lash (lash, 2 ms lag, 2000 N m/s, envelope, counting sensors): both shifts
+    complete inside the window; the proposed synchroniser's lagged certificate holds for the
+    gains it applied (before docs/shift.md section 17 neither ever synchronised)."""
+    from camt_mpc.sim.loader import load_scenario
+    from camt_mpc.sim.shift_metrics import run_metrics
+    from camt_mpc.study.shift import run_shift_scenario
+
+    runs = run_shift_scenario(load_scenario("upshift-lash"),
+                              ("proposed-shift", "conventional-shift"))
+    for kind, run in runs.items():
+        m = run_metrics(run)
+        sh = m["shifts"][0]
+        assert sh["completed"] and m["shifts_aborted"] == 0, kind
+        assert m["engagements_outside_window"] == 0
+        assert sh["engagement_speed_diff_rad_s"] <= run.setup.tr.speed_window_rad_s
+        assert sh["time_sync_s"] < 0.25
+    cert = run_metrics(runs["proposed-shift"])["sync_certificate"]
+    assert cert["model"] == "lagged" and cert["certified"] and cert["gains_inside"]
