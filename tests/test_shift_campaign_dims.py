@@ -37,7 +37,11 @@ def test_driveline_draws_are_seeded_in_range_and_reach_the_plant():
         for d in DRIVELINE_DIMS:
             lo, hi = getattr(spec, d)
             assert lo <= drawn[d] <= hi
-            assert getattr(cfg.driveline, d) == drawn[d]
+            if d == "can_delay_s":      # one delay for both directions of the link
+                assert cfg.driveline.measurement_delay_s == drawn[d]
+                assert cfg.driveline.command_delay_s == drawn[d]
+            else:
+                assert getattr(cfg.driveline, d) == drawn[d]
         assert cfg.driveline.sensor_counts_per_rev == base.driveline.sensor_counts_per_rev
         # the run starts with the lash closed on the loaded side
         phi = cfg.initial.state[2]

@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from camt_mpc.errors import ConfigError
 from camt_mpc.model.driveline import BacklashModel
 from camt_mpc.model.gearbox import EV_NONE
 from camt_mpc.sim import shift_loop
@@ -169,10 +168,17 @@ def test_quantised_sensor_reads_counts_over_the_window():
     assert run.info["driveline"]["sensor_window_s"] == 0.01
 
 
-def test_network_in_a_shift_scenario_is_refused():
+def test_command_delay_reaches_the_inverter_late_in_the_shift_loop():
+    """The link of sim/network.py in the shift loop (docs/shift.md section 19): with a fixed
+    10 ms command delay the inverter's request is the ECU's of 10 steps before."""
     cfg = replace(load_scenario("upshift"), driveline=DrivelineConfig(command_delay_s=0.01))
-    with pytest.raises(ConfigError, match="driveline.command_delay_s"):
-        build_shift(cfg)
+    run = _run(replace(cfg, simulation=replace(cfg.simulation, t_end_s=1.0)))
+    T_ecu, T_inv = run.data["T_m"], run.data["T_delivered"]
+    assert np.array_equal(T_inv[10:-1], T_ecu[:-11])
+    assert not np.array_equal(T_inv[10:-1], T_ecu[10:-1])
+    fr = run.info["driveline"]["frames"]
+    assert fr["command"]["delay_max_s"] == pytest.approx(0.01)
+    assert fr["command"]["lost"] == 0 and fr["measurement"]["delay_max_s"] == 0.0
 
 
 def test_shipped_upshift_lash_has_every_element_on():

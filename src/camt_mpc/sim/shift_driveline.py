@@ -196,14 +196,10 @@ def motor_sensor(config) -> EncoderModel:
 
 
 def check_shift_driveline(config) -> None:
-    """Refuse what the shift loop does not model (a network element: delay, jitter, frame
-    loss) with a :class:`ConfigError` naming the key."""
-    dl = config.driveline
-    if dl.has_network:
-        key = next(k for k in ("measurement_delay_s", "command_delay_s", "measurement_jitter_s",
-                               "command_jitter_s", "frame_loss") if getattr(dl, k) > 0)
-        raise ConfigError(f"driveline.{key}", getattr(dl, key),
-                          "0 in a shift scenario (the shift loop has no CAN link yet)")
+    """Checks of the ``[driveline]`` table that concern the shift loop only: none left (the
+    CAN link runs in the shift loop since docs/shift.md section 19); kept as the hook
+    :func:`camt_mpc.sim.shift_loop.build_shift` calls."""
+    return None
 
 
 def shift_driveline(config, gb) -> ShiftDriveline | None:

@@ -30,6 +30,7 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.shift_driveline import check_shift_driveline, shift_driveline
 from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
+from camt_mpc.sim.shift_network import shift_link
 
 _XHAT3 = PLANT_FIELDS.index("xhat3")
 
@@ -324,6 +325,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     rb, rp = (run_batch, record_point) if dl is None else (dl.run_batch, dl.record_point)
     if dl is not None:
         lp.s = dl.initial_state(lp.s, lp.mode)
+    net = shift_link(cfg, dl)   # None: no CAN link (section 19)
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
@@ -341,6 +343,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         s = lp.s
         sensor_ok = t < fault_t
         wm, ww, wo = (s[0], s[1], s[3]) if dl is None else dl.measure(n, s)   # ECU's reading
+        if net is not None:         # the reading that has arrived over the link
+            wm, ww, wo = net.receive(n, (wm, ww, wo))
         if sensor_ok:
             lp.w_o_hat = wo
         elif lp.mode > 0:           # in gear the output node turns with the motor
@@ -369,7 +373,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                     wm, ww)
             if dl is not None:
                 dl.hold(ww)
-        batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0
+        batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0 and net is None
         n_b = min(max(lp.next_n, n + 1), n_steps) if batch else min(n + 1, n_steps)
         for k, v in (("phase", PHASE_CODE[cmd.phase]), ("mode", lp.mode), ("sel", lp.sel),
                      ("x_ref", cmd.x_ref), ("T_m", lp.T_m), ("T_demand", T_dem), ("demand", d),
@@ -381,7 +385,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             break
         og = setup.gears[gear_now - 1].observer
         mode0 = lp.mode
-        n_new, new_mode = rb(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
+        T_inv = lp.T_m if net is None else net.command(n, lp.T_m)   # at the inverter
+        n_new, new_mode = rb(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, T_inv,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
         if mode0 == 0:
@@ -436,6 +441,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "sync_lag_certificate": getattr(ctrl, "sync_lag_cert", None)}
     if dl is not None:
         info["driveline"] = dl.info()
+    if net is not None:
+        info["driveline"]["frames"] = net.counts(n_steps)
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 

@@ -10,10 +10,10 @@ that speed and demand, one shift is commanded at ``t_request_s`` and the run end
 every draw), so every draw is a mismatch test of one certified design.
 
 When the base scenario has an active ``[driveline]`` table (``upshift-lash``), each draw also
-picks the plant's lash, motor lag time constant and torque rate limit (:data:`DRIVELINE_DIMS`,
-docs/shift.md section 18); the controllers keep the base's motor model (their synchroniser
-plans with the nominal lag and rate limit) and the base's sensors and envelope stay. The CAN
-delay is not drawn: the shift loop has no link (a ConfigError there).
+picks the plant's lash, motor lag time constant, torque rate limit and CAN delay (both
+directions; :data:`DRIVELINE_DIMS`, docs/shift.md section 18); the controllers keep the base's
+motor model (their synchroniser plans with the nominal lag and rate limit; they know no delay)
+and the base's sensors and envelope stay.
 
 Storage, resume and the process pool are :mod:`camt_mpc.study.campaign`'s
 (:class:`~camt_mpc.study.campaign.CampaignStore`: one Parquet part per pair, atomic merges into
@@ -40,7 +40,8 @@ SHIFT_KEYS = ("completed", "aborted", "shift_duration_s", "torque_gap_s",
               "speed_lost_kmh", "engagement_inside_window", "twist_estimate_err_max_rad",
               "time_sync_s")
 """Per-shift metrics copied into a campaign row."""
-DRIVELINE_DIMS = ("lash_rad", "motor_time_constant_s", "motor_rate_limit_Nm_per_s")
+DRIVELINE_DIMS = ("lash_rad", "motor_time_constant_s", "motor_rate_limit_Nm_per_s",
+                  "can_delay_s")
 """Driveline dimensions a campaign on a base with a ``[driveline]`` table draws."""
 DIMENSIONS = ("m_v", "grade_rad", "speed_kmh", "accel_m_s2") + DRIVELINE_DIMS
 """Every drawn dimension (row keys), for the per-dimension tables and figures."""
@@ -79,6 +80,10 @@ class ShiftCampaignSpec:
         Plant's motor lag (s): 2 ms (MathWorks EV example) to 20 ms (Powertrain Blockset).
     motor_rate_limit_Nm_per_s : tuple of float
         Plant's motor torque rate limit (N m/s): 1000-7000, the range of WEVJ 11(4):68, 2020.
+    can_delay_s : tuple of float
+        Fixed CAN delay (s) of both the measurement and the command frames (the link of
+        docs/driveline.md section 4; the base's jitter and loss stay): 0 to one 10 ms
+        torque-request cycle of a production VCU.
     """
 
     base: str = "upshift"
@@ -96,6 +101,7 @@ class ShiftCampaignSpec:
     lash_rad: tuple[float, float] = (0.0, 0.02)
     motor_time_constant_s: tuple[float, float] = (0.002, 0.02)
     motor_rate_limit_Nm_per_s: tuple[float, float] = (1000.0, 7000.0)
+    can_delay_s: tuple[float, float] = (0.0, 0.01)
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
@@ -108,7 +114,8 @@ class ShiftCampaignSpec:
             raise ConfigError("campaign.t_end_s", self.t_end_s, "> t_request_s > 0")
         for key, lo, hi, unit in (("lash_rad", 0.0, 0.5, "rad"),
                                   ("motor_time_constant_s", 5e-4, 1.0, "s"),
-                                  ("motor_rate_limit_Nm_per_s", 1.0, 1e7, "N m/s")):
+                                  ("motor_rate_limit_Nm_per_s", 1.0, 1e7, "N m/s"),
+                                  ("can_delay_s", 0.0, 1.0, "s")):
             object.__setattr__(self, key, _range(f"campaign.{key}", getattr(self, key), lo, hi,
                                                  unit))
 
@@ -135,7 +142,9 @@ def draw_driveline(spec: ShiftCampaignSpec, base, rng) -> tuple[Any, dict[str, A
     if not dl.active:
         return dl, dict.fromkeys(DRIVELINE_DIMS)
     drawn = {k: float(rng.uniform(*getattr(spec, k))) for k in DRIVELINE_DIMS}
-    return replace(dl, **drawn), drawn
+    fields = {k: v for k, v in drawn.items() if k != "can_delay_s"}
+    d = drawn["can_delay_s"]
+    return replace(dl, measurement_delay_s=d, command_delay_s=d, **fields), drawn
 
 
 def draw_shift(spec: ShiftCampaignSpec, base, k: int):
