@@ -45,10 +45,12 @@ def design_report_shift(cfg) -> dict:
     (JSON-serialisable; docs/shift.md sections 10-12)."""
     import math
 
+    from camt_mpc.sim.shift_controllers import sync_period_factor
     from camt_mpc.sim.shift_loop import build_shift
     from camt_mpc.sim.sync_certificate import sync_certificate
 
     setup = build_shift(cfg)
+    k, lag = sync_period_factor(setup)   # with a motor lag / sensor window (section 17.3)
 
     def clean(v):
         if isinstance(v, dict):
@@ -64,7 +66,8 @@ def design_report_shift(cfg) -> dict:
                   "dwell": dict(setup.dwell, tau_a_s=setup.tau_a,
                                 chatter=cfg.transmission.dwell_chatter,
                                 factor=cfg.transmission.dwell_factor),
-                  "synchroniser": sync_certificate(setup)})
+                  "synchroniser": sync_certificate(setup),
+                  "synchroniser_lagged": None if lag is None else dict(lag, period_factor=k)})
 
 
 def format_shift_design(rep: dict) -> str:
@@ -94,6 +97,14 @@ def format_shift_design(rep: dict) -> str:
                  f"{s['certified_F'][1]:.4g}] N m s/rad, J_n in [{s['J_n_range'][0]:.4g}, "
                  f"{s['J_n_range'][1]:.4g}] kg m^2, c_m in [{s['c_m_range'][0]:.4g}, "
                  f"{s['c_m_range'][1]:.4g}] N m s/rad")
+    lag = rep.get("synchroniser_lagged")
+    if lag is not None:
+        lines.append(f"  with the motor lag and the sensor window (section 17.3): "
+                     f"{'certified' if lag['certified'] else 'NOT certified'}, rho = "
+                     f"{g(lag['rho'])} for F in [{lag['F_range'][0]:.4g}, "
+                     f"{lag['F_range'][1]:.4g}] at {lag['period_factor']} x the sync period, "
+                     f"lag in [{lag['tau_range_s'][0]:g}, {lag['tau_range_s'][1]:g}] s; the "
+                     "certificate above and its time bounds assume no lag")
     for k, p in s["pairs"].items():
         lines.append(f"  sync {k}: window reached within {g(p['bound_s'])} s from a step of "
                      f"{p['delta_omega0_rad_s']:.4g} rad/s (tolerance "
@@ -110,7 +121,9 @@ def design_cli(args, cfg) -> int:
 
     rep = design_report_shift(cfg)
     print(json.dumps(rep, allow_nan=False) if args.json else format_shift_design(rep))
-    return 0 if rep["certified"] and rep["synchroniser"]["certified"] else 1
+    lag = rep.get("synchroniser_lagged")
+    sync_ok = rep["synchroniser"]["certified"] and (lag is None or lag["certified"])
+    return 0 if rep["certified"] and sync_ok else 1
 
 
 def campaign_cli(args) -> int:
