@@ -21,7 +21,7 @@ COLS = ("completed", "shift_duration_s", "torque_gap_s", "time_sync_s",
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--delays-ms", type=float, nargs="*", default=[0, 1, 2, 3, 5, 10])
-    ap.add_argument("--t-end", type=float, default=4.0)
+    ap.add_argument("--t-end", type=float, default=8.0)
     args = ap.parse_args(argv)
     base = load_scenario("upshift-lash")
     print("delay_ms controller " + " ".join(COLS) + " aborts outside_window frames_lost")
