@@ -1,7 +1,7 @@
 """Shift campaign throughput: N shift runs (pairs of a draw and a controller) on J workers.
 
     PYTHONPATH=src python benchmarks/bench_shift_campaign.py [--runs 50] [--jobs 2]
-        [--base upshift-lash] [--out DIR]
+        [--base upshift-lash] [--can-delay-ms LO HI] [--out DIR]
 
 ``--runs`` draws on the base (default ``upshift-lash``: mass, grade, shift speed, demand and the
 driveline's lash, motor lag and rate limit drawn, docs/shift.md section 18),
@@ -37,8 +37,12 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="keep the campaign folder here (fresh)")
     p.add_argument("--base", default="upshift-lash", help="base shift scenario")
+    p.add_argument("--can-delay-ms", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="range of the drawn CAN delay (default the spec's, 0-10 ms)")
     a = p.parse_args()
-    spec = ShiftCampaignSpec(base=a.base, runs=a.runs, seed=a.seed)
+    extra = {} if a.can_delay_ms is None else {"can_delay_s": tuple(v / 1e3 for v in
+                                                                      a.can_delay_ms)}
+    spec = ShiftCampaignSpec(base=a.base, runs=a.runs, seed=a.seed, **extra)
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
