@@ -193,11 +193,12 @@ def test_shipped_upshift_lash_has_every_element_on():
 
 @pytest.mark.slow
 def test_upshift_lash_never_engages_outside_the_window():
-    """With the real driveline the peer never synchronises (docs/shift.md section 8.1): the
-    supervisor holds neutral rather than engage outside the window."""
+    """With the real driveline the peer's synchroniser, planned within the rate limit
+    (docs/shift.md section 17; it never synchronised in section 8.1), completes the shift and
+    engages inside the window."""
     from camt_mpc.sim.shift_metrics import run_metrics
 
     m = run_metrics(_run(load_scenario("upshift-lash")))
     assert m["engagements_outside_window"] == 0
-    assert m["shifts_aborted"] >= 1
+    assert m["shifts_aborted"] == 0 and m["shifts_completed"] >= 1
     assert m["driveline"]["lash_contacts"] >= 1
