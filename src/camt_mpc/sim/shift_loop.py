@@ -30,6 +30,7 @@ from camt_mpc.settings import DEFAULT_TOLERANCES, Tolerances
 from camt_mpc.sim.design_inputs import design_input_error
 from camt_mpc.sim.shift_driveline import check_shift_driveline, shift_driveline
 from camt_mpc.sim.shift_kernel import PLANT_FIELDS, record_point, run_batch
+from camt_mpc.sim.shift_network import shift_link
 
 _XHAT3 = PLANT_FIELDS.index("xhat3")
 
@@ -68,6 +69,8 @@ class ShiftSetup:
     tau_a: float = 0.0
     allowed_gears: set[int] | None = None
     neutral_observer: Any = None
+    ctrl_motor: Any = None
+    motor_window_s: float = 0.0
 
 
 def gearbox_params(vehicle, tr) -> GearboxParams:
@@ -80,11 +83,13 @@ def gearbox_params(vehicle, tr) -> GearboxParams:
         r_d=tr.dog_radius_m)
 
 
-def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None
-                ) -> ShiftSetup:
+def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None = None,
+                ctrl_motor: Any = None) -> ShiftSetup:
     """Per-gear models, observers and epsilon of a shift scenario (``config.transmission``);
     ``certs``: the per-gear certificates to use (default: computed for ``config``; a campaign
-    passes its base scenario's, the nominal design every draw keeps)."""
+    passes its base scenario's, the nominal design every draw keeps); ``ctrl_motor``: the
+    controllers' model of the motor (``MotorTorqueModel``; default the scenario's
+    ``[driveline]`` motor; a campaign passes its base's)."""
     tr = config.transmission
     if tr is None:
         raise ConfigError("transmission", None, "a [transmission] table or vehicle.gear_ratios "
@@ -127,9 +132,13 @@ def build_shift(config, tol: Tolerances = DEFAULT_TOLERANCES, certs: list | None
     except CamtMpcError as err:
         raise ConfigError("simulation.dt_s", config.simulation.dt_s,
                           f"a step the neutral observer is certified for ({err})") from None
+    from camt_mpc.sim.shift_driveline import motor_sensor
+
     return ShiftSetup(config, tr, gearbox_params(config.vehicle, tr),
                       gearbox_params(config.true_vehicle, tr), gears, smap, tol, certs, dw,
-                      float(tau_a), allowed, nobs)
+                      float(tau_a), allowed, nobs,
+                      config.driveline.motor if ctrl_motor is None else ctrl_motor,
+                      motor_sensor(config).window_s)
 
 
 def gear_design(config, g: int, veh, model: PolytopicErrorModel, tol: Tolerances
@@ -316,6 +325,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     rb, rp = (run_batch, record_point) if dl is None else (dl.run_batch, dl.record_point)
     if dl is not None:
         lp.s = dl.initial_state(lp.s, lp.mode)
+    net = shift_link(cfg, dl)   # None: no CAN link (section 19)
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
@@ -333,6 +343,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         s = lp.s
         sensor_ok = t < fault_t
         wm, ww, wo = (s[0], s[1], s[3]) if dl is None else dl.measure(n, s)   # ECU's reading
+        if net is not None:         # the reading that has arrived over the link
+            wm, ww, wo = net.receive(n, (wm, ww, wo))
         if sensor_ok:
             lp.w_o_hat = wo
         elif lp.mode > 0:           # in gear the output node turns with the motor
@@ -361,7 +373,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                     wm, ww)
             if dl is not None:
                 dl.hold(ww)
-        batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0
+        batch = cmd.phase is Phase.IN_GEAR and lp.mode > 0 and net is None
         n_b = min(max(lp.next_n, n + 1), n_steps) if batch else min(n + 1, n_steps)
         for k, v in (("phase", PHASE_CODE[cmd.phase]), ("mode", lp.mode), ("sel", lp.sel),
                      ("x_ref", cmd.x_ref), ("T_m", lp.T_m), ("T_demand", T_dem), ("demand", d),
@@ -373,7 +385,8 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             break
         og = setup.gears[gear_now - 1].observer
         mode0 = lp.mode
-        n_new, new_mode = rb(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, lp.T_m,
+        T_inv = lp.T_m if net is None else net.command(n, lp.T_m)   # at the inverter
+        n_new, new_mode = rb(n, n_b, dt, s, lp.mode, lp.sel, cmd.target, T_inv,
                                     cmd.x_ref, road, P, ratios, lp.obs_on, u_arr, lp.wref,
                                     *og.kernel_args(), r_w, rec_p, ev)
         if mode0 == 0:
@@ -424,9 +437,12 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
             "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
                           holds=sup.holds),
             "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
-            "sync_F_range": _sync_gains(ctrl)}
+            "sync_F_range": _sync_gains(ctrl),
+            "sync_lag_certificate": getattr(ctrl, "sync_lag_cert", None)}
     if dl is not None:
         info["driveline"] = dl.info()
+    if net is not None:
+        info["driveline"]["frames"] = net.counts(n_steps)
     return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
 
 
