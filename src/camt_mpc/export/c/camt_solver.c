@@ -1209,10 +1209,37 @@ static int ipm_kernel(int a, const ipm_cfg_t *cfg, const double *H0, double omeg
 
 typedef struct {
     double x[NV], S[T2N], Z[T2N], H0[T2N];
-    int iters, have;
+    int iters;
+    int solved;     /* a solution (0: the interrupted iterate of the MCU budget) */
 } ipm_prev_t;
 
-static ipm_prev_t s_prev[CAMT_NA];
+/* InteriorPointSolver._history: the last CAMT_IPM_WARM_HISTORY kept points of rung a, a ring;
+ * s_hist[a][s_head[a]] is the last one (_prev), s_hist[a][(s_head[a] - j) mod H] the j-th
+ * before it (j < s_nkept[a]; s_nkept[a] = 0: no previous point). */
+#define NHIST CAMT_IPM_WARM_HISTORY
+static ipm_prev_t s_hist[CAMT_NA][NHIST];
+static int s_head[CAMT_NA], s_nkept[CAMT_NA];
+static double s_history_starts;     /* warm starts from an older point than the last */
+
+double camt_solver_history_starts(void) { return s_history_starts; }
+
+static ipm_prev_t *last_point(int a) { return &s_hist[a][s_head[a]]; }
+
+/* The slot of a new kept point of rung a (the oldest is dropped when the ring is full); a
+ * last point that is an interrupted iterate (MCU budget) is replaced, so that a solve spread
+ * over several samples does not push the kept solutions out. */
+static ipm_prev_t *keep_point(int a, int solved)
+{
+    if (s_nkept[a] > 0 && last_point(a)->solved) {
+        s_head[a] = (s_head[a] + 1) % NHIST;
+        if (s_nkept[a] < NHIST) s_nkept[a] += 1;
+    } else if (s_nkept[a] == 0) {
+        s_head[a] = 0;
+        s_nkept[a] = 1;
+    }
+    last_point(a)->solved = solved;
+    return last_point(a);
+}
 
 static void cfg_default(ipm_cfg_t *cfg)
 {
@@ -1248,6 +1275,44 @@ static double warm_weight_for(const ipm_prev_t *pv, const double *H0)
     return CAMT_IPM_WARM_WEIGHT;
 }
 
+static double dist(const double *H0, const double *Hj)
+{
+    double d2 = 0.0;
+    int i;
+    for (i = 0; i < T2N; ++i) {
+        double t = H0[i] - Hj[i];
+        d2 += t * t;
+    }
+    return sqrt(d2);
+}
+
+/* InteriorPointSolver.warm_start_for: the last point, unless the data changed by at least
+ * warm_jump_rel since it and an older kept solution of at most warm_history_max_iter
+ * iterations has data nearer than warm_history_ratio times the last one's: the nearest of
+ * those (the newest of equally near ones). Needs a previous point. */
+static const ipm_prev_t *warm_start_for(int a, const double *H0)
+{
+    const ipm_prev_t *last = last_point(a), *best = last;
+    double h2 = 0.0, d_last, d_best;
+    int i, j;
+    if (!CAMT_IPM_WARM_ADAPTIVE || s_nkept[a] < 2) return last;
+    for (i = 0; i < T2N; ++i) h2 += H0[i] * H0[i];
+    d_last = dist(H0, last->H0);
+    if (d_last < CAMT_IPM_WARM_JUMP_REL * fmax(1.0, sqrt(h2))) return last;
+    d_best = CAMT_IPM_WARM_HISTORY_RATIO * d_last;
+    for (j = 1; j < s_nkept[a]; ++j) {
+        const ipm_prev_t *e = &s_hist[a][(s_head[a] - j + NHIST) % NHIST];
+        if (e->solved && e->iters <= CAMT_IPM_WARM_HISTORY_MAX_ITER) {
+            double d = dist(H0, e->H0);
+            if (d < d_best) {
+                best = e;
+                d_best = d;
+            }
+        }
+    }
+    return best;
+}
+
 static const double s_zeroT[T2N];
 static const double s_zeroN[NV];
 
@@ -1258,7 +1323,8 @@ static int ipm_run(int a, const double *H0, int warm, int expon, int *iters)
     cfg_default(&cfg);
     if (expon > 0) cfg.expon = expon;
     if (warm) {
-        const ipm_prev_t *pv = &s_prev[a];
+        const ipm_prev_t *pv = warm_start_for(a, H0);
+        if (pv != last_point(a)) s_history_starts += 1.0;
         cfg.max_iter = CAMT_IPM_WARM_MAX_ITERATIONS;
         return ipm_kernel(a, &cfg, H0, warm_weight_for(pv, H0), pv->x, pv->S, pv->Z, iters);
     }
@@ -1392,7 +1458,7 @@ static int ipm_solve(int a, const double *H0, double *z, int *iters)
 {
     static const int expons[2] = {2, 1};
     static double Wc[T2N], Wbest[T2N];
-    int warm = CAMT_IPM_WARM && s_prev[a].have, it, code, e, total;
+    int warm = CAMT_IPM_WARM && s_nkept[a] > 0, it, code, e, total;
     double rad = -1.0, r;
     lmi_t L;
     ipm_lmi(a, &L);
@@ -1444,22 +1510,20 @@ static int ipm_solve(int a, const double *H0, double *z, int *iters)
         /* MCU option: the interrupted iterate (x / tau, s / tau, z / tau, interior) is the
          * next sample's warm start, so a solve spread over several samples still converges
          * while the data change slowly; its point is not used (F(k-1) is kept) */
-        ipm_prev_t *pv = &s_prev[a];
+        ipm_prev_t *pv = keep_point(a, 0);
         for (it = 0; it < NV; ++it) pv->x[it] = w_x[it] / s_last_tau;
         memcpy(pv->S, w_Sm, sizeof(pv->S));
         memcpy(pv->Z, w_Zm, sizeof(pv->Z));
         memcpy(pv->H0, H0, sizeof(pv->H0));
         pv->iters = total;
-        pv->have = 1;
     }
     if (code == CAMT_IPM_OPTIMAL || code == CAMT_IPM_OPTIMAL_INACCURATE) {
-        ipm_prev_t *pv = &s_prev[a];
+        ipm_prev_t *pv = keep_point(a, 1);
         memcpy(pv->x, w_xs, sizeof(pv->x));
         memcpy(pv->S, w_Sm, sizeof(pv->S));
         memcpy(pv->Z, w_Zm, sizeof(pv->Z));
         memcpy(pv->H0, H0, sizeof(pv->H0));
         pv->iters = total;
-        pv->have = 1;
         memcpy(z, w_xs, sizeof(double) * NV);
     }
     return code;
@@ -1733,7 +1797,7 @@ void camt_solver_reset(void)
 {
     int a;
     for (a = 0; a < CAMT_NA; ++a) {
-        s_prev[a].have = 0;
+        s_nkept[a] = 0;
         s_have_cert[a] = 0;
         s_ct[a].have_prev = 0;
     }

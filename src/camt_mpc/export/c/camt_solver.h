@@ -58,5 +58,8 @@ void camt_solver_reset_flops(void);     /* also the counters */
 #define CAMT_CNT_FLOPS_VERIFY 8
 #define CAMT_NCOUNT 9
 const double *camt_solver_counters(void);
+/* Warm starts from an older kept point than the last (InteriorPointSolver.n_history_starts,
+ * IPMSettings.warm_history) since the library was loaded. */
+double camt_solver_history_starts(void);
 
 #endif /* CAMT_SOLVER_H */
