@@ -97,7 +97,8 @@ def main() -> None:
         same = np.mean(np.all(it == it_p, axis=1))
         print(f"{tag}: {lab} vs default proposed: max relative torque difference "
               f"{rel.max():.2e}, samples above 1e-6: {int(np.sum(rel > 1e-6))} of {len(rel)}, "
-              f"same iteration counts: {same:.4f}")
+              f"same iteration counts: {same:.4f} (interior point alone "
+              f"{np.mean(it[:, 0] == it_p[:, 0]):.4f})")
     if a.floor:
         u, _ = runs["python-loops"]
         rel = np.abs(u_c - u) / np.maximum(np.abs(u), floor)
