@@ -14,6 +14,7 @@ claim functions below.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -52,13 +53,39 @@ CLAIM_TABLE: list[ClaimSpec] = []
 ClaimFn = Callable[[ClaimContext], Outcome]
 
 
-def claim(id: str, statement: str, needs: tuple[str, ...], criterion: str,
-          why: str) -> Callable[[ClaimFn], ClaimFn]:
-    """Register a claim function as a row of :data:`CLAIM_TABLE`."""
+def claim(id: str, statement: str, needs: tuple[str, ...], criterion: str, why: str,
+          measure: str | None = None) -> Callable[[ClaimFn], ClaimFn]:
+    """Register a claim as a row of :data:`CLAIM_TABLE`.
+
+    Used as a decorator (``@claim(...)`` above the claim function) or, with ``measure``, as a
+    call naming a function of this module defined below it (resolved by
+    :func:`_bind_measures` when the module has been read). The package's claims use the call:
+    mutation testing (docs/testing.md) skips decorated functions, and the claim functions are
+    what it must reach.
+    """
+    if measure is not None:
+        _PENDING[len(CLAIM_TABLE)] = measure
+        CLAIM_TABLE.append(ClaimSpec(id, statement, tuple(needs), criterion, why, _unbound))
+
     def register(fn: ClaimFn) -> ClaimFn:
         CLAIM_TABLE.append(ClaimSpec(id, statement, tuple(needs), criterion, why, fn))
         return fn
     return register
+
+
+_PENDING: dict[int, str] = {}
+"""Rows of :data:`CLAIM_TABLE` registered with ``measure=name``, bound at import's end."""
+
+
+def _unbound(ctx: ClaimContext) -> Outcome:
+    raise RuntimeError("claim function not bound (camt_mpc.study.claims._bind_measures)")
+
+
+def _bind_measures() -> None:
+    """Replace each pending row's placeholder by the module function it names."""
+    for row, name in _PENDING.items():
+        CLAIM_TABLE[row] = replace(CLAIM_TABLE[row], measure=globals()[name])
+    _PENDING.clear()
 
 
 BAND_PCT = f"{100 * SETTLING_BAND:g} %"
@@ -76,13 +103,14 @@ EVENT_TO_NOISE = 10.0
 
 
 # ----------------------------------------------------------------------------- general
-@claim("G-1", "The observer gains (51) give a stable estimation error for all vertex pairs, "
-       "and (39) is feasible with them.", ("s1_proposed|s2_proposed", CERTIFICATE),
-       "max Re eig(A_i - L_j C) < 0 over the 4 pairs (gains of the proposed run) and the numpy "
-       "recheck of (39)/(41) with those gains certifies",
-       "Re < 0 at every frozen vertex pair is the definition of a stable error at that pair; "
-       "(39) is the paper's own certificate for the whole polytope, rechecked by eigenvalues "
-       "rather than trusting a solver status; no margin is claimed, so none is required.")
+claim("G-1", "The observer gains (51) give a stable estimation error for all vertex pairs, "
+      "and (39) is feasible with them.", ("s1_proposed|s2_proposed", CERTIFICATE),
+      "max Re eig(A_i - L_j C) < 0 over the 4 pairs (gains of the proposed run) and the numpy "
+      "recheck of (39)/(41) with those gains certifies",
+      "Re < 0 at every frozen vertex pair is the definition of a stable error at that pair; "
+      "(39) is the paper's own certificate for the whole polytope, rechecked by eigenvalues "
+      "rather than trusting a solver status; no margin is claimed, so none is required.",
+      measure="_g1")
 def _g1(ctx: ClaimContext) -> Outcome:
     m = ctx.model
     L = np.asarray(ctx.run("s1_proposed|s2_proposed").info["observer_L"], dtype=float)
@@ -97,12 +125,13 @@ def _baseline_rho(ctx: ClaimContext, K: np.ndarray, period: float) -> float:
                      for A in ctx.A_vertices))
 
 
-@claim("G-2a", "The baseline gain K (53), applied as the run applies it (u = +K x~, continuous "
-       "unless baseline.period_s > 0), stabilises every vertex.", ("s1_baseline|s2_baseline",),
-       "continuous: max Re eig(A_j + B K) < 0; sampled: spectral radius of the ZOH loop < 1 at "
-       "the period the run used",
-       "stability of the loop that was actually simulated is what makes the comparison "
-       "meaningful; vertices bound the frozen-theta range since A is affine in theta.")
+claim("G-2a", "The baseline gain K (53), applied as the run applies it (u = +K x~, continuous "
+      "unless baseline.period_s > 0), stabilises every vertex.", ("s1_baseline|s2_baseline",),
+      "continuous: max Re eig(A_j + B K) < 0; sampled: spectral radius of the ZOH loop < 1 at "
+      "the period the run used",
+      "stability of the loop that was actually simulated is what makes the comparison "
+      "meaningful; vertices bound the frozen-theta range since A is affine in theta.",
+      measure="_g2a")
 def _g2a(ctx: ClaimContext) -> Outcome:
     rb = ctx.run("s1_baseline|s2_baseline")
     K, per = baseline_K(rb), rb.config.baseline.period_s
@@ -114,14 +143,15 @@ def _g2a(ctx: ClaimContext) -> Outcome:
     return Outcome({}, {"period_s": per, "spectral_radius": val}, val < 1)
 
 
-@claim("G-2b", "(note 6.3, not the paper) Sampled with zero-order hold at the MPC period T, the "
-       "same K is NOT stabilising, so [4] must run as continuous feedback (or T <= 2 ms).",
-       ("s1_baseline|s2_baseline",),
-       "spectral radius rho of the ZOH loop u = +K x~(kT) at the MPC period T: rho > 1 "
-       "(PASS confirms the note's finding); rho at 2 ms given for contrast",
-       "a separate fact from G-2a, reported on its own so that one PASS does not mix 'stable "
-       "as run' with 'unstable as the paper's discrete-time [4] would be run'; rho > 1 is the "
-       "exact instability test of a linear sampled loop.")
+claim("G-2b", "(note 6.3, not the paper) Sampled with zero-order hold at the MPC period T, the "
+      "same K is NOT stabilising, so [4] must run as continuous feedback (or T <= 2 ms).",
+      ("s1_baseline|s2_baseline",),
+      "spectral radius rho of the ZOH loop u = +K x~(kT) at the MPC period T: rho > 1 "
+      "(PASS confirms the note's finding); rho at 2 ms given for contrast",
+      "a separate fact from G-2a, reported on its own so that one PASS does not mix 'stable "
+      "as run' with 'unstable as the paper's discrete-time [4] would be run'; rho > 1 is the "
+      "exact instability test of a linear sampled loop.",
+      measure="_g2b")
 def _g2b(ctx: ClaimContext) -> Outcome:
     rb = ctx.run("s1_baseline|s2_baseline")
     K, T = baseline_K(rb), rb.config.controller.T
@@ -139,12 +169,13 @@ def _s11(m: Mapping[str, Any]) -> dict[str, Any]:
             "settling_time_motor_speed_s": m["settling_time_motor_speed_s"]}
 
 
-@claim("S1-1", "The proposed loop tracks the reference omega_w* = 18 rad/s.",
-       ("s1_proposed", "s1_baseline"),
-       f"proposed: w_w settles in the {BAND_PCT} band and the final |x2| is inside it",
-       "the paper shows tracking in Fig. 5(b) without a number; the 2 % band is the usual "
-       "settling definition; zero error cannot be asked for since there is no integral action "
-       "(the note expects a small offset after t = 1 s from the 1.74 N m road mismatch).")
+claim("S1-1", "The proposed loop tracks the reference omega_w* = 18 rad/s.",
+      ("s1_proposed", "s1_baseline"),
+      f"proposed: w_w settles in the {BAND_PCT} band and the final |x2| is inside it",
+      "the paper shows tracking in Fig. 5(b) without a number; the 2 % band is the usual "
+      "settling definition; zero error cannot be asked for since there is no integral action "
+      "(the note expects a small offset after t = 1 s from the 1.74 N m road mismatch).",
+      measure="_s1_1")
 def _s1_1(ctx: ClaimContext) -> Outcome:
     mp, mb = ctx.metrics("s1_proposed"), ctx.metrics("s1_baseline")
     bd = band(ctx.run("s1_proposed"))
@@ -153,11 +184,12 @@ def _s1_1(ctx: ClaimContext) -> Outcome:
     return Outcome({**_s11(mp), "band_rad_s": bd}, _s11(mb), ok)
 
 
-@claim("S1-2", "The observer converges from xhat(0) = 0 using only y = x2 and an inexact "
-       "theta-hat.", ("s1_proposed",),
-       "||x - xhat|| falls below 1 % of its initial value and stays there before t_end",
-       "two orders of magnitude is convergence on the scale of a plot like Fig. 5; exact "
-       "convergence is not expected because theta-hat differs from theta after t = 1 s.")
+claim("S1-2", "The observer converges from xhat(0) = 0 using only y = x2 and an inexact "
+      "theta-hat.", ("s1_proposed",),
+      "||x - xhat|| falls below 1 % of its initial value and stays there before t_end",
+      "two orders of magnitude is convergence on the scale of a plot like Fig. 5; exact "
+      "convergence is not expected because theta-hat differs from theta after t = 1 s.",
+      measure="_s1_2")
 def _s1_2(ctx: ClaimContext) -> Outcome:
     rp = ctx.run("s1_proposed")
     t1 = time_to_fraction(rp, CONVERGED_FRACTION)
@@ -169,14 +201,15 @@ def _s1_2(ctx: ClaimContext) -> Outcome:
                    bool(np.isfinite(t1)))
 
 
-@claim("S1-3", "Tracking is robust to the aerodynamic change at t = 1 s.",
-       ("s1_proposed", "s1_proposed_no_aero"),
-       f"the change's own effect, against the same run without it: max |x2(with) - "
-       f"x2(without)| on [1 s, t_end] and the change of the steady error (last 0.5 s) both "
-       f"below the {BAND_PCT} band",
-       "comparing with the run without the change isolates its effect from the leftover "
-       "initial transient; 'robust' is read as 'tracking stays within the tolerance used for "
-       "tracking itself' (S1-1's band), not as 'no effect' (there is no integral action).")
+claim("S1-3", "Tracking is robust to the aerodynamic change at t = 1 s.",
+      ("s1_proposed", "s1_proposed_no_aero"),
+      f"the change's own effect, against the same run without it: max |x2(with) - "
+      f"x2(without)| on [1 s, t_end] and the change of the steady error (last 0.5 s) both "
+      f"below the {BAND_PCT} band",
+      "comparing with the run without the change isolates its effect from the leftover "
+      "initial transient; 'robust' is read as 'tracking stays within the tolerance used for "
+      "tracking itself' (S1-1's band), not as 'no effect' (there is no integral action).",
+      measure="_s1_3")
 def _s1_3(ctx: ClaimContext) -> Outcome:
     rw, rn = ctx.run("s1_proposed"), ctx.run("s1_proposed_no_aero")
     t = rw.data["t"]
@@ -192,10 +225,11 @@ def _s1_3(ctx: ClaimContext) -> Outcome:
                    d_max < bd and abs(ss_with - ss_without) < bd)
 
 
-@claim("S1-4", "[4] tracks the motor speed better than the proposed method.",
-       ("s1_proposed", "s1_baseline"), "IAE of x1 (rad): baseline < proposed",
-       "Fig. 5(a) compares whole transients; the integral of |x1| weighs the whole run; the "
-       "paper gives no number, so 'better' is read as a strictly smaller integral.")
+claim("S1-4", "[4] tracks the motor speed better than the proposed method.",
+      ("s1_proposed", "s1_baseline"), "IAE of x1 (rad): baseline < proposed",
+      "Fig. 5(a) compares whole transients; the integral of |x1| weighs the whole run; the "
+      "paper gives no number, so 'better' is read as a strictly smaller integral.",
+      measure="_s1_4")
 def _s1_4(ctx: ClaimContext) -> Outcome:
     mp, mb = ctx.metrics("s1_proposed"), ctx.metrics("s1_baseline")
 
@@ -205,13 +239,14 @@ def _s1_4(ctx: ClaimContext) -> Outcome:
     return Outcome(part(mp), part(mb), mb["iae_motor_speed"] < mp["iae_motor_speed"])
 
 
-@claim("S1-5", "[4] oscillates in all states; the proposed method does not.",
-       ("s1_proposed", "s1_baseline"),
-       "amplitude of the baseline's closed-loop tone (f from eig(A + B K)) in every x_i on "
-       "[1.5 s, t_end]: baseline > 10 x proposed",
-       "the tone of the baseline's lightly damped pair is the oscillation Fig. 5 shows; 10x "
-       "(20 dB) separates 'oscillates' from 'does not' robustly to leakage; starting at 1.5 s "
-       "leaves out the initial transient and the aerodynamic step.")
+claim("S1-5", "[4] oscillates in all states; the proposed method does not.",
+      ("s1_proposed", "s1_baseline"),
+      "amplitude of the baseline's closed-loop tone (f from eig(A + B K)) in every x_i on "
+      "[1.5 s, t_end]: baseline > 10 x proposed",
+      "the tone of the baseline's lightly damped pair is the oscillation Fig. 5 shows; 10x "
+      "(20 dB) separates 'oscillates' from 'does not' robustly to leakage; starting at 1.5 s "
+      "leaves out the initial transient and the aerodynamic step.",
+      measure="_s1_5")
 def _s1_5(ctx: ClaimContext) -> Outcome:
     rp, rb = ctx.run("s1_proposed"), ctx.run("s1_baseline")
     A = ctx.A_vertices[-1]
@@ -244,15 +279,16 @@ def _input_amplitudes(r: SimulationResult) -> dict[str, Any]:
     return d
 
 
-@claim("S1-6", "The control amplitude of [4] is about twice the proposed one.",
-       ("s1_proposed", "s1_baseline"),
-       "peak-to-peak of T_m after the first 0.1 s, baseline / proposed, in [1.5, 2.5]; peak and "
-       "RMS of u and T_m reported",
-       "Fig. 5(d) compares the two T_m traces over the run; the extent of a trace is what "
-       "'amplitude' means when one trace oscillates about T_m* and the other is a one-sided "
-       "transient; skipping 0.1 s keeps the saturated initial samples (u(0) = K x~(0)) from "
-       "deciding; the peaks alone (both at the bound) cannot tell the controllers apart; "
-       "'about twice' is 2 +- 25 %.")
+claim("S1-6", "The control amplitude of [4] is about twice the proposed one.",
+      ("s1_proposed", "s1_baseline"),
+      "peak-to-peak of T_m after the first 0.1 s, baseline / proposed, in [1.5, 2.5]; peak and "
+      "RMS of u and T_m reported",
+      "Fig. 5(d) compares the two T_m traces over the run; the extent of a trace is what "
+      "'amplitude' means when one trace oscillates about T_m* and the other is a one-sided "
+      "transient; skipping 0.1 s keeps the saturated initial samples (u(0) = K x~(0)) from "
+      "deciding; the peaks alone (both at the bound) cannot tell the controllers apart; "
+      "'about twice' is 2 +- 25 %.",
+      measure="_s1_6")
 def _s1_6(ctx: ClaimContext) -> Outcome:
     ap, ab = _input_amplitudes(ctx.run("s1_proposed")), _input_amplitudes(ctx.run("s1_baseline"))
     ratio = ab["p2p_T_m_after_0p1s"] / ap["p2p_T_m_after_0p1s"]
@@ -262,14 +298,15 @@ def _s1_6(ctx: ClaimContext) -> Outcome:
     return Outcome(ap, {**ratios, **ab}, lo <= ratio <= hi)
 
 
-@claim("S1-7", "The input constraint |u| <= ub holds at every sample (by the design, Theorem "
-       "1's input LMI).", ("s1_proposed",),
-       "the unsaturated law F(k-1) xhat(k) never exceeds ub (count of samples = 0); the "
-       "applied u is clipped and so <= ub by construction (reported, not used)",
-       "the paper claims the bound holds at every k through the LMI, without a clip; any "
-       "sample where the law itself exceeds ub means the clip, not the design, enforced it, so "
-       "zero is the only threshold the sentence allows; the fraction and the times show how "
-       "far it is from holding.")
+claim("S1-7", "The input constraint |u| <= ub holds at every sample (by the design, Theorem "
+      "1's input LMI).", ("s1_proposed",),
+      "the unsaturated law F(k-1) xhat(k) never exceeds ub (count of samples = 0); the "
+      "applied u is clipped and so <= ub by construction (reported, not used)",
+      "the paper claims the bound holds at every k through the LMI, without a clip; any "
+      "sample where the law itself exceeds ub means the clip, not the design, enforced it, so "
+      "zero is the only threshold the sentence allows; the fraction and the times show how "
+      "far it is from holding.",
+      measure="_s1_7")
 def _s1_7(ctx: ClaimContext) -> Outcome:
     rp = ctx.run("s1_proposed")
     ub = float(rp.info["u_max"])
@@ -283,17 +320,18 @@ def _s1_7(ctx: ClaimContext) -> Outcome:
                     "u_max_Nm": ub}, {}, len(over) == 0)
 
 
-@claim("S1-8", "The online LMI problem is feasible at every step and solved within one "
-       "sample.", ("s1_proposed", "s2_proposed"),
-       "over every solve of both scenarios: no infeasible, fallback or time-limit step, and "
-       "the largest modelled compute time (counted iterations x per-iteration cost measured "
-       "once, camt_mpc.study.compute_cost) < T; wall-clock and CPU times reported, not used",
-       "'every step' makes the worst solve decide, so the max is compared with T; the work "
-       "is counted (iterations of every attempt and of the tie-break), which does not change "
-       "with the machine's load, and priced by a cost model measured once (bounding every "
-       "sample of its benchmark); wall-clock times change with other processes (the verdict "
-       "flipped with three CPU-bound processes running) and are information only; compile "
-       "time is outside the measure (warmup() before the loop).")
+claim("S1-8", "The online LMI problem is feasible at every step and solved within one "
+      "sample.", ("s1_proposed", "s2_proposed"),
+      "over every solve of both scenarios: no infeasible, fallback or time-limit step, and "
+      "the largest modelled compute time (counted iterations x per-iteration cost measured "
+      "once, camt_mpc.study.compute_cost) < T; wall-clock and CPU times reported, not used",
+      "'every step' makes the worst solve decide, so the max is compared with T; the work "
+      "is counted (iterations of every attempt and of the tie-break), which does not change "
+      "with the machine's load, and priced by a cost model measured once (bounding every "
+      "sample of its benchmark); wall-clock times change with other processes (the verdict "
+      "flipped with three CPU-bound processes running) and are information only; compile "
+      "time is outside the measure (warmup() before the loop).",
+      measure="_s1_8")
 def _s1_8(ctx: ClaimContext) -> Outcome:
     from camt_mpc.control.mpc import Branch
     from camt_mpc.online.solvers import SolverStatus
@@ -344,10 +382,11 @@ def _s1_8(ctx: ClaimContext) -> Outcome:
     return Outcome(prop, {}, ok)
 
 
-@claim("S1-9", "The scheduling parameter respects the bounds (8).", ("s1_proposed", "s1_baseline"),
-       "proposed: theta(t) within the design box for the whole run (time outside = 0)",
-       "(8) is an assumption of the polytopic design, so any time outside voids its guarantee; "
-       "no tolerance is stated (the note predicts 0.5815 > 0.58 after t = 1 s, marginal).")
+claim("S1-9", "The scheduling parameter respects the bounds (8).", ("s1_proposed", "s1_baseline"),
+      "proposed: theta(t) within the design box for the whole run (time outside = 0)",
+      "(8) is an assumption of the polytopic design, so any time outside voids its guarantee; "
+      "no tolerance is stated (the note predicts 0.5815 > 0.58 after t = 1 s, marginal).",
+      measure="_s1_9")
 def _s1_9(ctx: ClaimContext) -> Outcome:
     def part(m: Mapping[str, Any]) -> dict[str, Any]:
         return {"theta_min": m["theta_min"], "theta_max": m["theta_max"],
@@ -357,10 +396,11 @@ def _s1_9(ctx: ClaimContext) -> Outcome:
 
 
 # ----------------------------------------------------------------------------- scenario 2
-@claim("S2-1", "The proposed loop tracks the new reference 25 rad/s.",
-       ("s2_proposed", "s2_baseline"),
-       f"proposed: w_w settles in the {BAND_PCT} band after the step and the final |x2| is "
-       f"inside it", "as S1-1, after the reference step (Fig. 6(b)).")
+claim("S2-1", "The proposed loop tracks the new reference 25 rad/s.",
+      ("s2_proposed", "s2_baseline"),
+      f"proposed: w_w settles in the {BAND_PCT} band after the step and the final |x2| is "
+      f"inside it", "as S1-1, after the reference step (Fig. 6(b)).",
+      measure="_s2_1")
 def _s2_1(ctx: ClaimContext) -> Outcome:
     mp, mb = ctx.metrics("s2_proposed"), ctx.metrics("s2_baseline")
     bd = band(ctx.run("s2_proposed"))
@@ -369,12 +409,13 @@ def _s2_1(ctx: ClaimContext) -> Outcome:
     return Outcome({**settles(mp), "band_rad_s": bd}, settles(mb), ok)
 
 
-@claim("S2-2", "The proposed method gives a smaller shaft-twist deviation (comfort) than [4].",
-       ("s2_proposed", "s2_baseline"),
-       "max |x3| on [t_step, t_step + 1.5 s]: proposed < baseline (RMS twist rate reported)",
-       "x3, the shaft-twist deviation, is the comfort quantity the paper names (Fig. 6(c)); "
-       "1.5 s holds the step's transient (about two periods of the baseline's 1.24 Hz "
-       "pair); the paper states no margin, so strictly smaller.")
+claim("S2-2", "The proposed method gives a smaller shaft-twist deviation (comfort) than [4].",
+      ("s2_proposed", "s2_baseline"),
+      "max |x3| on [t_step, t_step + 1.5 s]: proposed < baseline (RMS twist rate reported)",
+      "x3, the shaft-twist deviation, is the comfort quantity the paper names (Fig. 6(c)); "
+      "1.5 s holds the step's transient (about two periods of the baseline's 1.24 Hz "
+      "pair); the paper states no margin, so strictly smaller.",
+      measure="_s2_2")
 def _s2_2(ctx: ClaimContext) -> Outcome:
     rp, rb = ctx.run("s2_proposed"), ctx.run("s2_baseline")
     t_step = rp.config.reference.last_change_s
@@ -388,13 +429,14 @@ def _s2_2(ctx: ClaimContext) -> Outcome:
     return Outcome(pp, pb, pp["peak_abs_x3_rad"] < pb["peak_abs_x3_rad"])
 
 
-@claim("S2-3", "[4] reaches its input bound; the proposed input has a lower amplitude.",
-       ("s2_proposed", "s2_baseline"),
-       "after the first 0.1 s: baseline |u| at ub for a fraction > 0, and peak-to-peak of "
-       "T_m proposed < baseline; peak and RMS of u and T_m reported",
-       "Fig. 7(b) compares the T_m traces; the same reading of 'amplitude' as S1-6; the first "
-       "0.1 s (initial error, u(0) = K x~(0) saturated) is left out so that reaching the bound "
-       "means during the run, not at the initial sample; 'lower' has no stated margin.")
+claim("S2-3", "[4] reaches its input bound; the proposed input has a lower amplitude.",
+      ("s2_proposed", "s2_baseline"),
+      "after the first 0.1 s: baseline |u| at ub for a fraction > 0, and peak-to-peak of "
+      "T_m proposed < baseline; peak and RMS of u and T_m reported",
+      "Fig. 7(b) compares the T_m traces; the same reading of 'amplitude' as S1-6; the first "
+      "0.1 s (initial error, u(0) = K x~(0) saturated) is left out so that reaching the bound "
+      "means during the run, not at the initial sample; 'lower' has no stated margin.",
+      measure="_s2_3")
 def _s2_3(ctx: ClaimContext) -> Outcome:
     rp, rb = ctx.run("s2_proposed"), ctx.run("s2_baseline")
     ap, ab = _input_amplitudes(rp), _input_amplitudes(rb)
@@ -416,16 +458,17 @@ def _road_torque_events(r: SimulationResult, t_switch: float, t_step: float) -> 
             "T_road_change_over_step_Nm": steady(r, "T_road") - float(np.mean(before))}
 
 
-@claim("S2-4", "The disturbance depends on the aerodynamic parameters and the speed (Fig. 7a).",
-       ("s2_proposed", "s2_baseline"),
-       "road torque T_road(t) = k_a(t) w_w|w_w| + w along each controller's own speed, for "
-       "both: its one-step jump at the switch > 10x its largest one-step change in the 0.5 s "
-       "before (parameters), and its steady change over the reference step > 0 and larger "
-       "than its peak-to-peak in the 0.5 s before the step (speed)",
-       "T_road is the torque the road puts on each vehicle, so it depends on the run and not "
-       "only on the schedule (w_eff, also reported, does not); w_w is continuous, so a jump in "
-       "one step at the switch can only come from k_a; a speed effect must stand out of the "
-       "controller's own fluctuation (the baseline oscillates).")
+claim("S2-4", "The disturbance depends on the aerodynamic parameters and the speed (Fig. 7a).",
+      ("s2_proposed", "s2_baseline"),
+      "road torque T_road(t) = k_a(t) w_w|w_w| + w along each controller's own speed, for "
+      "both: its one-step jump at the switch > 10x its largest one-step change in the 0.5 s "
+      "before (parameters), and its steady change over the reference step > 0 and larger "
+      "than its peak-to-peak in the 0.5 s before the step (speed)",
+      "T_road is the torque the road puts on each vehicle, so it depends on the run and not "
+      "only on the schedule (w_eff, also reported, does not); w_w is continuous, so a jump in "
+      "one step at the switch can only come from k_a; a speed effect must stand out of the "
+      "controller's own fluctuation (the baseline oscillates).",
+      measure="_s2_4")
 def _s2_4(ctx: ClaimContext) -> Outcome:
     rp, rb = ctx.run("s2_proposed"), ctx.run("s2_baseline")
     sw = rp.config.road.switch_times
@@ -460,12 +503,13 @@ def _ok(d: Mapping[str, Any]) -> bool:
                 and np.isfinite(d["time_to_1pct_est_err_s"]))
 
 
-@claim("S2-5", "The same observer gains and aerodynamic values work without redesign; (51) and "
-       "the recomputed L both work.", ("s2_proposed", "s2_proposed_design_L"),
-       "with L = (51) and with the Theorem 2 L: w_w settles after the step and the estimation "
-       "error converges (1 % of its initial value); peak |x3| and saturation reported",
-       "'work' is read with the thresholds of S1-2 and S2-1, so the two gains are judged as "
-       "the paper's own gains are.")
+claim("S2-5", "The same observer gains and aerodynamic values work without redesign; (51) and "
+      "the recomputed L both work.", ("s2_proposed", "s2_proposed_design_L"),
+      "with L = (51) and with the Theorem 2 L: w_w settles after the step and the estimation "
+      "error converges (1 % of its initial value); peak |x3| and saturation reported",
+      "'work' is read with the thresholds of S1-2 and S2-1, so the two gains are judged as "
+      "the paper's own gains are.",
+      measure="_s2_5")
 def _s2_5(ctx: ClaimContext) -> Outcome:
     dp, dd = _converged(ctx, "s2_proposed"), _converged(ctx, "s2_proposed_design_L")
     for d, name in ((dp, "s2_proposed"), (dd, "s2_proposed_design_L")):
@@ -475,12 +519,13 @@ def _s2_5(ctx: ClaimContext) -> Outcome:
     return Outcome({"L51": dp, "L_theorem2": dd}, {}, _ok(dp) and _ok(dd))
 
 
-@claim("S2-6", "theta leaves the +-0.58 box (up to about 0.81) yet the estimate and tracking "
-       "converge; repeated with the box [0, 0.9].", ("s2_proposed", "s2_proposed_box09"),
-       "with both boxes: w_w settles after the step and the estimation error converges (1 % "
-       "of its initial value); the time theta spends outside each box reported",
-       "the same convergence thresholds as S1-2 and S2-1; the premise (theta outside the "
-       "+-0.58 box) is reported, not required, since the claim is about convergence.")
+claim("S2-6", "theta leaves the +-0.58 box (up to about 0.81) yet the estimate and tracking "
+      "converge; repeated with the box [0, 0.9].", ("s2_proposed", "s2_proposed_box09"),
+      "with both boxes: w_w settles after the step and the estimation error converges (1 % "
+      "of its initial value); the time theta spends outside each box reported",
+      "the same convergence thresholds as S1-2 and S2-1; the premise (theta outside the "
+      "+-0.58 box) is reported, not required, since the claim is about convergence.",
+      measure="_s2_6")
 def _s2_6(ctx: ClaimContext) -> Outcome:
     d58, d09 = _converged(ctx, "s2_proposed"), _converged(ctx, "s2_proposed_box09")
     return Outcome({"box_058": d58, "box_0_09": d09}, {}, _ok(d58) and _ok(d09))
@@ -526,6 +571,8 @@ def evaluate_claims(runs: ReproductionRuns | Mapping[str, SimulationResult], mod
                          res.baseline, bool(res.passed)))
     return out
 
+
+_bind_measures()
 
 __all__ = ["CLAIM_TABLE", "Claim", "ClaimSpec", "RUN_DESCRIPTIONS", "ReproductionRuns", "claim",
            "evaluate_claims", "format_claims_table"]
