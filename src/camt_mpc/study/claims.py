@@ -267,6 +267,14 @@ def _s1_5(ctx: ClaimContext) -> Outcome:
                                for i in (1, 2, 3)))
 
 
+def _ratio(a: float, b: float) -> float:
+    """``a / b`` of two amplitudes (>= 0); a zero ``b`` gives inf (``a > 0``) or nan (both 0),
+    which fail any range test, instead of a ZeroDivisionError (a flat proposed torque)."""
+    if b == 0:
+        return float("inf") if a > 0 else float("nan")
+    return a / b
+
+
 def _input_amplitudes(r: SimulationResult) -> dict[str, Any]:
     """The deciding reading (peak-to-peak of T_m after 0.1 s) first, then the others."""
     late = window(r, "T_m", INITIAL_SKIP_S)
@@ -291,9 +299,10 @@ claim("S1-6", "The control amplitude of [4] is about twice the proposed one.",
       measure="_s1_6")
 def _s1_6(ctx: ClaimContext) -> Outcome:
     ap, ab = _input_amplitudes(ctx.run("s1_proposed")), _input_amplitudes(ctx.run("s1_baseline"))
-    ratio = ab["p2p_T_m_after_0p1s"] / ap["p2p_T_m_after_0p1s"]
-    ratios = {"ratio_p2p_T_m_after_0p1s": ratio, "ratio_rms_u": ab["rms_u"] / ap["rms_u"],
-              "ratio_peak_T_m_after_0p1s": ab["peak_T_m_after_0p1s"] / ap["peak_T_m_after_0p1s"]}
+    ratio = _ratio(ab["p2p_T_m_after_0p1s"], ap["p2p_T_m_after_0p1s"])
+    ratios = {"ratio_p2p_T_m_after_0p1s": ratio, "ratio_rms_u": _ratio(ab["rms_u"], ap["rms_u"]),
+              "ratio_peak_T_m_after_0p1s": _ratio(ab["peak_T_m_after_0p1s"],
+                                                  ap["peak_T_m_after_0p1s"])}
     lo, hi = RATIO_ABOUT_TWICE
     return Outcome(ap, {**ratios, **ab}, lo <= ratio <= hi)
 
