@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from camt_mpc.errors import ConfigError
@@ -16,6 +17,7 @@ from camt_mpc.model.params import (
     RoadSchedule,
     VehicleParams,
     check_keys,
+    check_real,
 )
 
 
@@ -99,3 +101,57 @@ def test_load_torque_eq4_by_hand():
         rolling = 0.012 * math.cos(grade)
         assert v.w_load(road) == pytest.approx(v.m_v * v.g * v.r_w * (rolling + math.sin(grade)),
                                                rel=1e-12)
+
+
+def _allowed(value, **rule):
+    with pytest.raises(ConfigError) as e:
+        check_real("sec.f", value, **rule)
+    assert e.value.field == "sec.f"
+    return e.value.allowed
+
+
+def test_check_real_states_the_rule_it_applies():
+    """The message of every refusal is the rule, exactly: the range with its open or closed
+    lower end, the sign rules, the unit; the kind of value refused (not a number, a complex
+    number, not finite) with the range when there is one and nothing after it otherwise."""
+    assert _allowed(0.5, lo=0.5, hi=1.0, lo_open=True) == "a number in (0.5, 1]"
+    assert check_real("sec.f", 0.5, lo=0.5, hi=1.0) == 0.5            # a closed end is allowed
+    assert _allowed(0.4, lo=0.5, hi=1.0) == "a number in [0.5, 1]"
+    assert _allowed(3.0, lo=1.0, hi=2.0, unit="m") == "a number in [1, 2] m"
+    assert _allowed(0.5, lo=0.5, lo_open=True, unit="s") == "a number > 0.5 s"
+    assert _allowed(0.4, lo=0.5) == "a number >= 0.5"
+    assert _allowed(2.0, hi=1.0) == "a number <= 1"
+    assert _allowed(0.0, positive=True) == "a number > 0"
+    assert check_real("sec.f", 1e-300, positive=True) == 1e-300
+    assert _allowed(-1e-300, nonnegative=True) == "a number >= 0"
+    assert check_real("sec.f", 0.0, nonnegative=True) == 0.0
+    assert _allowed(-1.0, nonnegative=True, hi=2.0) == "a number in [0, 2]"
+    assert _allowed(0.0, positive=True, hi=2.0) == "a number in (0, 2]"
+    assert _allowed("abc") == "a real number"
+    assert _allowed("abc", lo=0.0, hi=1.0) == "a real number in [0, 1]"
+    assert _allowed(1 + 2j) == "a real number, not a complex one"
+    assert _allowed(1 + 2j, positive=True) == "a real number, not a complex one > 0"
+    assert _allowed(True) == _allowed(np.bool_(False)) == "a real number"   # not "complex"
+    assert _allowed(math.inf) == "a finite real number"
+    assert _allowed(10**400) == "a finite real number"                # too large for a float
+    assert _allowed(math.nan, lo=0.0, hi=1.0) == "a finite real number in [0, 1]"
+
+
+def test_a_range_with_an_open_lower_end_is_honoured_by_the_section_check():
+    """``_validate`` passes each range's ``lo_open`` on (the shipped ranges are all closed)."""
+    from dataclasses import dataclass
+
+    from camt_mpc.model.params import ROAD_RANGES, VEHICLE_RANGES, _validate
+
+    assert not any(r[3] for r in (*ROAD_RANGES.values(), *VEHICLE_RANGES.values()))
+
+    @dataclass
+    class Gap:
+        a: float = 0.0
+
+    with pytest.raises(ConfigError) as e:
+        _validate(Gap(), "gap", {"a": (0.0, 1.0, "m", True)})
+    assert e.value.field == "gap.a" and e.value.allowed == "a number in (0, 1] m"
+    g = Gap(1)
+    _validate(g, "gap", {"a": (0.0, 1.0, "m", True)})
+    assert g.a == 1.0 and isinstance(g.a, float)

@@ -79,8 +79,8 @@ def check_real(field: str, value: Any, *, positive: bool = False, nonnegative: b
     """
     rng = _range_text(lo, hi, unit, lo_open, positive, nonnegative)
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        what = "a real number, not a complex one" if isinstance(value, numbers.Complex) \
-            else "a real number"
+        cplx = isinstance(value, numbers.Complex) and not isinstance(value, numbers.Real)
+        what = "a real number, not a complex one" if cplx else "a real number"   # not bools
         raise ConfigError(field, value, what + (f" {rng}" if rng else ""))
     try:
         v = float(value)
