@@ -79,10 +79,16 @@ def rec(k, branch=Branch.SOLVED, status="optimal", attempts=1, ipm=10, tb=0, u_u
 
 
 def claim(cid, runs, model=STABLE, cert=None):
-    """The claim ``cid`` evaluated on ``runs``."""
-    out = {c.id: c for c in C.evaluate_claims(runs, model, cert)}[cid]
-    assert out.evaluated
-    return out
+    """The claim ``cid`` evaluated on ``runs`` (only this claim's function runs, as
+    :func:`~camt_mpc.study.claims.evaluate_claims` runs it, so that a mutant of one claim runs
+    only the tests of that claim)."""
+    spec = next(s for s in C.CLAIM_TABLE if s.id == cid)
+    ctx = S.ClaimContext(S.ReproductionRuns.from_mapping(runs), model, cert)
+    have = set(ctx.runs.available()) | ({S.CERTIFICATE} if cert is not None else set())
+    assert all(set(n.split("|")) & have for n in spec.needs), spec.needs
+    res = spec.measure(ctx)
+    return S.Claim(spec.id, spec.statement, spec.criterion, spec.why, res.proposed,
+                   res.baseline, bool(res.passed))
 
 
 def decay(t):
@@ -100,7 +106,7 @@ def test_every_row_is_bound_to_its_module_function():
     for spec in C.CLAIM_TABLE:
         assert spec.measure is getattr(C, names[spec.id])
     assert not C._PENDING
-    with pytest.raises(RuntimeError, match="not bound"):
+    with pytest.raises(RuntimeError, match=r"^claim function not bound \(camt_mpc\.study"):
         C._unbound(None)
 
 
@@ -111,6 +117,7 @@ def test_claim_registers_by_decorator_and_by_name():
         assert fn is C._s1_4
         C.claim("X-2", "s2", ("s1_baseline",), "c2", "w2", measure="_s1_9")
         assert C._PENDING == {n + 1: "_s1_9"}
+        assert C.CLAIM_TABLE[n + 1].measure is C._unbound        # until bound
         C._bind_measures()
         assert not C._PENDING
         a, b = C.CLAIM_TABLE[n:]
@@ -296,6 +303,16 @@ def test_s1_3_effect_of_the_change_against_the_run_without_it():
     assert before.passed and before.proposed["max_abs_x2_diff_after_1s"] < 1e-12
     pulse = s13(lambda t: np.where((t > 1.2) & (t < 1.3), 1.0, 0.0))
     assert not pulse.passed and pulse.proposed["steady_error_change"] == pytest.approx(0.0)
+    assert pulse.proposed["max_abs_x2_after_1s_with"] == pytest.approx(1.0, abs=1e-4)
+    at_band = s13(lambda t: np.where((t > 1.2) & (t < 1.3), bd, 0.0))
+    assert at_band.proposed["max_abs_x2_diff_after_1s"] == pytest.approx(bd)
+    assert not claim("S1-3", {"s1_proposed": run(x2=lambda t: np.where((t > 1.2) & (t < 1.3),
+                                                                         bd, 0.0)),
+                              "s1_proposed_no_aero": run()}).passed    # d_max = band exactly
+    first = s13(lambda t: np.where(np.arange(len(t)) == 500, 1.0, 0.0))   # t = 1 s: read
+    assert first.proposed["max_abs_x2_diff_after_1s"] == pytest.approx(1.0)
+    same = claim("S1-3", {"s1_proposed": run(x2=0.2), "s1_proposed_no_aero": run(x2=0.2)})
+    assert same.passed and same.proposed["steady_error_change"] == 0.0
     # a run without the change that ends at 2.5 s: the difference is taken up to 2.5 s, the
     # steady values each over its own run's last 0.5 s
     short = run(x2=decay, t_end=2.5)
@@ -304,6 +321,8 @@ def test_s1_3_effect_of_the_change_against_the_run_without_it():
     assert late.proposed["steady_x2_with"] == pytest.approx(-0.5 * 250 / 251)
     assert late.proposed["steady_error_change"] == pytest.approx(-0.5 * 250 / 251)
     assert not late.passed                               # |change| = 0.498 > band
+    last = s13(lambda t: np.where(np.arange(len(t)) == 1250, 1.0, 0.0), rn=short)  # t = 2.5 s
+    assert last.proposed["max_abs_x2_diff_after_1s"] == pytest.approx(1.0)
     ok_late = s13(lambda t: np.where(t > 2.5 + 1e-9, -0.3, 0.0), rn=short)
     assert ok_late.passed
 
@@ -321,10 +340,11 @@ def test_s1_4_iae_of_x1():
     assert not s14(1.0, 1.0).passed and not s14(0.5, 1.0).passed
 
 
-OSC = SimpleNamespace(A_vertices=[np.diag([-1.0, -2.0, -3.0]),
-                                  np.array([[-0.1, 4 * np.pi, 0.0], [-4 * np.pi, -0.1, 0.0],
+OSC = SimpleNamespace(A_vertices=[np.diag([-1.0, -2.0, -3.0]), np.diag([-1.0, -2.0, -3.0]),
+                                  np.array([[-1.1, 4 * np.pi, 0.0], [-4 * np.pi, -0.1, 0.0],
                                             [0.0, 0.0, -1.0]])], B=B1, C=C2)
-"""The last vertex (the one S1-5 reads) with K = 0 has the pair -0.1 +- j 4 pi: a 2 Hz tone."""
+"""The last vertex (the one S1-5 reads) with the baseline's K = [1, 0, 0] has the pair
+-0.1 +- j 4 pi: a 2 Hz tone (A - B K would have another frequency, the other vertices none)."""
 
 
 def test_s1_5_tone_of_the_baseline_in_every_state():
@@ -333,7 +353,8 @@ def test_s1_5_tone_of_the_baseline_in_every_state():
 
     def s15(amp_p=(0.05, 0.05, 0.05), early=0.0):
         rp = run(**{f"x{i}": sine(a, early) for i, a in zip((1, 2, 3), amp_p, strict=True)})
-        rb = run("baseline", x1=sine(1.0), x2=sine(1.0), x3=sine(1.0))
+        rb = run("baseline", x1=sine(1.0), x2=sine(1.0), x3=sine(1.0),
+                 baseline_K=[[1.0, 0.0, 0.0]])
         return claim("S1-5", {"s1_proposed": rp, "s1_baseline": rb}, OSC)
 
     c = s15(early=5.0)                  # before 1.5 s: not read
@@ -349,6 +370,9 @@ def test_s1_5_tone_of_the_baseline_in_every_state():
         amps = [0.05, 0.05, 0.05]
         amps[i] = 0.2
         assert not s15(tuple(amps)).passed
+    flat = claim("S1-5", {"s1_proposed": run(), "s1_baseline": run(
+        "baseline", baseline_K=[[1.0, 0.0, 0.0]])}, OSC)     # no tone at all: 0 > 10 x 0 fails
+    assert flat.baseline["amp_x1_at_f"] == 0.0 and not flat.passed
 
 
 def _pulse(a):
@@ -475,7 +499,40 @@ def test_s1_8_counted_work_below_the_period():
     assert not none.passed and none.proposed["solves"] == 0
     assert none.proposed["worst_sample_ipm_iterations"] == 0
     assert none.proposed["max_ipm_iterations"] == 0
+    assert none.proposed["worst_sample_tie_break_iterations"] == 0
     assert math.isnan(none.proposed["max_model_ms"])
+
+
+def test_s1_8_with_a_cost_model_of_round_numbers(monkeypatch):
+    """Costs of 1 ms per attempt, 0.5 ms per IPM and 0.25 ms per tie-break iteration: a
+    sample of 1 attempt and 18 iterations costs exactly T = 10 ms (not below it); the cost
+    text, the worst sample when it is the first, T of scenario 1, a wall time of exactly T."""
+    from camt_mpc.study import compute_cost
+
+    cost = replace(compute_cost.load_cost_model(), c_attempt_ms=0.999, c_ipm_ms=0.0999,
+                   c_tb_ms=0.00999, processor="", date="2030-01-01")
+    monkeypatch.setattr(compute_cost, "load_cost_model", lambda: cost)
+
+    def s18(recs1, recs2=(), **info):
+        r1 = run(records=recs1, **info)
+        r2 = run(scenario="scenario2", records=recs2, cfg={"controller": {"T": 0.02}})
+        return claim("S1-8", {"s1_proposed": r1, "s2_proposed": r2})
+
+    c = s18([rec(0, ipm=30, tb=7, wall=10.0), rec(1, ipm=5, tb=1, wall=9.99)],
+            [rec(0, ipm=3)], warmup_ms={"a": 1.23456})
+    assert c.proposed["cost_model"] == ("999 us/attempt + 99.9 us/IPM iteration + 9.99 "
+                                        "us/tie-break iteration, measured 2030-01-01 on "
+                                        "unknown CPU")
+    assert c.proposed["T_ms"] == 10.0                           # scenario 1's period
+    assert (c.proposed["worst_sample_ipm_iterations"],
+            c.proposed["worst_sample_tie_break_iterations"]) == (30, 7)
+    assert c.proposed["info_over_T_wall_solves"] == 1           # 10.0 ms is not within T
+    assert c.proposed["warmup_ms_before_loops"] == 1.235
+    round_cost = replace(cost, c_attempt_ms=1.0, c_ipm_ms=0.5, c_tb_ms=0.25)
+    monkeypatch.setattr(compute_cost, "load_cost_model", lambda: round_cost)
+    at_T = s18([rec(0, ipm=18)])
+    assert at_T.proposed["max_model_ms"] == 10.0 and not at_T.passed
+    assert s18([rec(0, ipm=16, tb=3)]).passed                 # 9.75 ms
 
 
 def test_s1_9_theta_inside_the_box():
@@ -611,6 +668,48 @@ def test_s2_4_road_torque_jumps_at_the_switch_and_changes_with_the_speed():
     assert c.passed is False and c.proposed == {"switch_times": [], "t_step": 2.0}
 
 
+def _s2_4_at(t_switch, t_step, road, w_eff=0.0):
+    """S2-4 on two equal runs of scenario 2 with the road switch at ``t_switch`` and the
+    reference step at ``t_step`` (s)."""
+    from camt_mpc.model.params import RoadConditions, RoadSchedule
+
+    cfg = {"reference": {"omega_w": [[0.0, 18.0], [t_step, 25.0]]}}
+    r = run(scenario="scenario2", T_road=road, w_eff=w_eff, cfg=cfg)
+    sched = RoadSchedule(((0.0, RoadConditions()), (t_switch, RoadConditions(C_d=0.4))))
+    r = replace(r, config=replace(r.config, road=sched))
+    return claim("S2-4", {"s2_proposed": r, "s2_baseline": r})
+
+
+def test_s2_4_reads_the_samples_around_the_switch():
+    def road(t_sw, t_step, change=3.0, pre=None, extra=None):
+        def f(t):
+            before = pre(t) if pre else np.full_like(t, 40.0)
+            T = np.where(t < t_sw - 1e-9, before,
+                         np.where(t < t_step - 1e-9, 45.0, 45.0 + change))
+            return T + (extra(t) if extra else 0.0)
+        return f
+
+    # a ramp before the switch: the jump is from the sample just before it
+    c = _s2_4_at(1.0, 2.0, road(1.0, 2.0, pre=lambda t: 40.0 + t),
+                 w_eff=lambda t: np.where(t < 1.0 - 1e-9, 1.0 + t, 3.0))
+    assert c.proposed["T_road_jump_at_switch_Nm"] == pytest.approx(45.0 - 40.998, rel=1e-9)
+    assert c.proposed["max_one_step_change_before_switch_Nm"] == pytest.approx(DT, rel=1e-6)
+    assert c.proposed["w_eff_jump_at_switch_Nm_schedule_only"] == pytest.approx(3.0 - 1.998)
+    assert c.passed
+    # a disturbance more than 0.5 s before the switch is not the switch's noise
+    early = _s2_4_at(1.0, 2.0, road(1.0, 2.0, extra=lambda t: np.where(
+        (t > 0.1) & (t < 0.4), 3.0 * np.sin(40 * t), 0.0)))
+    assert early.proposed["max_one_step_change_before_switch_Nm"] == 0.0 and early.passed
+    # a switch at the first step: nothing before it to measure the noise on
+    first = _s2_4_at(0.002, 2.0, road(0.002, 2.0))
+    assert first.proposed["max_one_step_change_before_switch_Nm"] == 0.0
+    assert first.proposed["T_road_jump_at_switch_Nm"] == 5.0 and first.passed
+    # a reference step within the first second is a step (only t_step <= 0 is none)
+    assert _s2_4_at(0.5, 1.0, road(0.5, 1.0)).passed
+    small = _s2_4_at(1.0, 2.0, road(1.0, 2.0, change=0.5))       # any positive change
+    assert small.proposed["T_road_change_over_step_Nm"] == 0.5 and small.passed
+
+
 def _converging(x2=None, est=None, **kw):
     return run(scenario="scenario2", x2=after_step(decay) if x2 is None else x2, est=est, **kw)
 
@@ -743,8 +842,10 @@ def test_claim_record_and_table_text():
         f"{pad}proposed: x=1.235, n=3, d={{a: 0.5, b: s}}", f"{pad}baseline: y=2",
         "S9-2   FAIL          crit2", f"{pad}why: why2",
         "S9-3   NOT EVALUATED crit3", f"{pad}why: ", f"{pad}missing: s1_proposed, c",
-        rule, "1 of 2 evaluated claims pass", "not evaluated (1): S9-3"])
-    assert S.format_claims_table([a, b, m]) == expect
+        "S9-6   NOT EVALUATED c6", f"{pad}why: ", f"{pad}missing: x",
+        rule, "1 of 2 evaluated claims pass", "not evaluated (2): S9-3, S9-6"])
+    m2 = S.Claim("S9-6", "s", "c6", evaluated=False, missing=("x",))
+    assert S.format_claims_table([a, b, m, m2]) == expect
     many = S.Claim("S9-5", "s", "c", "w", {f"k{i}": i for i in range(12)})
     line = S.format_claims_table([many]).split("\n")[4]
     assert line == pad + "proposed: " + ", ".join(f"k{i}={i}" for i in range(10))

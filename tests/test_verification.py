@@ -161,3 +161,35 @@ def test_complex_data_is_an_error_naming_the_argument(paper_problem, form):
                        ((xs, Fs, z + 1j), "z")):
         with pytest.raises(ValueError, match=f"^{name} must be real"):
             check(*args)
+
+
+@pytest.mark.parametrize("form", ["verify", "Verifier"])
+def test_a_violation_equal_to_the_tolerance_is_accepted(paper_problem, form):
+    """The rule is ``worst > verify_rel_tol`` refuses: a point whose worst relative violation
+    is the tolerance itself is accepted (the value computed by the same check in the same
+    process, so the equality is exact)."""
+    prob = paper_problem
+    xs, Fs = _data(prob)
+    z = _point(prob, np.diag([1.0, 2.0, 3.0]))
+    w = _checks(prob)[form](xs, Fs, z).max_violation
+    assert w > 0
+    rep = _checks(prob, replace(DEFAULT_TOLERANCES, verify_rel_tol=w))[form](xs, Fs, z)
+    assert rep.ok and rep.max_violation == w and rep.reason == ""
+
+
+def test_an_interior_point_is_accepted_with_a_real_block_as_its_worst(paper_problem):
+    """The analytic centre of the near-optimal set is strictly inside every block: no
+    violation, and the worst block reported is the first block (every relative violation is
+    0), a name of the problem, never an empty or made-up one."""
+    from camt_mpc.online.solvers.reference import CvxpyClarabelSolver
+    from camt_mpc.online.tiebreak import AnalyticCentre
+
+    prob = paper_problem
+    xs, Fs = np.array([0.1, 0.2, 0.3]), np.zeros((1, 3))
+    z = AnalyticCentre(prob).solve(xs, Fs, CvxpyClarabelSolver(prob).solve(xs, Fs).z).z
+    exp = _expected(prob, xs, Fs, z)
+    assert min(ev for ev, _, _ in exp.values()) > 0              # strictly inside
+    for form, check in _checks(prob).items():
+        rep = check(xs, Fs, z)
+        assert rep.ok, form
+        assert rep.max_violation == 0.0 and rep.worst_block == prob.block_names()[0], form
