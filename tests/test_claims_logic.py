@@ -140,12 +140,20 @@ def test_evaluate_reads_a_mapping_or_the_typed_set_and_returns_plain_bools():
         assert out["S1-4"].statement == C.CLAIM_TABLE[6].statement
         assert out["S1-4"].criterion == C.CLAIM_TABLE[6].criterion
         assert out["S1-4"].why == C.CLAIM_TABLE[6].why
+        assert out["S1-4"].proposed == {"iae_motor_speed": pytest.approx(3.0),
+                                        "settling_time_motor_speed_s": 0.0}
+        assert out["S1-4"].baseline["iae_motor_speed"] == pytest.approx(1.5)
         assert out["S1-9"].passed is True
-        assert not out["G-1"].evaluated and out["G-1"].missing == ("observer_certificate",)
+        assert out["G-1"].evaluated is False and out["G-1"].passed is False
+        assert out["G-1"].missing == ("observer_certificate",)
+        spec = C.CLAIM_TABLE[0]
+        assert (out["G-1"].statement, out["G-1"].criterion, out["G-1"].why) == (
+            spec.statement, spec.criterion, spec.why)
         assert out["S1-3"].missing == ("s1_proposed_no_aero",)
-    # a certificate makes G-1 evaluable with the proposed run present
+    # a certificate makes G-1 evaluable with the proposed run present, and it is read
     c = {x.id: x for x in C.evaluate_claims({"s1_proposed": rp}, STABLE, {"certified": True})}
-    assert c["G-1"].evaluated and c["G-1"].missing == ()
+    assert c["G-1"].evaluated and c["G-1"].missing == () and c["G-1"].passed is True
+    assert c["G-1"].proposed["lmi39_certified"] is True
 
 
 # ----------------------------------------------------------------------------- G
@@ -261,6 +269,10 @@ def test_s1_2_observer_convergence():
                           "peak_err_1_to_1p5_s": pytest.approx(10 * math.exp(-5)),
                           "final_err": pytest.approx(10 * math.exp(-15)),
                           "max_abs_theta_minus_theta_hat": pytest.approx(0.02)}
+    bump = claim("S1-2", {"s1_proposed": run(est=lambda t: 10 * np.exp(-5 * t) + np.where(
+        (t > 1.6) & (t < 1.7), 1.0, 0.0))})           # after 1.5 s: not in the peak
+    assert bump.proposed["peak_err_1_to_1p5_s"] == pytest.approx(10 * math.exp(-5))
+    assert bump.proposed["time_to_1pct_s"] == pytest.approx(1.7) and bump.passed
     stuck = claim("S1-2", {"s1_proposed": run(est=lambda t: 10 * np.exp(-5 * t) + 0.2)})
     assert stuck.proposed["time_to_1pct_s"] == math.inf and not stuck.passed
 
@@ -432,7 +444,7 @@ def test_s1_7_unsaturated_law_never_above_the_bound():
     assert c.proposed["exceed_fraction"] == pytest.approx(6 / 7)
     assert c.proposed["exceed_times_s"] == pytest.approx([0.01, 0.02, 0.03, 0.04, 0.05])
     assert c.proposed["max_abs_u_unsat_Nm"] == 150.0
-    assert not s17([-100.5]).passed
+    assert not s17([-100.5]).passed and s17([-100.5]).proposed["exceed_fraction"] == 1.0
     empty = s17([])
     assert empty.passed and empty.proposed["samples"] == 0
     assert empty.proposed["exceed_fraction"] == 0.0 and empty.proposed["max_abs_u_unsat_Nm"] == 0
