@@ -204,7 +204,7 @@ def test_g2a_continuous_and_sampled():
     assert not g2a(0.6, name="s2_baseline").passed
     assert g2a(0.4, name="s2_baseline").passed
     s = g2a(0.0, period=0.1)
-    assert s.passed and s.baseline == {"period_s": 0.1,
+    assert s.passed and s.proposed == {} and s.baseline == {"period_s": 0.1,
                                        "spectral_radius": pytest.approx(math.exp(-0.05))}
     s = g2a(1.0, period=0.1)          # the vertex a = -0.5 leaves the unit circle
     assert not s.passed
@@ -292,6 +292,7 @@ def test_time_to_fraction_rules():
     assert ttf([0.0, 0.005, 0.0, 0.0, 0.0]) == 0.0      # e(0) = 0: threshold = frac itself
     assert ttf([0.0, 0.02, 0.0, 0.0, 0.0]) == pytest.approx(0.2)
     assert ttf([1.0, 0.5, 0.2, 0.05, 0.001], frac=0.1) == pytest.approx(0.3)
+    assert ttf([0.5, 0.008, 0.004, 0.001, 0.001]) == pytest.approx(0.2)   # 1 % of 0.5
 
 
 def test_s1_3_effect_of_the_change_against_the_run_without_it():
@@ -424,6 +425,8 @@ def test_s1_6_ratio_of_the_torque_amplitudes():
     assert flat.baseline["ratio_p2p_T_m_after_0p1s"] == math.inf and not flat.passed
     assert flat.baseline["ratio_rms_u"] == math.inf
     assert flat.baseline["ratio_peak_T_m_after_0p1s"] == pytest.approx(55.0 / 50.0)
+    assert C._ratio(0.5, 0.0) == math.inf and C._ratio(3.0, 2.0) == 1.5
+    assert math.isnan(C._ratio(0.0, 0.0))
     both = claim("S1-6", {"s1_proposed": run(), "s1_baseline": run("baseline")})
     assert math.isnan(both.baseline["ratio_p2p_T_m_after_0p1s"]) and not both.passed
 
@@ -786,6 +789,8 @@ def test_signal_helpers():
     assert S.saturated_fraction(r, 0.0) == pytest.approx((np.sum(t > 2.9) + 50) / len(t))
     r.data["u"] = np.where(t < 0.1, 99.99999995, 0.0)         # 1e-9 below the bound: at it
     assert S.saturated_fraction(r, 0.0) == pytest.approx(50 / len(t))
+    r.data["u"] = np.where(t < 0.1, 100.0 * (1 - 1e-9), 0.0)       # exactly on the threshold
+    assert S.saturated_fraction(r, 0.0) == pytest.approx(50 / len(t))
     a = S.amplitudes(r, "x2")
     assert a == {"peak_x2": pytest.approx(3.0), "peak_x2_after_0p1s": pytest.approx(3.0),
                  "p2p_x2": pytest.approx(3.0),
@@ -812,6 +817,8 @@ def test_tone_and_extrema():
     assert S.extrema_count(np.array([0.0, 1.0, 1.0 - 1e-8, 2.0])) == 2
     assert S.extrema_count(np.array([0.0, 1e-10, 0.0])) == 0        # 1e-9 of max(1, |x|)
     assert S.extrema_count(np.array([0.0, 2e-9, 0.0])) == 1
+    assert S.extrema_count(np.array([0.0, 1e-9, 0.0])) == 0         # on the threshold: flat
+    assert S.extrema_count(np.array([0.0, 10.0, 10.0 - 5e-9, 20.0])) == 0   # 1e-9 x 20
 
 
 def test_context_runs_and_metrics():
@@ -827,12 +834,14 @@ def test_context_runs_and_metrics():
     runs = S.ReproductionRuns(s1_baseline=rb, s2_proposed_box09=rp)
     assert runs.available() == ("s1_baseline", "s2_proposed_box09")
     assert S.ReproductionRuns.from_mapping({"s2_baseline": rb}).s2_baseline is rb
-    with pytest.raises(ConfigError, match="a SimulationResult or None") as e:
+    with pytest.raises(ConfigError) as e:
         S.ReproductionRuns(s2_baseline=1.5)
     assert e.value.field == "runs.s2_baseline" and e.value.value == "float"
+    assert e.value.allowed == "a SimulationResult or None"
     with pytest.raises(ConfigError, match="a run name: s1_proposed, s1_baseline, ") as e:
         S.ReproductionRuns.from_mapping({"s3": rb})
     assert e.value.field == "runs.s3" and e.value.value == "s3"
+    assert e.value.choices == tuple(S.RUN_DESCRIPTIONS)
 
 
 def test_claim_record_and_table_text():
