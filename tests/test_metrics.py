@@ -5,6 +5,7 @@ the finiteness rules. The mutation-testing target of docs/testing.md."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -351,3 +352,23 @@ def test_cycle_jerk_grid():
         short.data["omega_w"] = (1.0 + 0.05 * ts**2) / short.config.true_vehicle.r_w
         assert M.cycle_metrics(short)["cycle_peak_jerk_mps3"] == pytest.approx(expect,
                                                                                abs=1e-9)
+
+
+def test_json_metrics_nulls_only_an_unsettled_time():
+    inf = math.inf
+    m = {"settling_time_wheel_speed_s": inf, "settling_time_motor_speed_s": 1.5,
+         "other_s": inf, "count": 3}
+    assert M.json_metrics(m) == {"settling_time_wheel_speed_s": None,
+                                 "settling_time_motor_speed_s": 1.5, "other_s": inf,
+                                 "count": 3}
+    assert M.json_metrics({"settling_time_motor_speed_s": np.float64(inf)}) == {
+        "settling_time_motor_speed_s": None}
+
+
+def test_the_hold_margin_and_radius_keys_are_reported():
+    r = _synthetic()
+    assert M.tracking_metrics(r)["settling_hold_s"] == pytest.approx(0.5)
+    r.mpc_records = [replace(_rec(k), lmi_margin=0.1 * (k + 1), lmi_radius=0.2 * (k + 1))
+                     for k in range(3)]
+    g = M.gain_and_cost_metrics(r)
+    assert g["lmi_margin_min"] == pytest.approx(0.1) and g["lmi_radius_min"] == pytest.approx(0.2)
