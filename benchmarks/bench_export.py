@@ -85,13 +85,20 @@ def _size(files: dict[str, str], opt: tuple[str, ...] = ()) -> dict[str, int]:
             + tot["data"]}
 
 
-def _scenario(name: str, udds_s: float) -> dict:
+def recorded_run(name: str, udds_s: float):
+    """Simulate ``proposed`` on a shipped scenario (udds: its first ``udds_s`` s) and return
+    the setup and the controller, whose ``problem_log`` holds the recorded online problems."""
     cfg = load_scenario(name)
     if name == "udds":
         cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=udds_s))
     setup = build(cfg)
     ctrl = setup.make_controller("proposed")
     simulate(setup, ctrl)
+    return setup, ctrl
+
+
+def _scenario(name: str, udds_s: float) -> dict:
+    setup, ctrl = recorded_run(name, udds_s)
     log = list(ctrl.problem_log)
     files = package_files(setup)
     cc = CController(_private_copy(build_shared(files)), setup.model.n, setup.model.m)

@@ -22,15 +22,13 @@ import ctypes
 import subprocess
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from bench_export import recorded_run  # the same recorded problems as bench_export.py
 
 from camt_mpc.export.binding import CController
 from camt_mpc.export.package import CFLAGS, package_files, write_package
-from camt_mpc.sim.closed_loop import build, simulate
-from camt_mpc.sim.config import load_scenario
 
 FIXED = ("camt_solver.c", "camt_solver.h", "camt_ctrl.c", "camt_mpc.h")
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,12 +51,7 @@ def _build(files: dict[str, str], flags: list[str], d: Path) -> Path:
 
 
 def _run(name: str, udds_s: float, variants: list[str], reps: int, tmp: Path) -> list[dict]:
-    cfg = load_scenario(name)
-    if name == "udds":
-        cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=udds_s))
-    setup = build(cfg)
-    ctrl = setup.make_controller("proposed")
-    simulate(setup, ctrl)
+    setup, ctrl = recorded_run(name, udds_s)
     log = [(np.ascontiguousarray(a), np.ascontiguousarray(b)) for a, b in ctrl.problem_log]
     data = {k: v for k, v in package_files(setup).items() if k.startswith("camt_data")}
     ccs = []

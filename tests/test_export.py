@@ -10,6 +10,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from c_sanitize import run_sanitized
 
 from camt_mpc.settings import DEFAULT_TOLERANCES
 from camt_mpc.sim.closed_loop import build, simulate
@@ -185,19 +186,10 @@ def test_no_undefined_behaviour_under_sanitizers(scenario1, tmp_path):
     """The package under gcc's AddressSanitizer and UndefinedBehaviorSanitizer (abort on the
     first report): MPC steps with NaN, Inf and 1e300 estimates, a budget switched on and off,
     ECU steps with a NaN measurement and an out-of-range reference; every torque finite."""
-    import subprocess
-
     from camt_mpc.export.package import package_files, write_package
 
     out = write_package(package_files(scenario1), tmp_path / "pkg")
-    (out / "asan_main.c").write_text(_SANITIZE_MAIN)
-    exe = out / "asan_main"
-    cmd = ["gcc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined",
-           "-fno-sanitize-recover=all", *sorted(str(p) for p in out.glob("*.c")), "-o",
-           str(exe), "-lm"]
-    if subprocess.run(cmd, capture_output=True, check=False).returncode != 0:
-        pytest.skip("gcc without the address/undefined sanitizers")
-    res = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=600)
+    res = run_sanitized(out, _SANITIZE_MAIN)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "bad 0" in res.stdout
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-import subprocess
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from c_sanitize import run_sanitized
 
 from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
@@ -107,14 +107,7 @@ def test_history_ring_is_clean_under_sanitizers(tipin_can, tmp_path):
     from camt_mpc.export.package import package_files, write_package
 
     out = write_package(package_files(tipin_can), tmp_path / "pkg")
-    (out / "asan_main.c").write_text(_SANITIZE_MAIN)
-    exe = out / "asan_main"
-    cmd = ["gcc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined",
-           "-fno-sanitize-recover=all", *sorted(str(p) for p in out.glob("*.c")), "-o",
-           str(exe), "-lm"]
-    if subprocess.run(cmd, capture_output=True, check=False).returncode != 0:
-        pytest.skip("gcc without the address/undefined sanitizers")
-    res = subprocess.run([str(exe)], capture_output=True, text=True, check=False, timeout=600)
+    res = run_sanitized(out, _SANITIZE_MAIN)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "bad 0" in res.stdout
     assert float(res.stdout.split()[1]) > 0
