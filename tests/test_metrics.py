@@ -54,6 +54,18 @@ def test_settling_time_rules():
         M.settling_time(t, y, ref, 1.5)
 
 
+def test_settling_hold_of_an_empty_or_shifted_grid():
+    """The hold reads the grid's span t_end - t_0 (not t_end + t_0), and an empty grid has the
+    minimum hold; a last entry exactly the hold (to its 1e-9 s tolerance) before the end is
+    settled."""
+    assert M.settling_hold_s(np.array([])) == pytest.approx(M.SETTLING_HOLD_MIN_S)
+    t = np.linspace(10.0, 30.0, 2001)                  # a 20 s run that starts at t = 10 s
+    assert M.settling_hold_s(t) == pytest.approx(M.SETTLING_HOLD_FRACTION * 20.0)
+    t2 = np.array([0.0, 0.5 - 1e-9])                   # in the band from t = 0, for hold - 1e-9
+    assert M.settling_time(t2, np.ones(2), np.ones(2), 0.0, hold_s=0.5) == 0.0
+    assert M.settling_time(t2, np.ones(2), np.ones(2), 0.0, hold_s=0.5 + 1e-8) == math.inf
+
+
 def test_settling_hold_is_ten_percent_of_a_long_run():
     t = np.arange(0, 20.001, 0.01)
     assert M.settling_hold_s(t) == pytest.approx(2.0)
@@ -250,14 +262,14 @@ def test_gamma_increases_are_split_and_edge_records():
     g0 = 1.0
     r.mpc_records = [_rec(k, gamma=1.001 * gm, gamma_min=gm) for k, gm in (
         (10, g0), (11, g0 * (1 + 1e-6)),                                # not "above" 1e-6
-        (12, 2.0), (13, 3.0),                                           # two others
+        (12, 2.0), (13, 3.0), (14, 4.0),                                # three others
         (k_sw - 1, 1.0), (k_sw, 5.0), (k_sw + 1, 6.0))] + [             # two at the change
         _rec(k_sw + 5, gamma=float("nan"), gamma_min=1.0),
         _rec(k_sw + 7, gamma=1.0, gamma_min=0.0),
         _rec(k_sw + 9, gamma=0.75, gamma_min=0.5),
     ]
     g = M.gain_and_cost_metrics(r)
-    assert g["gamma_increase_steps_otherwise"] == 2
+    assert g["gamma_increase_steps_otherwise"] == 3     # 3 against 2: a swapped split shows
     assert g["gamma_increase_steps_at_disturbance_change"] == 2
     assert g["tie_break_gamma_excess_max"] == pytest.approx(0.5)   # 0.75 / 0.5 - 1; others out
     r.mpc_records = [_rec(1), _rec(3)]                               # no consecutive samples
