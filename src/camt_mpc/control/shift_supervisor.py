@@ -13,6 +13,8 @@ import enum
 import math
 from dataclasses import dataclass, field
 
+from camt_mpc.control.engage_guard import EngageGuard, reading_time
+
 
 class Phase(enum.StrEnum):
     """Phases of a gear change."""
@@ -75,6 +77,8 @@ class Measurements:
     ramp_time_s : float
         Time the jerk limit needs to take the wheel torque from the demand to zero (s): the
         unload and reload timeouts are at least 1.25 times it.
+    t_frame : float
+        Time (s) the speed readings were sampled at (the CAN frame's time stamp; NaN: now).
     """
 
     mode: int
@@ -89,6 +93,7 @@ class Measurements:
     map_gear: int
     demand: float
     ramp_time_s: float = 0.0
+    t_frame: float = math.nan
 
 
 @dataclass
@@ -138,7 +143,21 @@ class ShiftSupervisor:
             tau -= f / (tau * math.exp(-tau))
         self.t_contact = tau / w
         """Time (s) from a commanded stroke at rest to tooth contact."""
+        self._windows = (0.0, 0.0)
         self.reset()
+
+    def set_sensor_windows(self, window_m_s: float, window_o_s: float) -> None:
+        """Counting windows (s) of the motor and output-shaft readings (0: exact), for the
+        engagement guard's ages (docs/shift.md section 20). Call before the run."""
+        self._windows = (float(window_m_s), float(window_o_s))
+        self.engage_guard = self._new_guard()
+
+    def _new_guard(self) -> EngageGuard | None:
+        tr = self.tr
+        if not getattr(tr, "engage_guard", False):
+            return None
+        return EngageGuard(tr.engage_slope_growth, tr.engage_max_age_s, self.t_contact,
+                           *self._windows)
 
     def reset(self) -> None:
         """Start in the initial gear, no shift."""
@@ -159,6 +178,7 @@ class ShiftSupervisor:
         self.held = ""
         self.holds = 0
         self.pending_cmd: int | None = None
+        self.engage_guard = self._new_guard()
 
     def configure_guard(self, tau_a: float, chatter: int, allowed: set[int] | None = None
                         ) -> None:
@@ -255,6 +275,8 @@ class ShiftSupervisor:
         elif ph is Phase.DISENGAGE:
             if m.mode == 0:
                 self._dw_prev = None
+                if self.engage_guard is not None:
+                    self.engage_guard.restart()
                 self._go(t, Phase.SYNC, "sleeve left the teeth (disengage event)")
             elif elapsed > tr.timeout_disengage_s:
                 self.x_ref = tr.stroke_m
@@ -318,6 +340,10 @@ class ShiftSupervisor:
             self._dw_rate += a * ((dw - self._dw_prev) / dt - self._dw_rate)
         self._dw_prev = dw
         win = tr.speed_window_rad_s
+        guard, t_f = self.engage_guard, reading_time(t, m.t_frame)
+        ratio = self.gb.ratios[self.target - 1]
+        if guard is not None:
+            guard.update(t_f, m.omega_m, self.gb.i_o * m.omega_o)
         if self.phase is Phase.SYNC:
             origin = rec.gear_from if rec is not None else self.target
             if elapsed > tr.timeout_sync_s and self.target != origin:
@@ -329,12 +355,19 @@ class ShiftSupervisor:
                 self._go(t, Phase.SYNC, f"abort: sync timeout, synchronise to gear {self.target}")
                 return
             pred = dw + self._dw_rate * self.t_contact
-            if (abs(dw) <= tr.engage_fraction * win and abs(pred) <= tr.engage_fraction * win
-                    and m.x_s < tr.overlap_m):
+            if guard is not None:   # the prediction at contact (docs/shift.md section 20)
+                go = m.x_s < tr.overlap_m and guard.may_engage(t, t_f, dw, ratio,
+                                                               tr.engage_fraction * win)
+            else:                   # section 5
+                go = (abs(dw) <= tr.engage_fraction * win
+                      and abs(pred) <= tr.engage_fraction * win and m.x_s < tr.overlap_m)
+            if go:
                 self.x_ref = tr.stroke_m
                 self._go(t, Phase.ENGAGE, f"|d_omega| = {abs(dw):.3g} rad/s inside "
                          f"{tr.engage_fraction:g} x window")
         else:   # ENGAGE
+            if guard is not None:   # the reading carried to now
+                dw = guard.current(t, t_f, dw, ratio)
             if m.x_s < tr.overlap_m and (abs(dw) > tr.retract_fraction * win
                                            or elapsed > tr.timeout_engage_s):
                 self.x_ref = 0.0

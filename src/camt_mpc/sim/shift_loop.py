@@ -326,6 +326,9 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     if dl is not None:
         lp.s = dl.initial_state(lp.s, lp.mode)
     net = shift_link(cfg, dl)   # None: no CAN link (section 19)
+    if dl is not None:          # the readings' counting windows (docs/shift.md section 20)
+        sup.set_sensor_windows(dl.enc_m.window_s if dl.enc_m.counts_per_rev > 0 else 0.0,
+                               dl.enc.window_s if dl.enc.counts_per_rev > 0 else 0.0)
     rec_p = np.empty((len(PLANT_FIELDS), n_steps + 1))
     rec = {k: np.empty(n_steps + 1) for k in RECORD if k not in PLANT_FIELDS}
     rec["t"] = np.arange(n_steps + 1) * dt
@@ -343,8 +346,10 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         s = lp.s
         sensor_ok = t < fault_t
         wm, ww, wo = (s[0], s[1], s[3]) if dl is None else dl.measure(n, s)   # ECU's reading
+        t_frame = t
         if net is not None:         # the reading that has arrived over the link
             wm, ww, wo = net.receive(n, (wm, ww, wo))
+            t_frame = net.frame_time(n)
         if sensor_ok:
             lp.w_o_hat = wo
         elif lp.mode > 0:           # in gear the output node turns with the motor
@@ -361,7 +366,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                          o.shaft_torque_hat if o is not None else math.inf,
                          o.unload_done if o is not None else False,
                          o.reload_done if o is not None else False, mg, d,
-                         abs(T_dem) / torque_rate)
+                         abs(T_dem) / torque_rate, t_frame)
         cmd = sup.step(t, m, dt)
         if prev_phase is not Phase.IN_GEAR and cmd.phase is Phase.IN_GEAR:
             drv.rebase(t, ctrl.w_ref)
@@ -438,7 +443,9 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                           holds=sup.holds),
             "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
             "sync_F_range": _sync_gains(ctrl),
-            "sync_lag_certificate": getattr(ctrl, "sync_lag_cert", None)}
+            "sync_lag_certificate": getattr(ctrl, "sync_lag_cert", None),
+            "engage_guard": (None if sup.engage_guard is None
+                             else sup.engage_guard.counts.as_dict())}
     if dl is not None:
         info["driveline"] = dl.info()
     if net is not None:

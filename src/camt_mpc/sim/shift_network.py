@@ -60,6 +60,12 @@ class ShiftLink:
         v = self.readings[:, m if m >= 0 else 0]
         return float(v[0]), float(v[1]), float(v[2])
 
+    def frame_time(self, n: int) -> float:
+        """Time stamp (s) of the reading in force at the ECU at grid point ``n`` (the sample
+        time of the newest frame arrived; 0, the reading of t = 0, before any)."""
+        m = int(self.held_m[n])
+        return max(m, 0) * self.dt
+
     def command(self, n: int, T_c: float) -> float:
         """Send the torque request ``T_c`` (N m) of grid point ``n``; returns the request in
         force at the inverter at ``n``."""

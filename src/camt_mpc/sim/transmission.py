@@ -120,6 +120,7 @@ _POSITIVE = {
     "timeout_unload_s": (0.0, 10.0, "s"), "timeout_disengage_s": (0.0, 10.0, "s"),
     "timeout_sync_s": (0.0, 10.0, "s"), "timeout_engage_s": (0.0, 10.0, "s"),
     "timeout_reload_s": (0.0, 10.0, "s"), "rejoin_time_s": (0.0, 100.0, "s"),
+    "engage_slope_growth": (0.0, 10.0, ""), "engage_max_age_s": (0.0, 1.0, "s"),
 }
 _OPEN_LO = {"speed_window_rad_s", "release_torque_Nm", "timeout_unload_s",
             "timeout_disengage_s", "timeout_sync_s", "timeout_engage_s", "timeout_reload_s"}
@@ -163,6 +164,14 @@ class TransmissionConfig:
     motor_sensor_window_s : float or None
         Its counting window (s), in (0, 1], a multiple of ``simulation.dt_s``; None:
         ``driveline.sensor_window_s``.
+    engage_guard : bool
+        Decide the engagement on the speed difference predicted at tooth contact from
+        time-stamped readings (docs/shift.md section 20); false: the check of section 5.
+    engage_slope_growth : float
+        kappa: the slope of the speed difference may grow by this fraction before contact
+        (-, in [0, 10]).
+    engage_max_age_s : float
+        The guard holds (does not engage) on a frame older than this (s, in [0, 1]).
     """
 
     gear_ratios: tuple[float, ...] = (3.778, 1.889)
@@ -200,9 +209,14 @@ class TransmissionConfig:
     dwell_factor: float = 1.1
     motor_sensor_counts_per_rev: int | None = None
     motor_sensor_window_s: float | None = None
+    engage_guard: bool = True
+    engage_slope_growth: float = 0.5
+    engage_max_age_s: float = 0.005
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if not isinstance(self.engage_guard, bool):
+            raise ConfigError(f"{_S}.engage_guard", self.engage_guard, "true or false")
         _check_dwell(self)
         _check_motor_sensor(self)
         set_(self, "gear_ratios", _ratios(self.gear_ratios))
