@@ -1,12 +1,14 @@
 """Shift campaign throughput: N shift runs (pairs of a draw and a controller) on J workers.
 
     PYTHONPATH=src python benchmarks/bench_shift_campaign.py [--runs 50] [--jobs 2]
-        [--base upshift-lash] [--can-delay-ms LO HI] [--out DIR]
+        [--base upshift-lash] [--can-delay-ms LO HI] [--no-guard] [--out DIR]
 
 ``--runs`` draws on the base (default ``upshift-lash``: mass, grade, shift speed, demand and the
 driveline's lash, motor lag and rate limit drawn, docs/shift.md section 18),
 each run by proposed-shift and conventional-shift (2 x runs shift runs), into a
-fresh temporary folder (the resumable store of the campaign). Prints the wall time, the
+fresh temporary folder (the resumable store of the campaign); ``--no-guard`` runs the base with
+``transmission.engage_guard = false`` (the engage check of docs/shift.md section 5, for the
+comparison of section 20; the same seed gives the same draws). Prints the wall time, the
 per-controller mean wall time of one run, the 1-minute load average before and after (the
 machine is shared), the extrapolation to 1,000 shift runs at the measured mix, and the CPU time
 of every pair in its worker (set-up included): their sum over ``--jobs`` is the wall time on
@@ -39,14 +41,22 @@ def main() -> None:
     p.add_argument("--base", default="upshift-lash", help="base shift scenario")
     p.add_argument("--can-delay-ms", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                    help="range of the drawn CAN delay (default the spec's, 0-10 ms)")
+    p.add_argument("--no-guard", action="store_true",
+                   help="without the engagement guard (docs/shift.md section 20)")
     a = p.parse_args()
     extra = {} if a.can_delay_ms is None else {"can_delay_s": tuple(v / 1e3 for v in
                                                                       a.can_delay_ms)}
-    spec = ShiftCampaignSpec(base=a.base, runs=a.runs, seed=a.seed, **extra)
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
+        base = a.base
+        if a.no_guard:      # a scenario on the base with the guard off
+            base = os.path.join(tmp, "no-guard.toml")
+            with open(base, "w") as f:
+                f.write(f'[scenario]\nbase = "{a.base}"\nname = "{a.base}-no-guard"\n\n'
+                        "[transmission]\nengage_guard = false\n")
+        spec = ShiftCampaignSpec(base=base, runs=a.runs, seed=a.seed, **extra)
         t0 = time.perf_counter()
-        rows = run_shift_campaign(spec, jobs=a.jobs, out_dir=a.out or tmp)
+        rows = run_shift_campaign(spec, jobs=a.jobs, out_dir=a.out or os.path.join(tmp, "c"))
         wall = time.perf_counter() - t0
     load1 = os.getloadavg()[0]
     n = len(rows)
