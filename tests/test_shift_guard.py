@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from camt_mpc.control.engage_guard import EngageGuard
@@ -113,3 +114,37 @@ def test_guard_keys_are_validated(key, value):
     tr = load_scenario("upshift").transmission
     with pytest.raises(ConfigError, match=f"transmission.{key}"):
         replace(tr, **{key: value})
+
+
+def _engagements_from_trajectory(run) -> list[float]:
+    """The sleeve's speed difference (rad/s) on the last neutral row before each entry into a
+    gear, from the recorded plant trajectory (not the event record)."""
+    d, gb = run.data, run.setup.gb_plant
+    rows = np.flatnonzero((d["mode"][:-1] == 0) & (d["mode"][1:] > 0))
+    return [float(d["omega_m"][k] / gb.ratios[int(d["mode"][k + 1]) - 1]
+                  - gb.i_o * d["omega_o"][k]) for k in rows]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k, kind", [(16, "proposed-shift"), (17, "conventional-shift")])
+def test_campaign_draw_engages_inside_the_window_only_with_the_guard(k, kind):
+    """Draws of the campaign of docs/shift.md section 18 (upshift-lash, seed 0; a CAN delay of
+    one step, motor lags of 2.7 and 7.7 ms) that engaged outside the window with the check of
+    section 5: with the guard every engagement on the trajectory is inside it."""
+    from camt_mpc.sim.shift_controllers import shift_factory
+    from camt_mpc.sim.shift_design import gear_certificates
+    from camt_mpc.sim.shift_loop import build_shift, simulate_shift
+    from camt_mpc.study.shift_campaign import ShiftCampaignSpec, draw_shift
+
+    base = load_scenario("upshift-lash")
+    certs = gear_certificates(base)
+    cfg, _ = draw_shift(ShiftCampaignSpec(base="upshift-lash", runs=k + 1, seed=0), base, k)
+    win = cfg.transmission.speed_window_rad_s
+    out = {}
+    for guard in (False, True):
+        c = replace(cfg, transmission=replace(cfg.transmission, engage_guard=guard))
+        setup = build_shift(c, certs=certs, ctrl_motor=base.driveline.motor)
+        out[guard] = _engagements_from_trajectory(
+            simulate_shift(setup, shift_factory(kind)(setup, None)))
+    assert any(abs(dw) > win for dw in out[False])      # the draw fails without the guard
+    assert out[True] and all(abs(dw) <= win for dw in out[True])
