@@ -108,6 +108,7 @@ def run_metrics(run) -> dict[str, Any]:
         "shifts_held": (run.info.get("dwell") or {}).get("holds", 0),
         "gears_certified": run.info.get("gears_certified"),
         "sync_certificate": _sync_summary(run),
+        "engage_guard": run.info.get("engage_guard"),   # docs/shift.md section 20
         "theta_outside_gear_box_s": _theta_outside(run),
         "shifts": rows,
     }
