@@ -71,6 +71,7 @@ def test_road_schedule_rules_name_the_segment():
         with pytest.raises(ConfigError) as e:
             RoadSchedule.from_list(bad)
         assert e.value.field == "road" and e.value.allowed == "a non-empty list of tables"
+        assert e.value.value == bad and f"road = {bad!r} is not allowed" in str(e.value)
 
 
 def test_schedule_lookup_inheritance_and_grade_step():
