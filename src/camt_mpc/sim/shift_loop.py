@@ -431,7 +431,16 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
     if dl is not None:          # the driveline's rows, lash events and resolved table
         data.update(dl.data())
         events = sorted(events + dl.events(), key=lambda e: e["t"])
-    info = {"controller": ctrl.name, "wall_time_s": time.perf_counter() - t0, "engine": "shift",
+    info = _run_info(setup, ctrl, sup, compute, time.perf_counter() - t0, dl, net, n_steps)
+    return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
+
+
+def _run_info(setup: ShiftSetup, ctrl, sup: ShiftSupervisor, compute: dict[str, list[float]],
+              wall_s: float, dl, net, n_steps: int) -> dict:
+    """The run's ``info``: the controller's compute per phase, the certificates and gains used,
+    the dwell-time holds, the engagement guard's counts and the driveline's (and the CAN
+    link's frame counts) when present."""
+    info = {"controller": ctrl.name, "wall_time_s": wall_s, "engine": "shift",
             "compute_per_phase_ms": {k: (1e3 * float(np.mean(v)) if v else None)
                                      for k, v in compute.items()},
             "samples_per_phase": {k: len(v) for k, v in compute.items()},
@@ -439,7 +448,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
                            for g in setup.gears},
             "eps": {g.gear: g.eps for g in setup.gears},
             "mpc_fallbacks": _fallbacks(ctrl),
-            "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=tr.dwell_chatter,
+            "dwell": dict(setup.dwell, tau_a_s=setup.tau_a, chatter=setup.tr.dwell_chatter,
                           holds=sup.holds),
             "gears_certified": sorted(c.gear for c in setup.certificates if c.certified),
             "sync_F_range": _sync_gains(ctrl),
@@ -450,7 +459,7 @@ def simulate_shift(setup: ShiftSetup, ctrl, progress=None) -> ShiftRun:
         info["driveline"] = dl.info()
     if net is not None:
         info["driveline"]["frames"] = net.counts(n_steps)
-    return ShiftRun(setup, ctrl.name, data, events, list(sup.log), list(sup.shifts), info)
+    return info
 
 
 def _sample(lp: _Loop, ctrl, cmd, n, t, per_T, per_s, dt, w_d, a_d, w_o_meas, u_arr,
