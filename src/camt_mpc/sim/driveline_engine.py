@@ -41,12 +41,10 @@ from camt_mpc.sim.engine import (
     _UMAX,
     RECORD_FIELDS,
     ReferenceTracker,
-    compiled_gain,
     initial_estimate,
     load_steady_state,
+    loop_inputs,
     next_stop,
-    observer_of,
-    road_tables,
 )
 from camt_mpc.sim.network import COMMAND, LOST, MEASUREMENT, Link, held_frames
 
@@ -198,18 +196,12 @@ def driveline_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctr
     sim = cfg.simulation
     dt = sim.dt_s
     m = setup.model.m
-    obs = observer_of(setup, ctrl)
+    obs, road, cont, (K, u_max) = loop_inputs(setup, ctrl, n_steps, per_ctrl)
     _, _, _, A0, Ath, B, C, L = obs.kernel_args()
-    road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
-    cont = per_ctrl == 0
-    gain = compiled_gain(ctrl) if cont else None
-    if cont and gain is None:
-        raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
     if cont and (dl.has_network or dl.sensor_counts_per_rev > 0):
         raise ConfigError("baseline.period_s", cfg.baseline.period_s,
                           "> 0 (a sampled law) with a sensor or a network in [driveline]: a "
                           "continuous-time law has no samples to send")
-    K, u_max = gain if gain is not None else (np.zeros((1, 3)), np.zeros(1))
     par = _params(setup, obs, cont, (K, u_max))
     rng = np.random.default_rng(sim.seed)
     path = _Path(setup, n_steps, per_ctrl, rng)

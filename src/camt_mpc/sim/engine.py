@@ -277,6 +277,28 @@ def load_steady_state(par: np.ndarray, ss: Any) -> np.ndarray:
     return ss.z
 
 
+def loop_inputs(setup: Any, ctrl: Any, n_steps: int,
+                per_ctrl: int) -> tuple[Any, np.ndarray, bool, tuple[np.ndarray, np.ndarray]]:
+    """What the ideal and the driveline compiled loops both read before they start: the
+    observer that runs in the loop, the road tables on the RK4 grid (one row per table), whether
+    the law is continuous (``per_ctrl == 0``) and its compiled gain ``(K, u_max)`` (zeros for a
+    sampled law, which is called per sample instead).
+
+    Raises
+    ------
+    ValueError
+        A continuous controller without ``continuous_gain``.
+    """
+    obs = observer_of(setup, ctrl)
+    dt = setup.config.simulation.dt_s
+    road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
+    cont = per_ctrl == 0
+    gain = compiled_gain(ctrl) if cont else None
+    if cont and gain is None:
+        raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
+    return obs, road, cont, (gain if gain is not None else (np.zeros((1, 3)), np.zeros(1)))
+
+
 def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl: int,
                   progress: Callable[[float], None] | None = None
                   ) -> tuple[dict[str, np.ndarray], list[float]]:
@@ -304,14 +326,8 @@ def compiled_loop(setup: Any, ctrl: Any, n_steps: int, per_sample: int, per_ctrl
     sim = cfg.simulation
     dt = sim.dt_s
     m = setup.model.m
-    obs = observer_of(setup, ctrl)
+    obs, road, cont, (K, u_max) = loop_inputs(setup, ctrl, n_steps, per_ctrl)
     k_nom, lo, hi, A0, Ath, B, C, L = obs.kernel_args()
-    road = np.ascontiguousarray(np.vstack(road_tables(setup, n_steps, dt)))
-    cont = per_ctrl == 0
-    gain = compiled_gain(ctrl) if cont else None
-    if cont and gain is None:
-        raise ValueError("a continuous controller needs continuous_gain for the compiled loop")
-    K, u_max = gain if gain is not None else (np.zeros((1, 3)), np.zeros(1))
     par = np.zeros(_NPAR)
     par[[_DT, _KNOM, _LO, _HI, _UMAX, _CONT]] = dt, k_nom, lo, hi, u_max[0], float(cont)
     par[_PC:_PC + 6] = plant_constants(setup.plant.vehicle)
