@@ -8,8 +8,12 @@ Python closed loop's ``problem_log``, as in ``bench_export.py``) are replayed th
 variant, alternating per problem in one process (the order rotated per problem), ``--reps``
 passes (``camt_reset`` between passes; the per-sample time is the minimum over the passes, which
 filters a shared machine's preemption), thread CPU time. Prints per variant the median / p90 /
-p99 / max per sample, the ratios to the first variant, and whether the gains (all 17 digits),
-statuses, rungs and iteration counts equal the first variant's at every problem. Usage::
+p99 / max per sample, the ratios to the first variant, whether the gains (all 17 digits),
+statuses, rungs and iteration counts equal the first variant's at every problem, and, for a
+variant whose arithmetic differs, how far it is from the first: the largest relative gain
+difference ``max_k |Fs_v(k) - Fs_0(k)|_inf / max(|Fs_0(k)|_inf, 1e-12)`` (scaled gains), the
+fraction of problems with the same status, and the fraction with the same interior-point
+iterations (all rungs) and tie-break Newton steps. Usage::
 
     python benchmarks/c_variants.py "HEAD~3:-O2" ".:-O3" [--scenarios scenario1,scenario2,udds]
         [--udds-seconds 60] [--reps 2]
@@ -105,9 +109,22 @@ def main() -> None:
         t = 1e3 * np.array(r["t"])
         q = [np.median(t), np.percentile(t, 90), np.percentile(t, 99), t.max()]
         same = r["rec"] == res[0]["rec"]
+        d = _difference(r["rec"], res[0]["rec"])
         print(f"{spec:28s} med/p90/p99/max {'/'.join(f'{x:.3f}' for x in q)}  ratio to first "
               f"{'/'.join(f'{x / y:.3f}' for x, y in zip(q, q0, strict=True))}  "
-              f"identical to first: {same}")
+              f"identical to first: {same}  max rel gain diff {d['gain']:.2e}  same status "
+              f"{d['status']:.4f}  same iterations {d['iterations']:.4f}")
+
+
+def _difference(rec: list, ref: list) -> dict[str, float]:
+    """How far the records ``rec`` of a variant are from the first variant's ``ref``."""
+    gain, st, it = 0.0, 0, 0
+    for a, b in zip(rec, ref, strict=True):
+        fa, fb = np.array(a[5:]), np.array(b[5:])
+        gain = max(gain, float(np.max(np.abs(fa - fb)) / max(np.max(np.abs(fb)), 1e-12)))
+        st += a[0] == b[0]
+        it += a[2] == b[2] and a[4] == b[4]
+    return {"gain": gain, "status": st / len(ref), "iterations": it / len(ref)}
 
 
 if __name__ == "__main__":
