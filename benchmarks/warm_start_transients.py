@@ -34,7 +34,10 @@ transients"):
 Usage::
 
     python benchmarks/warm_start_transients.py [--scenarios scenario2,scenario1] \
-        [--udds-seconds 60] [--only default,jump=0.8] [--json]
+        [--udds-seconds 60] [--only default,jump=0.8] [--json] [--trace K0:K1]
+
+``--trace K0:K1`` prints the default's warm starts of samples K0..K1-1 instead (rung, kind,
+relative data change, the previous solve's and this solve's iterations).
 """
 
 from __future__ import annotations
@@ -70,7 +73,11 @@ def _hooked_run(self, H0, warm, deadline, expon=None):
     self.n_history_starts += start is not self._prev
     xp, Sp, Zp, omega, cfg = hook(self, H0, start, omega, kind)
     self._omega = omega
-    return _kernel(self, H0, omega, xp, Sp, Zp, deadline, cfg)
+    out = _kernel(self, H0, omega, xp, Sp, Zp, deadline, cfg)
+    if _HOOK.get("trace") is not None:
+        d = float(np.linalg.norm(H0 - start[3])) / max(1.0, float(np.linalg.norm(H0)))
+        _HOOK["trace"].append((_HOOK["k"], id(self), kind, d, int(start[4]), int(out[2])))
+    return out
 
 
 IPS._run = _hooked_run
@@ -247,11 +254,18 @@ def candidates() -> dict:
     return c
 
 
-def replay(setup, log, tol, hook) -> dict:
-    """IPM iterations per sample of the recorded problems with a candidate start."""
+def _keep(self, H0, start, omega, kind):
+    return start[0], start[1], start[2], omega, None
+
+
+def replay(setup, log, tol, hook, trace: list | None = None) -> dict:
+    """IPM iterations per sample of the recorded problems with a candidate start (``trace``:
+    a list that receives (k, solver id, kind, data change, previous iterations, iterations)
+    per warm solve)."""
     ctrl = setup.make_controller("proposed", "ipm", tol=tol)
     ctrl.reset()
-    _HOOK["start"] = hook
+    _HOOK["start"] = hook if hook is not None or trace is None else _keep
+    _HOOK["trace"] = trace
     z1 = np.zeros(1)
     its, fb = [], 0
     try:
@@ -259,12 +273,16 @@ def replay(setup, log, tol, hook) -> dict:
             if hook is _mid:
                 for a in ctrl._attempts:
                     a.solver._bench_pending = None
+            _HOOK["k"] = k
             ctrl._solve(k, 0.0, xs.copy(), Fp.copy(), z1, z1)
             r = ctrl.records[-1]
             its.append(r.ipm_iterations_total)
             fb += r.branch == "fallback"
     finally:
-        _HOOK["start"] = None
+        _HOOK["start"] = _HOOK["trace"] = None
+    if trace is not None:
+        rung = {id(a.solver): i for i, a in enumerate(ctrl._attempts)}
+        trace[:] = [(k, rung[s], *rest) for k, s, *rest in trace]
     return {"its": np.array(its), "fallback": fb,
             "cold_retries": sum(a.solver.n_cold_retries for a in ctrl._attempts)}
 
@@ -311,7 +329,20 @@ def main() -> None:
     ap.add_argument("--udds-seconds", type=float, default=60.0)
     ap.add_argument("--only", default="", help="comma-separated candidate names")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--trace", default="", metavar="K0:K1",
+                    help="print the default's warm starts of samples K0..K1-1 and stop")
     args = ap.parse_args()
+    if args.trace:
+        k0, k1 = (int(v) for v in args.trace.split(":"))
+        for name in args.scenarios.split(","):
+            setup, ctrl = recorded_run(name, args.udds_seconds)
+            trace: list = []
+            replay(setup, list(ctrl.problem_log), D, None, trace)
+            print("scenario k rung kind data_change prev_iterations iterations")
+            for k, rung, kind, d, it0, it in trace:
+                if k0 <= k < k1:
+                    print(f"{name} {k} {rung} {kind} {d:.4f} {it0} {it}")
+        return
     cands = candidates()
     if args.only:
         cands = {k: cands[k] for k in args.only.split(",")}
