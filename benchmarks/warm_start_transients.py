@@ -8,11 +8,11 @@ replays them through the numba controller (``LPVMPCController._solve``: the alph
 IPM, the tie-break) once per candidate start, and reports the interior-point iterations per
 sample (all rungs, ``ipm_iterations_total``): mean, p99, max, the mean over the tail (the
 samples at or above the default's p99 and, separately, its p90) and over scenario 2's
-transient windows (k = 0-20, the start-up, and k = 199-229, the reference step), with the cold
-repetitions and fallback samples. Candidates (docs/solver.md section 2, "Warm starts in
-transients"):
+transient windows (k = 0-20, the start-up, and k = 199-229, the reference step) and its slow
+drift after them (k = 66-134, 275-348), with the cold repetitions and fallback samples.
+Candidates (docs/solver.md section 2, "Warm starts in transients"):
 
-* ``default``: the shipped policy (``IPMSettings`` defaults);
+* ``default``: the shipped policy (``IPMSettings`` defaults); ``cold``: no warm start;
 * ``jump=W``: the blend after a data jump ``warm_weight_jump = W`` (default 0.9);
 * ``jump_rel=R``: the jump threshold ``warm_jump_rel = R`` (default 0.045);
 * ``std=W``: the standard blend after a slow solve ``warm_weight = W`` (default 0.9999);
@@ -23,11 +23,17 @@ transients"):
 * ``secant``: the secant extrapolation ``p1 + beta (p1 - p0)`` of the last two solutions (beta
   the projection of the data change on the previous one, at most 1.5, halved until the blend
   is interior), with the kind's blend;
+* ``rescaled``: the previous solution scaled by the ratio of its gamma to the one before, the
+  slack recomputed for the new data (gamma moves by about 10 % per sample in the windows);
 * ``tangent=W``: one tangential predictor step at the previous solution (the NT-scaled KKT
   system of the new data, dz = -W^-1 ds W^-1, solved in numpy), halved until its blend W with
   the cold point is interior;
 * ``mid``: the first iterate of the previous solve with pres, dres and relgap <= 1e-2 (a
-  well-centred point near the old optimum, Gondzio's warm-start idea), blend 0.9999;
+  well-centred point near the old optimum, Gondzio's warm-start idea; x from its slack by
+  least squares), blend 0.9999, for the jump and standard starts; ``mid-std``: the same for
+  the standard starts only (after a slow solve without a jump), with the light blend;
+  ``mid-std-x``: the same with the iterate's own x / tau (what a kernel that keeps the
+  iterate would store);
 * ``expon2`` / ``step0.99``: the centring exponent 2 / the step fraction 0.99 in warm solves
   after a jump or a slow solve.
 
@@ -37,7 +43,8 @@ Usage::
         [--udds-seconds 60] [--only default,jump=0.8] [--json] [--trace K0:K1]
 
 ``--trace K0:K1`` prints the default's warm starts of samples K0..K1-1 instead (rung, kind,
-relative data change, the previous solve's and this solve's iterations).
+relative data change, the previous solve's and this solve's iterations, the sample's minimum
+gamma).
 """
 
 from __future__ import annotations
@@ -157,6 +164,28 @@ def _secant(self, H0, start, omega, kind):
     return start[0], start[1], start[2], omega, None
 
 
+def _rescaled(self, H0, start, omega, kind):
+    """The previous solution times the ratio r of its gamma to the one before (gamma = c'x, at
+    most a factor 2 either way), its slack recomputed for the new data, z / r."""
+    h = self._history
+    if kind == "light" or start is not self._prev or len(h) < 2:
+        return start[0], start[1], start[2], omega, None
+    (x1, _S1, Z1), x0 = h[-1][:3], h[-2][0]
+    g1, g0 = float(self._c @ x1), float(self._c @ x0)
+    if g1 > 0.0 and g0 > 0.0:
+        r = min(max(g1 / g0, 0.5), 2.0)
+        xp, Zp = r * x1, Z1 / r
+        Sp = H0 + _G(self) @ xp
+        if _blend_ok(self, Sp, Zp, omega):
+            return xp, Sp, Zp, omega, None
+    return start[0], start[1], start[2], omega, None
+
+
+def _cold(self, H0, start, omega, kind):
+    """No warm start (the cold start of the data, the cold iteration limit)."""
+    return self._zero_x, self._zero_S, self._zero_S, 0.0, self._cfg
+
+
 def _psd_sqrt(A):
     w, V = np.linalg.eigh(0.5 * (A + A.T))
     w = np.maximum(w, 1e-300)
@@ -195,15 +224,20 @@ def _tangent_of(weight):
     return hook
 
 
-def _mid(self, H0, start, omega, kind):
-    """Start from the kept mid-path iterate of the previous solve (found by re-running it
-    with shorter iteration limits: a benchmark stand-in for keeping it in the kernel)."""
-    mid = getattr(self, "_bench_mid", None)
-    xp, Sp, Zp = start[:3]
-    if kind != "light" and start is self._prev and mid is not None and mid[3] is start[3]:
-        xp, Sp, Zp, omega = mid[0], mid[1], mid[2], 0.9999
-    self._bench_pending = (H0, omega, xp, Sp, Zp)
-    return xp, Sp, Zp, omega, None
+def _mid_of(kinds: tuple, weight: float, iterate_x: bool = False):
+    """Start the warm solves of the ``kinds`` from the kept mid-path iterate of the previous
+    solve, blend ``weight`` (the iterate is found by re-running that solve with shorter
+    iteration limits: a benchmark stand-in for keeping it in the kernel)."""
+    def hook(self, H0, start, omega, kind):
+        mid = getattr(self, "_bench_mid", None)
+        xp, Sp, Zp = start[:3]
+        if kind in kinds and start is self._prev and mid is not None and mid[3] is start[3]:
+            xp, Sp, Zp, omega = mid[0], mid[1], mid[2], weight
+        self._bench_pending = (H0, omega, xp, Sp, Zp)
+        return xp, Sp, Zp, omega, None
+    hook.keeps_mid = True
+    hook.iterate_x = iterate_x
+    return hook
 
 
 def _after_mid(self, code, iters):
@@ -218,9 +252,19 @@ def _after_mid(self, code, iters):
     for mi in range(int(iters)):
         _kernel(self, H0, omega, xp, Sp, Zp, -1.0, self._cfg._replace(max_iter=mi), out)
         if max(out[4][0], out[4][1], out[4][3]) <= 1e-2:
-            x = np.linalg.lstsq(_G(self), out[2] - H0, rcond=None)[0]
+            if getattr(_HOOK.get("start"), "iterate_x", False):    # the iterate's x / tau
+                x = out[0][_x_offset(self._st):][:self._st.N] / out[4][5]
+            else:
+                x = np.linalg.lstsq(_G(self), out[2] - H0, rcond=None)[0]
             self._bench_mid = (x, out[2].copy(), out[3].copy(), H0)
             return
+
+
+def _x_offset(st) -> int:
+    """Where the iterate x lies in the kernel's work buffer (``structure.workspace``)."""
+    ss = st.smax * st.smax
+    return (10 * st.T2n + st.n1 + 2 * st.nft + 14 * ss + 5 * st.smax + st.kmax + ss
+            + st.kmax * st.kmax + 2 * st.N * st.N)
 
 
 def _cfg_of(**over):
@@ -234,7 +278,7 @@ def _cfg_of(**over):
 
 def candidates() -> dict:
     """name -> (Tolerances, start hook or None)."""
-    c = {"default": (D, None)}
+    c = {"default": (D, None), "cold": (D, _cold)}
     for w in (0.5, 0.8, 0.95, 0.99):
         c[f"jump={w}"] = (_tol(warm_weight_jump=w), None)
     for r in (0.02, 0.1):
@@ -246,9 +290,12 @@ def candidates() -> dict:
     c["transient"] = (D, _transient)
     c["hist-any"] = (_tol(warm_history_max_iter=50, warm_history_ratio=0.9), None)
     c["secant"] = (D, _secant)
+    c["rescaled"] = (D, _rescaled)
     c["tangent=0.9"] = (D, _tangent_of(0.9))
     c["tangent=0.99"] = (D, _tangent_of(0.99))
-    c["mid"] = (D, _mid)
+    c["mid"] = (D, _mid_of(("jump", "standard"), 0.9999))
+    c["mid-std"] = (D, _mid_of(("standard",), D.ipm.warm_weight_light))
+    c["mid-std-x"] = (D, _mid_of(("standard",), D.ipm.warm_weight_light, True))
     c["expon2"] = (D, _cfg_of(expon=2))
     c["step0.99"] = (D, _cfg_of(step=0.99))
     return c
@@ -267,23 +314,24 @@ def replay(setup, log, tol, hook, trace: list | None = None) -> dict:
     _HOOK["start"] = hook if hook is not None or trace is None else _keep
     _HOOK["trace"] = trace
     z1 = np.zeros(1)
-    its, fb = [], 0
+    its, fb, gam = [], 0, []
     try:
         for k, (xs, Fp) in enumerate(log):
-            if hook is _mid:
+            if getattr(hook, "keeps_mid", False):
                 for a in ctrl._attempts:
                     a.solver._bench_pending = None
             _HOOK["k"] = k
             ctrl._solve(k, 0.0, xs.copy(), Fp.copy(), z1, z1)
             r = ctrl.records[-1]
             its.append(r.ipm_iterations_total)
+            gam.append(r.gamma_min)
             fb += r.branch == "fallback"
     finally:
         _HOOK["start"] = _HOOK["trace"] = None
     if trace is not None:
         rung = {id(a.solver): i for i, a in enumerate(ctrl._attempts)}
         trace[:] = [(k, rung[s], *rest) for k, s, *rest in trace]
-    return {"its": np.array(its), "fallback": fb,
+    return {"its": np.array(its), "gamma": np.array(gam), "fallback": fb,
             "cold_retries": sum(a.solver.n_cold_retries for a in ctrl._attempts)}
 
 
@@ -293,7 +341,7 @@ def _mid_wrap():
 
     def wrapped(self, H0, warm, deadline, expon=None):
         out = run(self, H0, warm, deadline, expon)
-        if _HOOK.get("start") is _mid and warm and expon is None \
+        if getattr(_HOOK.get("start"), "keeps_mid", False) and warm and expon is None \
                 and getattr(self, "_bench_pending", None) is not None:
             saved = (out[1].copy(), out[4].copy(), out[5].copy(), out[3].copy())
             _after_mid(self, int(out[0]), int(out[2]))
@@ -314,6 +362,10 @@ def row(name: str, res: dict, base: np.ndarray) -> dict:
         w[0:21] = True
         w[199:230] = True
         sets["windows"] = w
+        d = np.zeros(its.size, bool)
+        d[66:135] = True
+        d[275:349] = True
+        sets["drift"] = d
     out = {"mean": float(its.mean()), "p99": float(np.percentile(its, 99)),
            "max": int(its.max()), "fallback": res["fallback"],
            "cold_retries": res["cold_retries"]}
@@ -337,11 +389,11 @@ def main() -> None:
         for name in args.scenarios.split(","):
             setup, ctrl = recorded_run(name, args.udds_seconds)
             trace: list = []
-            replay(setup, list(ctrl.problem_log), D, None, trace)
-            print("scenario k rung kind data_change prev_iterations iterations")
+            gam = replay(setup, list(ctrl.problem_log), D, None, trace)["gamma"]
+            print("scenario k rung kind data_change prev_iterations iterations gamma_min")
             for k, rung, kind, d, it0, it in trace:
                 if k0 <= k < k1:
-                    print(f"{name} {k} {rung} {kind} {d:.4f} {it0} {it}")
+                    print(f"{name} {k} {rung} {kind} {d:.4f} {it0} {it} {gam[k]:.6g}")
         return
     cands = candidates()
     if args.only:
@@ -361,7 +413,7 @@ def main() -> None:
             if not args.json:
                 r = rows[cname]
                 tail = " ".join(f"{k} {r[k]:.2f} ({100 * (r[k] / rows['default'][k] - 1):+.0f} %)"
-                                for k in ("p99 set", "p90 set", "windows") if k in r)
+                                for k in ("p99 set", "p90 set", "windows", "drift") if k in r)
                 print(f"{name:10s} {cname:14s} mean {r['mean']:.3f} p99 {r['p99']:.1f} "
                       f"max {r['max']:3d} {tail} cold {r['cold_retries']} fb {r['fallback']}",
                       flush=True)
