@@ -206,18 +206,20 @@ static void transpose(const double *A, double *B, int s)
 }
 
 /* Householder tridiagonalisation of symmetric A (destroyed): diagonal d, off-diagonal e; with
- * acc, Q receives Qt (rows = transformed basis vectors). linalg.tridiag. */
+ * acc, Q (not A) receives Qt = H_{s-3} ... H_0 (rows = transformed basis vectors;
+ * linalg.tridiag). The reflector of step k is kept in A's column k below the diagonal and its
+ * beta on the diagonal; Qt is then accumulated backwards, ((I H_{s-3}) H_{s-4}) ... H_0, each
+ * reflector touching only the trailing block it acts on (4/3 s^3 instead of the forward
+ * accumulation's 2 s^3; LAPACK's dorgtr order). */
 static void tridiag(double *A, int s, double *d, double *e, double *v, double *p, double *Q,
                     int acc)
 {
     int i, j, k;
-    if (acc)
-        for (i = 0; i < s; ++i)
-            for (j = 0; j < s; ++j) Q[i * s + j] = (i == j) ? 1.0 : 0.0;
     for (k = 0; k < s - 2; ++k) {
         double nrm = 0.0, alpha, vn = 0.0, beta, kk = 0.0;
         for (i = k + 1; i < s; ++i) nrm += A[i * s + k] * A[i * s + k];
         d[k] = A[k * s + k];
+        if (acc) A[k * s + k] = 0.0;       /* beta 0: no reflector */
         if (nrm == 0.0) {
             e[k] = 0.0;
             continue;
@@ -237,13 +239,8 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
                 t += A0[j] * v[j];
                 t1 += A1[j] * v[j];
             }
-            if (acc) {
-                t *= beta;
-                t1 *= beta;
-            } else {
-                t = 2.0 * t / vn;
-                t1 = 2.0 * t1 / vn;
-            }
+            t *= beta;
+            t1 *= beta;
             p[i] = t;
             p[i + 1] = t1;
             kk += v[i] * t;
@@ -252,25 +249,19 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
         for (; i < s; ++i) {
             double t = 0.0;
             for (j = k + 1; j < s; ++j) t += A[i * s + j] * v[j];
-            if (acc) t *= beta; else t = 2.0 * t / vn;
+            t *= beta;
             p[i] = t;
             kk += v[i] * t;
         }
         kk /= vn;
         for (i = k + 1; i < s; ++i) p[i] -= kk * v[i];
         for (i = k + 1; i < s; ++i) {
-            double vi = v[i], qi = p[i];
-            for (j = k + 1; j < s; ++j) A[i * s + j] -= vi * p[j] + qi * v[j];
+            double vi = v[i], qi = p[i], *Ai = A + i * s;
+            for (j = k + 1; j < s; ++j) Ai[j] -= vi * p[j] + qi * v[j];
         }
         if (acc) {
-            double *w = A + k * s;
-            for (j = 0; j < s; ++j) w[j] = 0.0;
-            for (i = k + 1; i < s; ++i)
-                for (j = 0; j < s; ++j) w[j] += v[i] * Q[i * s + j];
-            for (i = k + 1; i < s; ++i) {
-                double bvi = beta * v[i];
-                for (j = 0; j < s; ++j) Q[i * s + j] -= bvi * w[j];
-            }
+            A[k * s + k] = beta;
+            for (i = k + 1; i < s; ++i) A[i * s + k] = v[i];
         }
     }
     if (s >= 2) {
@@ -281,7 +272,22 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
         d[0] = A[0];
     }
     e[s - 1] = 0.0;
-    s_flops += (acc ? 4.0 : 4.0 / 3.0) * (double)s * s * s;
+    s_flops += 4.0 / 3.0 * (double)s * s * s;
+    if (!acc) return;
+    for (i = 0; i < s; ++i)
+        for (j = 0; j < s; ++j) Q[i * s + j] = (i == j) ? 1.0 : 0.0;
+    for (k = s - 3; k >= 0; --k) {
+        double beta = A[k * s + k];
+        if (beta == 0.0) continue;
+        for (i = k + 1; i < s; ++i) v[i] = A[i * s + k];
+        for (i = k + 1; i < s; ++i) {          /* Q[i, k+1:] -= beta (Q[i, k+1:] v) v^T */
+            double *Qi = Q + i * s, t = 0.0;
+            for (j = k + 1; j < s; ++j) t += Qi[j] * v[j];
+            t *= beta;
+            for (j = k + 1; j < s; ++j) Qi[j] -= t * v[j];
+        }
+    }
+    s_flops += 4.0 / 3.0 * (double)s * s * s;
 }
 
 /* Number of eigenvalues < x of the tridiagonal (d, e). */
@@ -375,7 +381,8 @@ static double hyp(double a, double b)
     return sqrt(aa * aa + bb * bb);
 }
 
-/* Implicit QL on (d, e); eigenvectors accumulated into the rows of Z; 0 on failure. */
+/* Implicit QL on (d, e); eigenvectors accumulated into the rows of Z (none when Z is NULL:
+ * the eigenvalues only); 0 on failure. */
 static int tql(double *d, double *e, int s, double *Z)
 {
     int l, m, it, i, k;
@@ -400,7 +407,7 @@ static int tql(double *d, double *e, int s, double *Z)
             p = 0.0;
             for (i = m - 1; i >= l; --i) {
                 double f = sn * e[i], bb = cs * e[i];
-                double *z0 = Z + i * s, *z1 = Z + (i + 1) * s;
+                double *z0 = Z ? Z + i * s : NULL, *z1 = Z ? z0 + s : NULL;
                 r = hyp(f, g);
                 e[i + 1] = r;
                 if (r == 0.0) {
@@ -416,12 +423,14 @@ static int tql(double *d, double *e, int s, double *Z)
                 p = sn * r;
                 d[i + 1] = g + p;
                 g = cs * r - bb;
+                s_flops += 20.0;
+                if (!Z) continue;
                 for (k = 0; k < s; ++k) {
                     double fz = z1[k], a = z0[k];
                     z1[k] = sn * a + cs * fz;
                     z0[k] = cs * a - sn * fz;
                 }
-                s_flops += 6.0 * s + 20.0;
+                s_flops += 6.0 * s;
             }
             if (early) continue;
             d[l] -= p;
@@ -627,22 +636,73 @@ static double start_point(int a, const lmi_t *L, const double *H0, double omega)
 
 /* ----------------------------------------------------------------- NT scaling */
 
-/* NT scaling of (Sp, Zp) composed into R, Rti, lam (scaling.nt_update); W >= 6 s^2. */
+/* C = A L for L lower triangular (s x s, zeros above the diagonal): the full product's sums
+ * without the zero terms (row q of L has q + 1 nonzeros). */
+static void mul_lower(const double *restrict A, const double *restrict Lw, double *restrict C,
+                      int s)
+{
+    int i, j, q;
+    for (i = 0; i < s; ++i) {
+        double *restrict Ci = C + i * s;
+        for (j = 0; j < s; ++j) Ci[j] = 0.0;
+        for (q = 0; q < s; ++q) {
+            double a = A[i * s + q];
+            const double *restrict Lq = Lw + q * s;
+            for (j = 0; j <= q; ++j) Ci[j] += a * Lq[j];
+        }
+    }
+    s_flops += (double)s * s * (s + 1);
+}
+
+/* C = L B for L lower triangular: row i of C sums rows 0..i of B. */
+static void lower_mul(const double *restrict Lw, const double *restrict B, double *restrict C,
+                      int s)
+{
+    int i, j, q;
+    for (i = 0; i < s; ++i) {
+        double *restrict Ci = C + i * s;
+        for (j = 0; j < s; ++j) Ci[j] = 0.0;
+        for (q = 0; q <= i; ++q) {
+            double a = Lw[i * s + q];
+            const double *restrict Bq = B + q * s;
+            for (j = 0; j < s; ++j) Ci[j] += a * Bq[j];
+        }
+    }
+    s_flops += (double)s * s * (s + 1);
+}
+
+/* C = L^T B for L lower triangular and L^T B symmetric (B = Z L): the entries on and above the
+ * diagonal, C[i][j] = sum_{q >= i} L[q][i] B[q][j], mirrored. */
+static void lowert_mul_sym(const double *restrict Lw, const double *restrict B,
+                           double *restrict C, int s)
+{
+    int i, j, q;
+    for (i = 0; i < s; ++i) {
+        double *restrict Ci = C + i * s;
+        for (j = i; j < s; ++j) Ci[j] = 0.0;
+        for (q = i; q < s; ++q) {
+            double a = Lw[q * s + i];
+            const double *restrict Bq = B + q * s;
+            for (j = i; j < s; ++j) Ci[j] += a * Bq[j];
+        }
+        for (j = i + 1; j < s; ++j) C[j * s + i] = Ci[j];
+    }
+    s_flops += (double)s * (s + 1) * (2 * s + 1) / 3.0;
+}
+
+/* NT scaling of (Sp, Zp) composed into R, Rti, lam (scaling.nt_update); W >= 6 s^2. With
+ * ident, R and Rti are the identity on entry (the initial scaling): the new factors are
+ * written without the products by R and Rti. Ls (lower, from the Cholesky factorisation) is
+ * multiplied as a triangle, and Ls^T Z Ls (symmetric) is formed on and above the diagonal. */
 static int nt_update(double *Sp, const double *Zp, int s, double *R, double *Rti, double *lam,
-                     double *W, double *d, double *e, double *v)
+                     double *W, double *d, double *e, double *v, int ident)
 {
     double *Ls = W, *T1 = W + s * s, *T2 = W + 2 * s * s, *T3 = W + 3 * s * s;
     double *T4 = W + 4 * s * s, *T5 = W + 5 * s * s;
     int i, j;
     if (!chol(Sp, Ls, s)) return 0;
-    NN(Zp, Ls, T1, s);
-    TN(Ls, T1, T2, s);
-    for (i = 0; i < s; ++i)
-        for (j = i + 1; j < s; ++j) {
-            double a = 0.5 * (T2[i * s + j] + T2[j * s + i]);
-            T2[i * s + j] = a;
-            T2[j * s + i] = a;
-        }
+    mul_lower(Zp, Ls, T1, s);           /* Z Ls */
+    lowert_mul_sym(Ls, T1, T2, s);      /* Ls^T Z Ls */
     tridiag(T2, s, d, e, v, lam, T3, 1);
     if (!tql(d, e, s, T3)) return 0;
     for (j = 0; j < s; ++j) {
@@ -650,14 +710,25 @@ static int nt_update(double *Sp, const double *Zp, int s, double *R, double *Rti
         lam[j] = sqrt(d[j]);
     }
     transpose(T3, T5, s);
-    NN(Ls, T5, T2, s);
-    NN(T1, T5, T4, s);
-    for (j = 0; j < s; ++j) v[j] = sqrt(lam[j]);
+    lower_mul(Ls, T5, ident ? R : T2, s);
+    NN(T1, T5, ident ? Rti : T4, s);
+    for (j = 0; j < s; ++j) {
+        double sl = sqrt(lam[j]);
+        v[j] = 1.0 / sl;              /* the columns' factors of R and Rti */
+        d[j] = 1.0 / (sl * lam[j]);
+    }
+    if (ident) {
+        for (i = 0; i < s; ++i)
+            for (j = 0; j < s; ++j) {
+                R[i * s + j] *= v[j];
+                Rti[i * s + j] *= d[j];
+            }
+        return 1;
+    }
     for (i = 0; i < s; ++i)
         for (j = 0; j < s; ++j) {
-            double sl = v[j];
-            T2[i * s + j] /= sl;
-            T4[i * s + j] /= sl * lam[j];
+            T2[i * s + j] *= v[j];
+            T4[i * s + j] *= d[j];
         }
     NN(R, T2, Ls, s);
     NN(Rti, T4, T1, s);
@@ -673,21 +744,16 @@ static int initial_scaling(const lmi_t *L, double omega, double shift, const dou
     double om0 = 1.0 - omega;
     for (i = 0; i < NV; ++i) w_x[i] = omega * x_prev[i] + om0 * w_rhs[i];
     for (b = 0; b < NB; ++b) {
-        int s = L->bsz[b], a2 = L->o2[b], j;
+        int s = L->bsz[b], a2 = L->o2[b];
         double *Rb = w_R + a2, *Rtib = w_Rti + a2, *Ab = w_W;
         for (i = 0; i < s; ++i) w_Sm[a2 + i * s + i] += shift;
         for (i = 0; i < s * s; ++i) {
             w_Sm[a2 + i] = omega * S_prev[a2 + i] + om0 * w_Sm[a2 + i];
             w_Zm[a2 + i] = omega * Z_prev[a2 + i] + om0 * Z0c[a2 + i];
         }
-        for (i = 0; i < s; ++i)
-            for (j = 0; j < s; ++j) {
-                Rb[i * s + j] = (i == j) ? 1.0 : 0.0;
-                Rtib[i * s + j] = Rb[i * s + j];
-            }
         memcpy(Ab, w_Sm + a2, sizeof(double) * (size_t)(s * s));
         if (!nt_update(Ab, w_Zm + a2, s, Rb, Rtib, w_lam + camt_ipm_o1[b], w_WN, w_td, w_te,
-                       w_tv))
+                       w_tv, 1))     /* R, Rti start at the identity */
             return 0;
     }
     return 1;
@@ -714,7 +780,8 @@ static int scaling_update(const lmi_t *L, double step)
                 B2[r * s + q] = base + step * w_dst[a2 + r * s + q];
                 B3[r * s + q] = base + step * w_dzt[a2 + r * s + q];
             }
-        if (!nt_update(B2, B3, s, w_R + a2, w_Rti + a2, w_lam + a1, w_WN, w_td, w_te, w_tv))
+        if (!nt_update(B2, B3, s, w_R + a2, w_Rti + a2, w_lam + a1, w_WN, w_td, w_te, w_tv,
+                       0))
             return 0;
     }
     return 1;
@@ -1892,6 +1959,27 @@ static void jacobi_eigs(const double *A, int s, double *ev)
     }
 }
 
+/* The smallest and largest eigenvalues of the symmetric part of A (s x s): Householder
+ * tridiagonalisation and implicit QL without vectors (the route of LAPACK's eigvalsh: dsytrd,
+ * dsterf); cyclic Jacobi if QL does not converge. */
+static void eig_range(const double *A, int s, double *lo, double *hi)
+{
+    double a[SS], d[SMAX], e[SMAX], v[SMAX], p[SMAX];
+    int i, j;
+    for (i = 0; i < s; ++i) {
+        a[i * s + i] = A[i * s + i];
+        for (j = i + 1; j < s; ++j)
+            a[i * s + j] = a[j * s + i] = 0.5 * (A[i * s + j] + A[j * s + i]);
+    }
+    tridiag(a, s, d, e, v, p, a, 0);
+    if (!tql(d, e, s, NULL)) jacobi_eigs(A, s, d);
+    *lo = *hi = d[0];
+    for (i = 1; i < s; ++i) {
+        if (d[i] < *lo) *lo = d[i];
+        if (d[i] > *hi) *hi = d[i];
+    }
+}
+
 /* Verifier.check: every block's lambda_min >= -verify_rel_tol max(1, max |lambda|), Q > 0,
  * z finite. 1 if accepted; *viol the largest relative violation. */
 static int verify(int a, const double *H0, const double *z, double *viol);
@@ -1907,7 +1995,7 @@ int camt_verify(int a, const double *H0, const double *z, double *viol)
 static int verify(int a, const double *H0, const double *z, double *viol)
 {
     lmi_t L;
-    double ev[SMAX], worst = 0.0, Q[CAMT_N * CAMT_N], G[SS];
+    double lo, hi, worst = 0.0, Q[CAMT_N * CAMT_N], G[SS];
     int b, i;
     *viol = INFINITY;
     for (i = 0; i < NV; ++i)
@@ -1917,15 +2005,15 @@ static int verify(int a, const double *H0, const double *z, double *viol)
         int s = L.bsz[b];
         double sc, rel;
         assemble_block(&L, H0, b, z, G);
-        jacobi_eigs(G, s, ev);
-        sc = fmax(1.0, fmax(fabs(ev[0]), fabs(ev[s - 1])));
-        rel = fmax(0.0, -ev[0]) / sc;
+        eig_range(G, s, &lo, &hi);
+        sc = fmax(1.0, fmax(fabs(lo), fabs(hi)));
+        rel = fmax(0.0, -lo) / sc;
         if (!(rel <= worst)) worst = rel;
     }
     *viol = worst;
     camt_unpack_Q(z, Q);
-    jacobi_eigs(Q, CAMT_N, ev);
-    if (!(ev[0] > 0.0)) return 0;
+    eig_range(Q, CAMT_N, &lo, &hi);
+    if (!(lo > 0.0)) return 0;
     return worst <= CAMT_VERIFY_REL_TOL;
 }
 
