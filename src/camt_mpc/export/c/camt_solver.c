@@ -186,12 +186,19 @@ static void gemv(const double *A, const double *x, double *y, int m, int k)
     s_flops += 2.0 * m * k;
 }
 
-/* y = x A (A m x k). */
-static void gevm(const double *x, const double *A, double *y, int m, int k)
+/* y = x A (A m x k): four rows of A per pass over y. */
+static void gevm(const double *restrict x, const double *restrict A, double *restrict y,
+                 int m, int k)
 {
     int i, j;
     for (j = 0; j < k; ++j) y[j] = 0.0;
-    for (i = 0; i < m; ++i) {
+    for (i = 0; i + 3 < m; i += 4) {
+        const double *restrict A0 = A + i * k, *restrict A1 = A0 + k, *restrict A2 = A1 + k;
+        const double *restrict A3 = A2 + k;
+        double a0 = x[i], a1 = x[i + 1], a2 = x[i + 2], a3 = x[i + 3];
+        for (j = 0; j < k; ++j) y[j] += (a0 * A0[j] + a1 * A1[j]) + (a2 * A2[j] + a3 * A3[j]);
+    }
+    for (; i < m; ++i) {
         double a = x[i];
         for (j = 0; j < k; ++j) y[j] += a * A[i * k + j];
     }
@@ -332,13 +339,14 @@ static double neg_lmin(const double *d, const double *e, int s, double tcur, dou
     if (!(lo < hi)) return -lo;
     x = lo;
     for (it = 0; it < 40; ++it) {
-        double q = d[0] - x, q1 = -1.0, q2 = 0.0, g, h, disc, den, dxl, xn;
+        double q = d[0] - x, q1 = -1.0, q2 = 0.0, g, h, disc, den, dxl, xn, iq;
         int bad = 0;
         if (!(q > 0.0)) break;
-        g = q1 / q;
+        iq = 1.0 / q;
+        g = q1 * iq;
         h = g * g;
-        for (i = 1; i < s; ++i) {
-            double e2 = e[i - 1] * e[i - 1], iq = 1.0 / q, iq2 = iq * iq, r;
+        for (i = 1; i < s; ++i) {      /* one division per step: iq = 1 / q */
+            double e2 = e[i - 1] * e[i - 1], iq2 = iq * iq, r;
             double qn = d[i] - x - e2 * iq;
             double q1n = -1.0 + e2 * q1 * iq2;
             double q2n = e2 * (q2 * iq2 - 2.0 * q1 * q1 * iq2 * iq);
@@ -346,9 +354,10 @@ static double neg_lmin(const double *d, const double *e, int s, double tcur, dou
             q1 = q1n;
             q2 = q2n;
             if (!(q > 0.0)) { bad = 1; break; }
-            r = q1 / q;
+            iq = 1.0 / q;
+            r = q1 * iq;
             g += r;
-            h += r * r - q2 / q;
+            h += r * r - q2 * iq;
         }
         s_flops += 14.0 * s;
         if (bad || !(q > 0.0)) break;
@@ -407,7 +416,7 @@ static int tql(double *d, double *e, int s, double *Z)
             p = 0.0;
             for (i = m - 1; i >= l; --i) {
                 double f = sn * e[i], bb = cs * e[i];
-                double *z0 = Z ? Z + i * s : NULL, *z1 = Z ? z0 + s : NULL;
+                double *restrict z0 = Z ? Z + i * s : NULL, *restrict z1 = Z ? z0 + s : NULL;
                 r = hyp(f, g);
                 e[i + 1] = r;
                 if (r == 0.0) {
@@ -643,11 +652,12 @@ static void mul_lower(const double *restrict A, const double *restrict Lw, doubl
 {
     int i, j, q;
     for (i = 0; i < s; ++i) {
-        double *restrict Ci = C + i * s;
-        for (j = 0; j < s; ++j) Ci[j] = 0.0;
-        for (q = 0; q < s; ++q) {
-            double a = A[i * s + q];
-            const double *restrict Lq = Lw + q * s;
+        double *restrict Ci = C + i * s, a = A[i * s + s - 1];
+        const double *restrict Lq = Lw + (s - 1) * s;
+        for (j = 0; j < s; ++j) Ci[j] = a * Lq[j];      /* the last row of L is full */
+        for (q = s - 2; q >= 0; --q) {
+            a = A[i * s + q];
+            Lq = Lw + q * s;
             for (j = 0; j <= q; ++j) Ci[j] += a * Lq[j];
         }
     }
@@ -660,11 +670,11 @@ static void lower_mul(const double *restrict Lw, const double *restrict B, doubl
 {
     int i, j, q;
     for (i = 0; i < s; ++i) {
-        double *restrict Ci = C + i * s;
-        for (j = 0; j < s; ++j) Ci[j] = 0.0;
-        for (q = 0; q <= i; ++q) {
-            double a = Lw[i * s + q];
+        double *restrict Ci = C + i * s, a = Lw[i * s];
+        for (j = 0; j < s; ++j) Ci[j] = a * B[j];
+        for (q = 1; q <= i; ++q) {
             const double *restrict Bq = B + q * s;
+            a = Lw[i * s + q];
             for (j = 0; j < s; ++j) Ci[j] += a * Bq[j];
         }
     }
@@ -678,11 +688,12 @@ static void lowert_mul_sym(const double *restrict Lw, const double *restrict B,
 {
     int i, j, q;
     for (i = 0; i < s; ++i) {
-        double *restrict Ci = C + i * s;
-        for (j = i; j < s; ++j) Ci[j] = 0.0;
-        for (q = i; q < s; ++q) {
-            double a = Lw[q * s + i];
-            const double *restrict Bq = B + q * s;
+        double *restrict Ci = C + i * s, a = Lw[i * s + i];
+        const double *restrict Bq = B + i * s;
+        for (j = i; j < s; ++j) Ci[j] = a * Bq[j];
+        for (q = i + 1; q < s; ++q) {
+            a = Lw[q * s + i];
+            Bq = B + q * s;
             for (j = i; j < s; ++j) Ci[j] += a * Bq[j];
         }
         for (j = i + 1; j < s; ++j) C[j * s + i] = Ci[j];
