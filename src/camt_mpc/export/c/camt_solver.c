@@ -51,11 +51,12 @@ static int chol(const double *A, double *L, int s)
         if (!(d > 0.0)) return 0;
         d = sqrt(d);
         L[j * s + j] = d;
+        d = 1.0 / d;
         for (i = 0; i < j; ++i) L[i * s + j] = 0.0;
         for (i = j + 1; i < s; ++i) {
             double t = A[i * s + j];
             for (k = 0; k < j; ++k) t -= L[i * s + k] * L[j * s + k];
-            L[i * s + j] = t / d;
+            L[i * s + j] = t * d;
         }
     }
     s_flops += (double)s * s * s / 3.0;
