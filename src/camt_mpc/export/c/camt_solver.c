@@ -224,19 +224,19 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
 {
     int i, j, k;
     for (k = 0; k < s - 2; ++k) {
-        double nrm = 0.0, alpha, vn = 0.0, beta, kk = 0.0;
-        for (i = k + 1; i < s; ++i) nrm += A[i * s + k] * A[i * s + k];
+        double nrm2 = 0.0, nrm, alpha, vn, beta, kk = 0.0;
+        for (i = k + 1; i < s; ++i) nrm2 += A[i * s + k] * A[i * s + k];
         d[k] = A[k * s + k];
         if (acc) A[k * s + k] = 0.0;       /* beta 0: no reflector */
-        if (nrm == 0.0) {
+        if (nrm2 == 0.0) {
             e[k] = 0.0;
             continue;
         }
-        nrm = sqrt(nrm);
+        nrm = sqrt(nrm2);
         alpha = (A[(k + 1) * s + k] >= 0.0) ? -nrm : nrm;
         for (i = k + 1; i < s; ++i) v[i] = A[i * s + k];
+        vn = 2.0 * (nrm2 - alpha * v[k + 1]);     /* |x - alpha e1|^2, alpha = -sign(x1) |x| */
         v[k + 1] -= alpha;
-        for (i = k + 1; i < s; ++i) vn += v[i] * v[i];
         e[k] = alpha;
         if (vn == 0.0) continue;
         beta = 2.0 / vn;
