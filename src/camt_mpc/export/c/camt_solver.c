@@ -392,7 +392,8 @@ static double hyp(double a, double b)
 }
 
 /* Implicit QL on (d, e); eigenvectors accumulated into the rows of Z (none when Z is NULL:
- * the eigenvalues only); 0 on failure. */
+ * the eigenvalues only); 0 on failure. The rotations' 1 / r is r / r^2, so that the square
+ * root and the division run side by side (the sweep is a chain of dependent rotations). */
 static int tql(double *d, double *e, int s, double *Z)
 {
     int l, m, it, i, k;
@@ -416,9 +417,16 @@ static int tql(double *d, double *e, int s, double *Z)
             cs = 1.0;
             p = 0.0;
             for (i = m - 1; i >= l; --i) {
-                double f = sn * e[i], bb = cs * e[i];
+                double f = sn * e[i], bb = cs * e[i], r2 = f * f + g * g, ir;
                 double *restrict z0 = Z ? Z + i * s : NULL, *restrict z1 = Z ? z0 + s : NULL;
-                r = hyp(f, g);
+                if (r2 > 1e-290 && r2 < 1e290) {    /* 1 / r = r / r^2: sqrt, division at once */
+                    double ir2 = 1.0 / r2;
+                    r = sqrt(r2);
+                    ir = r * ir2;
+                } else {
+                    r = hypot(f, g);
+                    ir = 1.0 / r;
+                }
                 e[i + 1] = r;
                 if (r == 0.0) {
                     d[i + 1] -= p;
@@ -426,8 +434,8 @@ static int tql(double *d, double *e, int s, double *Z)
                     early = 1;
                     break;
                 }
-                sn = f / r;
-                cs = g / r;
+                sn = f * ir;
+                cs = g * ir;
                 g = d[i + 1] - p;
                 r = (d[i] - g) * sn + 2.0 * cs * bb;
                 p = sn * r;
