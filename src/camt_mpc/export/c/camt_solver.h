@@ -52,7 +52,7 @@ void camt_solver_reset_flops(void);     /* also the counters */
 #define CAMT_CNT_RESTARTS 2         /* restarts with another centring exponent */
 #define CAMT_CNT_CENTRE_RUNS 3      /* tie-break Newton runs (warm, blend, minimum-gamma starts) */
 #define CAMT_CNT_VERIFY 4           /* a posteriori verifications */
-#define CAMT_CNT_JACOBI_SWEEPS 5    /* Jacobi sweeps of the verifications */
+#define CAMT_CNT_JACOBI_SWEEPS 5    /* Jacobi sweeps of the verifications (QL failed) */
 #define CAMT_CNT_FLOPS_IPM 6        /* flops of camt_ipm_solve, camt_centre_solve, camt_verify */
 #define CAMT_CNT_FLOPS_CENTRE 7
 #define CAMT_CNT_FLOPS_VERIFY 8
