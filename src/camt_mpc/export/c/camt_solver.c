@@ -192,12 +192,17 @@ static void gevm(const double *restrict x, const double *restrict A, double *res
                  int m, int k)
 {
     int i, j;
-    for (j = 0; j < k; ++j) y[j] = 0.0;
+    if (m < 4)
+        for (j = 0; j < k; ++j) y[j] = 0.0;
     for (i = 0; i + 3 < m; i += 4) {
         const double *restrict A0 = A + i * k, *restrict A1 = A0 + k, *restrict A2 = A1 + k;
         const double *restrict A3 = A2 + k;
         double a0 = x[i], a1 = x[i + 1], a2 = x[i + 2], a3 = x[i + 3];
-        for (j = 0; j < k; ++j) y[j] += (a0 * A0[j] + a1 * A1[j]) + (a2 * A2[j] + a3 * A3[j]);
+        if (i == 0)            /* the first four rows set y (no zeroing pass) */
+            for (j = 0; j < k; ++j) y[j] = (a0 * A0[j] + a1 * A1[j]) + (a2 * A2[j] + a3 * A3[j]);
+        else
+            for (j = 0; j < k; ++j)
+                y[j] += (a0 * A0[j] + a1 * A1[j]) + (a2 * A2[j] + a3 * A3[j]);
     }
     for (; i < m; ++i) {
         double a = x[i];
