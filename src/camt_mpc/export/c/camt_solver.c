@@ -285,7 +285,7 @@ static void tridiag(double *A, int s, double *d, double *e, double *v, double *p
         d[0] = A[0];
     }
     e[s - 1] = 0.0;
-    s_flops += 4.0 / 3.0 * (double)s * s * s;
+    s_flops += 2.0 * (double)s * s * s;      /* the products and the update on the full square */
     if (!acc) return;
     for (i = 0; i < s; ++i)
         for (j = 0; j < s; ++j) Q[i * s + j] = (i == j) ? 1.0 : 0.0;
