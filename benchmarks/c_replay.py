@@ -5,7 +5,9 @@ For every scenario named (udds: its first ``--udds-seconds``), the Python closed
 writes into ``OUT/<scenario>/`` the exported C package, ``problems.bin`` (the scaled states
 and previous gains, in order) and ``replay`` (``benchmarks/c/replay_main.c`` built with the
 package at the strict flags plus ``--flags``, default ``-O3 -g``), and runs it: the per-problem
-thread CPU time of ``camt_solve_problem`` with no Python between the calls. The directory stays,
+thread CPU time of ``camt_solve_problem`` with no Python between the calls (minimum over
+``--passes``), per scenario and over all the problems of the scenarios named (the "all" line:
+the whole-sample median / p90 / p99 / max of docs/deploy.md). The directory stays,
 so that a profiler can be run on it, e.g.::
 
     python benchmarks/c_replay.py --out /tmp/replay --scenarios scenario2
@@ -57,11 +59,18 @@ def main() -> None:
     ap.add_argument("--passes", type=int, default=3)
     ap.add_argument("--flags", default="-O3 -g")
     a = ap.parse_args()
+    every: list[np.ndarray] = []
     for name in a.scenarios.split(","):
         exe = write_replay(name, a.udds_seconds, a.out / name, shlex.split(a.flags))
-        r = subprocess.run([str(exe), str(exe.parent / "problems.bin"), str(a.passes)],
-                           capture_output=True, text=True, check=True)
+        times = exe.parent / "times.txt"
+        r = subprocess.run([str(exe), str(exe.parent / "problems.bin"), str(a.passes),
+                            "--times", str(times)], capture_output=True, text=True, check=True)
         print(f"{name}: {r.stdout.strip()}")
+        every.append(np.loadtxt(times, ndmin=1))
+    t = np.concatenate(every)
+    q = [np.median(t), np.percentile(t, 90), np.percentile(t, 99), t.max()]
+    print(f"all: {t.size} problems: CPU ms median {q[0]:.3f} p90 {q[1]:.3f} p99 {q[2]:.3f} "
+          f"max {q[3]:.3f}")
 
 
 if __name__ == "__main__":

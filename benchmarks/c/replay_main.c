@@ -9,7 +9,8 @@
  * the thread CPU time of camt_solve_problem. Prints the median / p90 / p99 / max (ms), the mean
  * counted kflop and the mean interior-point iterations (all rungs) and Newton steps per problem;
  * with --per-sample one line per problem of the first pass instead (k, ms, status, rungs,
- * IPM iterations, Newton steps, kflop).
+ * IPM iterations, Newton steps, kflop); with --times FILE the per-problem times (ms, the
+ * minimum over the passes, in problem order) are also written to FILE, one per line.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
@@ -41,6 +42,7 @@ int main(int argc, char **argv)
     FILE *f;
     size_t n, k;
     int passes = 1, per = 0, r, i;
+    const char *times = NULL;
     double Fs[CAMT_M * CAMT_N], kflop = 0.0, ipm = 0.0, newton = 0.0;
     camt_info_t info;
     if (argc < 2) {
@@ -49,6 +51,7 @@ int main(int argc, char **argv)
     }
     for (i = 2; i < argc; ++i) {
         if (strcmp(argv[i], "--per-sample") == 0) per = 1;
+        else if (strcmp(argv[i], "--times") == 0 && i + 1 < argc) times = argv[++i];
         else passes = atoi(argv[i]);
     }
     if (passes < 1) passes = 1;
@@ -77,6 +80,15 @@ int main(int argc, char **argv)
                            info.attempts, info.newton_min, info.newton_centre, info.flops / 1e3);
             }
         }
+    }
+    if (times) {
+        FILE *g = fopen(times, "w");
+        if (!g) {
+            fprintf(stderr, "cannot write %s\n", times);
+            return 2;
+        }
+        for (k = 0; k < n; ++k) fprintf(g, "%.6f\n", 1e3 * s_t[k]);
+        fclose(g);
     }
     if (per) return 0;
     qsort(s_t, n, sizeof(double), by_value);
