@@ -83,8 +83,7 @@ static void cholsolve(const double *L, double *y, int n)
  * products in the order q = 0, 1, ..., k-1 from 0.0 (no reassociation; a * b is the same
  * number as b * a), so they are bit-identical to it; they are arranged so that the inner loop
  * runs along contiguous rows (it vectorises) and several sums advance at once. */
-#define KB_MAX (KMAX > CKMAX ? KMAX : CKMAX)
-static double k_At[SS * KB_MAX];      /* syrk: A^T; also the congruences' scatter buffer w_Tt */
+static double k_P[SS];      /* the congruences' scatter buffer (w_Tt, c_P) */
 
 /* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], row q of B at
  * B + (rows ? rows[q] : q) * br (contiguous rows: the inner loop vectorises). */
@@ -124,54 +123,121 @@ static void gemm(const double *restrict A, int ar, int ac, const double *restric
 #define NN(A, B, C, s) gemm((A), (s), 1, (B), (s), (C), (s), (s), (s))
 #define TN(A, B, C, s) gemm((A), 1, (s), (B), (s), (C), (s), (s), (s))
 
-/* C (m x m) = A A^T for A (m x k) row-major, m <= KB_MAX, k <= SS: the entries on and above
- * the diagonal, two rows at a time along the rows of A^T, mirrored (C[j][i] would be the same
- * products in the same order). */
-static void syrk(const double *A, int m, int k, double *C)
+/* ----------------------------------------------------------------- packed symmetric forms
+ * The scaled data F~_i = R^T F_i R, H~, the scaled residual and the directions are symmetric:
+ * they are kept in packed form (svec): the upper triangle row by row (row a: columns a..s-1,
+ * from PK(a, s)), the off-diagonal entries times sqrt(2), so that the inner product
+ * <X, Y> = tr(X Y) is the dot product of the packed forms (length s (s + 1) / 2 instead of
+ * s^2). The sums are reassociated (several accumulators): the results equal the plain
+ * loops' up to rounding (so do the numba path's BLAS products). */
+#define SQRT2 1.41421356237309504880
+#define RSQRT2 0.70710678118654752440
+#define PK(a, s) ((a) * (s) - (a) * ((a) - 1) / 2)
+
+/* x = svec of the symmetric part of X (s x s). */
+static void svec(const double *restrict X, int s, double *restrict x)
 {
-    int i, j, q;
-    double *restrict At = k_At;
-    for (q = 0; q < k; ++q)
-        for (i = 0; i < m; ++i) At[q * m + i] = A[i * k + q];
-    for (i = 0; i + 1 < m; i += 2) {
-        double *restrict C0 = C + i * m, *restrict C1 = C0 + m;
-        for (j = i; j < m; ++j) C0[j] = C1[j] = 0.0;
-        for (q = 0; q < k; ++q) {
-            const double *restrict r = At + q * m;
-            double a0 = r[i], a1 = r[i + 1];
-            for (j = i; j < m; ++j) {
-                C0[j] += a0 * r[j];
-                C1[j] += a1 * r[j];
+    int a, b;
+    for (a = 0; a < s; ++a) {
+        double *restrict o = x + PK(a, s) - a;
+        o[a] = X[a * s + a];
+        for (b = a + 1; b < s; ++b) o[b] = RSQRT2 * (X[a * s + b] + X[b * s + a]);
+    }
+}
+
+/* X (s x s, full) = the symmetric matrix of the packed x. */
+static void smat(const double *restrict x, int s, double *restrict X)
+{
+    int a, b;
+    for (a = 0; a < s; ++a) {
+        const double *restrict o = x + PK(a, s) - a;
+        X[a * s + a] = o[a];
+        for (b = a + 1; b < s; ++b) X[a * s + b] = X[b * s + a] = RSQRT2 * o[b];
+    }
+}
+
+/* out = svec(P^T R(rows, :)) for P (nq x s) with P^T R(rows, :) symmetric; row q of R at
+ * R + (rows ? rows[q] : q) * s. Row a of the triangle is sum_q P[q][a] R[rows[q]][a..s-1],
+ * two rows of the triangle per pass over the rows of R. */
+static void congruence_packed(const double *restrict P, const int *rows, int nq,
+                              const double *restrict R, int s, double *restrict out)
+{
+    int a, j, q;
+    double nf = 0.0;
+    for (a = 0; a < s; a += 2) {
+        double *restrict o0 = out + PK(a, s) - a;
+        if (a + 1 < s) {
+            nf += nq * (2.0 + 4.0 * (s - a - 1)) + (s - a - 1) + (s - a - 2);
+            double *restrict o1 = out + PK(a + 1, s) - (a + 1);
+            double d0 = 0.0;
+            for (j = a + 1; j < s; ++j) o0[j] = o1[j] = 0.0;
+            for (q = 0; q < nq; ++q) {
+                const double *restrict r = R + (rows ? rows[q] : q) * s;
+                double c0 = P[q * s + a], c1 = P[q * s + a + 1];
+                d0 += c0 * r[a];
+                for (j = a + 1; j < s; ++j) {
+                    o0[j] += c0 * r[j];
+                    o1[j] += c1 * r[j];
+                }
+            }
+            o0[a] = d0;
+            for (j = a + 1; j < s; ++j) o0[j] *= SQRT2;
+            for (j = a + 2; j < s; ++j) o1[j] *= SQRT2;
+        } else {
+            double d0 = 0.0;
+            for (q = 0; q < nq; ++q) d0 += P[q * s + a] * R[(rows ? rows[q] : q) * s + a];
+            o0[a] = d0;
+            nf += 2.0 * nq;
+        }
+    }
+    s_flops += nf;
+}
+
+/* C (m x m, full, symmetric) = the Gram matrix of the m vectors x_i = X + i ld of length p,
+ * C[i][j] = x_i . x_j: 2 x 2 tiles on and above the diagonal (the tile on the diagonal
+ * computes C[i][i+1] twice, the same products in the same order), mirrored. */
+static void gram(const double *restrict X, int ld, int m, int p, double *restrict C)
+{
+    int i, j, k, ntile = 0;
+    for (i = 0; i < m; i += 2) {
+        const double *restrict a0 = X + i * ld, *restrict a1 = (i + 1 < m) ? a0 + ld : a0;
+        for (j = i; j < m; j += 2) {
+            const double *restrict b0 = X + j * ld, *restrict b1 = (j + 1 < m) ? b0 + ld : b0;
+            double c00 = 0.0, c01 = 0.0, c10 = 0.0, c11 = 0.0;
+            for (k = 0; k < p; ++k) {
+                double x0 = a0[k], x1 = a1[k], y0 = b0[k], y1 = b1[k];
+                c00 += x0 * y0;
+                c01 += x0 * y1;
+                c10 += x1 * y0;
+                c11 += x1 * y1;
+            }
+            ++ntile;
+            C[i * m + j] = C[j * m + i] = c00;
+            if (j + 1 < m) C[i * m + j + 1] = C[(j + 1) * m + i] = c01;
+            if (i + 1 < m) {
+                C[(i + 1) * m + j] = C[j * m + i + 1] = c10;
+                if (j + 1 < m) C[(i + 1) * m + j + 1] = C[(j + 1) * m + i + 1] = c11;
             }
         }
     }
-    for (; i < m; ++i) {
-        double *restrict Ci = C + i * m;
-        for (j = i; j < m; ++j) Ci[j] = 0.0;
-        for (q = 0; q < k; ++q) {
-            const double *restrict r = At + q * m;
-            double a = r[i];
-            for (j = i; j < m; ++j) Ci[j] += a * r[j];
-        }
-    }
-    for (i = 0; i < m; ++i)
-        for (j = i + 1; j < m; ++j) C[j * m + i] = C[i * m + j];
-    s_flops += (double)m * (m + 1) * k;
+    s_flops += 8.0 * ntile * p;
 }
 
-/* y = A x (A m x k): four rows at a time (independent sums, each in the order of q). */
-static void gemv(const double *A, const double *x, double *y, int m, int k)
+/* y_i = x_i . v for the m vectors x_i = X + i ld of length p, four at a time. */
+static void dots(const double *restrict X, int ld, int m, int p, const double *restrict v,
+                 double *restrict y)
 {
-    int i, q;
+    int i, k;
     for (i = 0; i + 3 < m; i += 4) {
-        const double *A0 = A + i * k, *A1 = A0 + k, *A2 = A1 + k, *A3 = A2 + k;
+        const double *restrict x0 = X + i * ld, *restrict x1 = x0 + ld, *restrict x2 = x1 + ld;
+        const double *restrict x3 = x2 + ld;
         double c0 = 0.0, c1 = 0.0, c2 = 0.0, c3 = 0.0;
-        for (q = 0; q < k; ++q) {
-            double xq = x[q];
-            c0 += A0[q] * xq;
-            c1 += A1[q] * xq;
-            c2 += A2[q] * xq;
-            c3 += A3[q] * xq;
+        for (k = 0; k < p; ++k) {
+            double vk = v[k];
+            c0 += x0[k] * vk;
+            c1 += x1[k] * vk;
+            c2 += x2[k] * vk;
+            c3 += x3[k] * vk;
         }
         y[i] = c0;
         y[i + 1] = c1;
@@ -179,23 +245,47 @@ static void gemv(const double *A, const double *x, double *y, int m, int k)
         y[i + 3] = c3;
     }
     for (; i < m; ++i) {
-        double acc = 0.0;
-        for (q = 0; q < k; ++q) acc += A[i * k + q] * x[q];
-        y[i] = acc;
+        const double *restrict x0 = X + i * ld;
+        double c0 = 0.0, c1 = 0.0;
+        for (k = 0; k + 1 < p; k += 2) {
+            c0 += x0[k] * v[k];
+            c1 += x0[k + 1] * v[k + 1];
+        }
+        if (k < p) c0 += x0[k] * v[k];
+        y[i] = c0 + c1;
     }
-    s_flops += 2.0 * m * k;
+    s_flops += 2.0 * m * p;
 }
 
-/* y = x A (A m x k). */
-static void gevm(const double *x, const double *A, double *y, int m, int k)
+/* y = sum_i c_i x_i for the m vectors x_i = X + i ld of length p (m >= 1), two at a time. */
+static void combo(const double *restrict X, int ld, int m, int p, const double *restrict c,
+                  double *restrict y)
 {
-    int i, j;
-    for (j = 0; j < k; ++j) y[j] = 0.0;
-    for (i = 0; i < m; ++i) {
-        double a = x[i];
-        for (j = 0; j < k; ++j) y[j] += a * A[i * k + j];
+    int i, k;
+    const double *restrict x0 = X;
+    double c0 = c[0];
+    if (m % 2 == 1) {
+        for (k = 0; k < p; ++k) y[k] = c0 * x0[k];
+        i = 1;
+    } else {
+        const double *restrict x1 = X + ld;
+        double c1 = c[1];
+        for (k = 0; k < p; ++k) y[k] = c0 * x0[k] + c1 * x1[k];
+        i = 2;
     }
-    s_flops += 2.0 * m * k;
+    for (; i < m; i += 2) {
+        const double *restrict xa = X + i * ld, *restrict xb = xa + ld;
+        double ca = c[i], cb = c[i + 1];
+        for (k = 0; k < p; ++k) y[k] += ca * xa[k] + cb * xb[k];
+    }
+    s_flops += 2.0 * m * p - p;
+}
+
+/* C (m x m, full, symmetric) = A A^T for A (m x k) row-major, m, k <= SMAX (unscale's
+ * R L R^T): the Gram matrix of A's rows. */
+static void syrk(const double *A, int m, int k, double *C)
+{
+    gram(A, k, m, k, C);
 }
 
 static void transpose(const double *A, double *B, int s)
@@ -508,11 +598,11 @@ static void assemble_block(const lmi_t *L, const double *H0, int b, const double
     s_flops += 2.0 * (L->eptr[L->kptr[b + 1]] - L->eptr[L->kptr[b]]);
 }
 
-/* The congruences R^T F_i R of the kb variables k0.. of a block of order s stacked at Ft
- * (kb s x s); P: scatter buffer (structure.congruence_stack). F_i R has nonzero rows only at
- * the rows of F_i's entries; the product R^T (F_i R) runs over those rows only (in ascending
- * order, the order of the full product: the terms left out are exact zeros, so the result
- * is the full product's for finite R, up to the sign of a zero). */
+/* The congruences R^T F_i R of the kb variables k0.. of a block of order s, packed (svec),
+ * F~_i at Ft + i s^2 (the first s (s + 1) / 2 of its s^2 places); P: scatter buffer
+ * (structure.congruence_stack). F_i R has nonzero rows only at the rows of F_i's entries; the
+ * product R^T (F_i R) runs over those rows only (the terms left out are exact zeros) and
+ * forms its upper triangle only (the product is symmetric). */
 static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double *R, double *P,
                              double *Ft)
 {
@@ -533,7 +623,8 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
             const double *rrow = R + L->ec[q] * s;
             for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
         }
-        gemm_rows(P, 1, s, R, s, rows, Ft + kk * s * s, s, nq, s);    /* P^T R(rows, :) */
+        s_flops += 2.0 * s * (L->eptr[k + 1] - L->eptr[k]);
+        congruence_packed(P, rows, nq, R, s, Ft + kk * s * s);    /* P^T R(rows, :) */
     }
 }
 
@@ -542,7 +633,7 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
 static double w_R[T2N], w_Rti[T2N], w_Ht[T2N], w_rzt[T2N], w_U[T2N], w_dzt[T2N], w_dst[T2N];
 /* the scaled F_i and their scatter buffer; shared with the tie-break's dense route */
 #define FT_LEN (NFT > CKMAX * SS ? NFT : CKMAX * SS)
-#define w_Tt k_At      /* the scatter buffer is dead when syrk runs */
+#define w_Tt k_P
 static double w_dza[T2N], w_dsa[T2N], w_z1[T2N], w_lam[N1], w_Ft[FT_LEN];
 static double w_W[8 * SS], w_WN[6 * SS], w_td[SMAX], w_te[SMAX], w_tv[SMAX], w_tp[SMAX];
 static double w_tq[SMAX], w_vb[KMAX], w_vf[SS], w_Mb[KMAX * KMAX], w_M[NV * NV], w_LM[NV * NV];
@@ -794,6 +885,8 @@ static void residuals(const lmi_t *L, const double *H0, const double *c, double 
     r->nrz = sqrt(nrz);
 }
 
+/* The scaled residual r~ = Rti^T r Rti (w_rzt), H~ = Rti^T H0 Rti (w_Ht) and the F~_i
+ * (w_Ft), all packed (svec; block b's at the start of its s^2 places). */
 static void scaled_data(const lmi_t *L, const double *H0)
 {
     int b;
@@ -802,9 +895,9 @@ static void scaled_data(const lmi_t *L, const double *H0)
         const double *Rtib = w_Rti + a2;
         double *B2 = w_W + SS;
         NN(w_rzt + a2, Rtib, B2, s);
-        TN(Rtib, B2, w_rzt + a2, s);
+        congruence_packed(Rtib, NULL, s, B2, s, w_rzt + a2);      /* Rti^T (r Rti) */
         NN(H0 + a2, Rtib, B2, s);
-        TN(Rtib, B2, w_Ht + a2, s);
+        congruence_packed(Rtib, NULL, s, B2, s, w_Ht + a2);
         if (kb > 0)      /* the F~_i, scattered through Tt */
             congruence_stack(L, k0, kb, s, Rtib, w_Tt, w_Ft + L->fo[k0]);
     }
@@ -821,7 +914,7 @@ static int schur_complement(const lmi_t *L)
         const double *F2;
         if (kb == 0) continue;
         F2 = w_Ft + L->fo[k0];
-        syrk(F2, kb, s * s, w_Mb);       /* F2 F2^T */
+        gram(F2, s * s, kb, s * (s + 1) / 2, w_Mb);       /* <F~_i, F~_j> */
         for (i = 0; i < kb; ++i) {
             int ii = L->kvar[k0 + i];
             for (j = 0; j < kb; ++j) w_M[ii * NV + L->kvar[k0 + j]] += w_Mb[i * kb + j];
@@ -842,6 +935,8 @@ static int schur_complement(const lmi_t *L)
     return 1;
 }
 
+/* The tau column: x1 = M^-1 (-c - <F~_i, H~>), z1 = -H~ - sum_i x1_i F~_i (packed in w_z1);
+ * returns |z1|_F^2. */
 static double tau_column(const lmi_t *L, const double *c)
 {
     int i, b;
@@ -850,23 +945,25 @@ static double tau_column(const lmi_t *L, const double *c)
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
         if (kb == 0) continue;
-        gemv(w_Ft + L->fo[k0], w_Ht + L->o2[b], w_vb, kb, s * s);
+        dots(w_Ft + L->fo[k0], s * s, kb, s * (s + 1) / 2, w_Ht + L->o2[b], w_vb);
         for (i = 0; i < kb; ++i) w_x1[L->kvar[k0 + i]] -= w_vb[i];
     }
     cholsolve(w_LM, w_x1, NV);
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        int np = s * (s + 1) / 2;
         if (kb > 0) {
             for (i = 0; i < kb; ++i) w_vb[i] = w_x1[L->kvar[k0 + i]];
-            gevm(w_vb, w_Ft + L->fo[k0], w_vf, kb, s * s);
+            combo(w_Ft + L->fo[k0], s * s, kb, np, w_vb, w_vf);
         } else {
-            for (i = 0; i < s * s; ++i) w_vf[i] = 0.0;
+            for (i = 0; i < np; ++i) w_vf[i] = 0.0;
         }
-        for (i = 0; i < s * s; ++i) {
+        for (i = 0; i < np; ++i) {
             double t = -w_Ht[a2 + i] - w_vf[i];
             w_z1[a2 + i] = t;
             nz1 += t * t;
         }
+        s_flops += 3.0 * np;
     }
     return nz1;
 }
@@ -890,31 +987,39 @@ static void complementarity_rhs(const lmi_t *L, int corrector, double sigma, dou
     }
 }
 
+/* The Newton direction (dx, dtau, dkappa; dst, dzt full for the step and the scaling
+ * update). The right-hand side dst = U + om r~ and dzt = dst - sum_i dx_i F~_i are formed
+ * packed (svec, in the first places of each block of w_dst, w_dzt), then unpacked: dzt =
+ * its symmetric part + dtau z1, dst = U - dzt. */
 static void newton_direction(const lmi_t *L, const double *c, double om, double rk, double rt,
                              double tau, double kappa, double nz1, double *dtau_o,
                              double *dkap_o)
 {
-    int i, b, r, q;
-    double hdz = 0.0, cdx = 0.0, bt, dtau, dkap;
+    int i, b;
+    double hdz = 0.0, cdx = 0.0, bt, dtau, dkap, nf = 0.0;
     for (i = 0; i < NV; ++i) w_dx[i] = -om * w_rx[i];
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
-        for (i = 0; i < s * s; ++i) w_dst[a2 + i] = w_U[a2 + i] + om * w_rzt[a2 + i];
+        int np = s * (s + 1) / 2;
+        double *Dp = w_dst + a2;
+        svec(w_U + a2, s, Dp);
+        for (i = 0; i < np; ++i) Dp[i] += om * w_rzt[a2 + i];
         if (kb == 0) continue;
-        gemv(w_Ft + L->fo[k0], w_dst + a2, w_vb, kb, s * s);
+        dots(w_Ft + L->fo[k0], s * s, kb, np, Dp, w_vb);
         for (i = 0; i < kb; ++i) w_dx[L->kvar[k0 + i]] += w_vb[i];
     }
     cholsolve(w_LM, w_dx, NV);
     for (i = 0; i < NV; ++i) cdx += c[i] * w_dx[i];
     for (b = 0; b < NB; ++b) {
         int s = L->bsz[b], a2 = L->o2[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0;
+        int np = s * (s + 1) / 2;
         if (kb > 0) {
             for (i = 0; i < kb; ++i) w_vb[i] = w_dx[L->kvar[k0 + i]];
-            gevm(w_vb, w_Ft + L->fo[k0], w_vf, kb, s * s);
+            combo(w_Ft + L->fo[k0], s * s, kb, np, w_vb, w_vf);
         } else {
-            for (i = 0; i < s * s; ++i) w_vf[i] = 0.0;
+            for (i = 0; i < np; ++i) w_vf[i] = 0.0;
         }
-        for (i = 0; i < s * s; ++i) {
+        for (i = 0; i < np; ++i) {
             double t = w_dst[a2 + i] - w_vf[i];
             w_dzt[a2 + i] = t;
             hdz += w_Ht[a2 + i] * t;
@@ -925,22 +1030,15 @@ static void newton_direction(const lmi_t *L, const double *c, double om, double 
     dkap = (rk - kappa * dtau) / tau;
     for (i = 0; i < NV; ++i) w_dx[i] += dtau * w_x1[i];
     for (b = 0; b < NB; ++b) {
-        int s = L->bsz[b], a2 = L->o2[b];
+        int s = L->bsz[b], a2 = L->o2[b], np = s * (s + 1) / 2;
         double *Dz = w_dzt + a2, *Ds = w_dst + a2;
-        const double *Z1 = w_z1 + a2, *Ub = w_U + a2;
-        for (r = 0; r < s; ++r)
-            for (q = r; q < s; ++q) {
-                double a = 0.5 * (Dz[r * s + q] + Dz[q * s + r])
-                           + dtau * 0.5 * (Z1[r * s + q] + Z1[q * s + r]);
-                double a3;
-                Dz[r * s + q] = a;
-                Dz[q * s + r] = a;
-                a3 = 0.5 * (Ub[r * s + q] + Ub[q * s + r]) - a;
-                Ds[r * s + q] = a3;
-                Ds[q * s + r] = a3;
-            }
+        const double *Ub = w_U + a2;
+        for (i = 0; i < np; ++i) w_vf[i] = Dz[i] + dtau * w_z1[a2 + i];
+        smat(w_vf, s, Dz);
+        for (i = 0; i < s * s; ++i) Ds[i] = Ub[i] - Dz[i];
+        nf += 9.0 * np + s * s - 2.0 * s;    /* svec, smat, the sums above */
     }
-    s_flops += 12.0 * T2N;
+    s_flops += nf + 4.0 * NV;
     *dtau_o = dtau;
     *dkap_o = dkap;
 }
@@ -1615,7 +1713,7 @@ static void hessian_block_dense(const lmi_t *L, int b)
 {
     int s = L->bsz[b], k0 = L->kptr[b], kb = L->kptr[b + 1] - k0, i, j;
     congruence_stack(L, k0, kb, s, c_Uall + L->o2[b], c_P, c_Ft);
-    syrk(c_Ft, kb, s * s, c_Hb);
+    gram(c_Ft, s * s, kb, s * (s + 1) / 2, c_Hb);      /* tr(F_i W F_j W) = <F~_i, F~_j> */
     for (i = 0; i < kb; ++i) {
         int vi = L->kvar[k0 + i];
         for (j = 0; j < kb; ++j) {
