@@ -79,11 +79,15 @@ static void cholsolve(const double *L, double *y, int n)
     s_flops += 2.0 * n * n;
 }
 
-/* The products keep the plain triple loop's arithmetic: every entry C[i][j] is the sum of its
+#define SP (SMAX + 3)         /* a padded row (tiles of 4 from any place < SMAX) */
+static double k_P[SMAX * SP];     /* the congruences' scatter buffer (w_Tt, c_P) */
+static double k_Rr[SMAX * SP];    /* the congruences' R, padded rows */
+
+/* gemm keeps the plain triple loop's arithmetic: every entry C[i][j] is the sum of its
  * products in the order q = 0, 1, ..., k-1 from 0.0 (no reassociation; a * b is the same
- * number as b * a), so they are bit-identical to it; they are arranged so that the inner loop
- * runs along contiguous rows (it vectorises) and several sums advance at once. */
-static double k_P[SS];      /* the congruences' scatter buffer (w_Tt, c_P) */
+ * number as b * a), so it is bit-identical to it; it is arranged so that the inner loop runs
+ * along contiguous rows (it vectorises) and two sums advance at once. The kernels of the
+ * scaled data below (packed forms, Gram matrices, tiles) reassociate their sums. */
 
 /* C (m x n, contiguous) = A (m x k) B (k x n); A[i][q] = A[i * ar + q * ac], row q of B at
  * B + (rows ? rows[q] : q) * br (contiguous rows: the inner loop vectorises). */
@@ -598,17 +602,86 @@ static void assemble_block(const lmi_t *L, const double *H0, int b, const double
     s_flops += 2.0 * (L->eptr[L->kptr[b + 1]] - L->eptr[L->kptr[b]]);
 }
 
+/* out = svec(P^T R(rows, :)) for P (nq x SP: rows of SP places, zero beyond s) with
+ * P^T R(rows, :) symmetric, row q of R at Rr + rows[q] SP (zero beyond s): the tiles of
+ * 4 x 4 on and above the diagonal (the sums over q held in registers), stored packed (the
+ * places below the diagonal or beyond s are computed and dropped). */
+static void congruence_tiles(const double *restrict P, const double *restrict Rr,
+                             const int *rows, int nq, int s, double *restrict out)
+{
+    int a0, j0, q, t, u, ntile = 0;
+    for (a0 = 0; a0 < s; a0 += 4)
+        for (j0 = a0; j0 < s; j0 += 4) {
+            double acc[4][4] = {{0.0}};
+            for (q = 0; q < nq; ++q) {
+                const double *restrict r = Rr + rows[q] * SP + j0, *restrict c = P + q * SP + a0;
+                for (t = 0; t < 4; ++t)
+                    for (u = 0; u < 4; ++u) acc[t][u] += c[t] * r[u];
+            }
+            ++ntile;
+            if (j0 > a0 && j0 + 3 < s && a0 + 3 < s) {      /* a whole tile above the diagonal */
+                for (t = 0; t < 4; ++t) {
+                    double *restrict o = out + PK(a0 + t, s) - (a0 + t) + j0;
+                    for (u = 0; u < 4; ++u) o[u] = SQRT2 * acc[t][u];
+                }
+                continue;
+            }
+            for (t = 0; t < 4 && a0 + t < s; ++t) {
+                int a = a0 + t;
+                double *restrict o = out + PK(a, s) - a;
+                for (u = 0; u < 4 && j0 + u < s; ++u) {
+                    int b = j0 + u;
+                    if (b > a) o[b] = SQRT2 * acc[t][u];
+                    else if (b == a) o[b] = acc[t][u];
+                }
+            }
+        }
+    s_flops += 32.0 * nq * ntile + (double)s * (s - 1) / 2;
+}
+
+/* out = svec(R^T F_k R) for an F_k of few entries: sum over its entries (p, q) of
+ * F_pq R[p][a] R[q][b] (a <= b). */
+static void congruence_direct(const lmi_t *L, int k, int s, const double *restrict R,
+                              double *restrict out)
+{
+    int a, b, q, np = s * (s + 1) / 2;
+    for (a = 0; a < np; ++a) out[a] = 0.0;
+    for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
+        const double *restrict rp = R + L->er[q] * s, *restrict rq = R + L->ec[q] * s;
+        double v = L->ev[q];
+        for (a = 0; a < s; ++a) {
+            double c = v * rp[a];
+            double *restrict o = out + PK(a, s) - a;
+            for (b = a; b < s; ++b) o[b] += c * rq[b];
+        }
+    }
+    for (a = 0; a < s; ++a) {
+        double *restrict o = out + PK(a, s) - a;
+        for (b = a + 1; b < s; ++b) o[b] *= SQRT2;
+    }
+    s_flops += (L->eptr[k + 1] - L->eptr[k]) * (s + 2.0 * np) + (np - s);
+}
+
 /* The congruences R^T F_i R of the kb variables k0.. of a block of order s, packed (svec),
  * F~_i at Ft + i s^2 (the first s (s + 1) / 2 of its s^2 places); P: scatter buffer
  * (structure.congruence_stack). F_i R has nonzero rows only at the rows of F_i's entries; the
  * product R^T (F_i R) runs over those rows only (the terms left out are exact zeros) and
- * forms its upper triangle only (the product is symmetric). */
+ * forms its upper triangle only (the product is symmetric). An F_i of one or two entries
+ * (one place and its mirror) is summed entry by entry. */
 static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double *R, double *P,
                              double *Ft)
 {
-    int kk, q, j, pos[SMAX], rows[SMAX];
+    int kk, q, i, j, pos[SMAX], rows[SMAX];
+    for (i = 0; i < s; ++i) {       /* R with padded rows */
+        for (j = 0; j < s; ++j) k_Rr[i * SP + j] = R[i * s + j];
+        for (; j < SP; ++j) k_Rr[i * SP + j] = 0.0;
+    }
     for (kk = 0; kk < kb; ++kk) {
         int k = k0 + kk, nq = 0;
+        if (L->eptr[k + 1] - L->eptr[k] <= 2) {
+            congruence_direct(L, k, s, R, Ft + kk * s * s);
+            continue;
+        }
         for (j = 0; j < s; ++j) pos[j] = -1;
         for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) pos[L->er[q]] = 0;
         for (j = 0; j < s; ++j)
@@ -616,15 +689,15 @@ static void congruence_stack(const lmi_t *L, int k0, int kb, int s, const double
                 pos[j] = nq;
                 rows[nq++] = j;
             }
-        for (j = 0; j < nq * s; ++j) P[j] = 0.0;
+        for (j = 0; j < nq * SP; ++j) P[j] = 0.0;
         for (q = L->eptr[k]; q < L->eptr[k + 1]; ++q) {
             double val = L->ev[q];
-            double *prow = P + pos[L->er[q]] * s;
-            const double *rrow = R + L->ec[q] * s;
+            double *restrict prow = P + pos[L->er[q]] * SP;
+            const double *restrict rrow = R + L->ec[q] * s;
             for (j = 0; j < s; ++j) prow[j] += val * rrow[j];
         }
         s_flops += 2.0 * s * (L->eptr[k + 1] - L->eptr[k]);
-        congruence_packed(P, rows, nq, R, s, Ft + kk * s * s);    /* P^T R(rows, :) */
+        congruence_tiles(P, k_Rr, rows, nq, s, Ft + kk * s * s);    /* P^T R(rows, :) */
     }
 }
 
