@@ -7,7 +7,9 @@
  * xs followed by CAMT_M * CAMT_N scaled previous-gain values Fs_prev (little-endian doubles).
  * Every pass starts from camt_reset(); the per-problem time is the minimum over the passes of
  * the thread CPU time of camt_solve_problem. Prints the median / p90 / p99 / max (ms), the mean
- * counted kflop and the mean interior-point iterations (all rungs) and Newton steps per problem;
+ * counted kflop and the mean interior-point iterations (all rungs) and Newton steps per problem,
+ * and the counted kflop per interior-point iteration (camt_ipm_solve's, CAMT_CNT_FLOPS_IPM) and
+ * per tie-break Newton step (CAMT_CNT_FLOPS_CENTRE);
  * with --per-sample one line per problem of the first pass instead (k, ms, status, rungs,
  * IPM iterations, Newton steps, kflop).
  */
@@ -17,6 +19,7 @@
 #include <string.h>
 #include <time.h>
 #include "camt_mpc.h"
+#include "camt_solver.h"
 
 #define REC (CAMT_N + CAMT_M * CAMT_N)
 #define MAXP 20000
@@ -41,7 +44,7 @@ int main(int argc, char **argv)
     FILE *f;
     size_t n, k;
     int passes = 1, per = 0, r, i;
-    double Fs[CAMT_M * CAMT_N], kflop = 0.0, ipm = 0.0, newton = 0.0;
+    double Fs[CAMT_M * CAMT_N], kflop = 0.0, ipm = 0.0, newton = 0.0, kf_ipm = 0.0, kf_ct = 0.0;
     camt_info_t info;
     if (argc < 2) {
         fprintf(stderr, "usage: %s problems.bin [passes] [--per-sample]\n", argv[0]);
@@ -70,6 +73,8 @@ int main(int argc, char **argv)
             if (dt < s_t[k]) s_t[k] = dt;
             if (r == 0) {
                 kflop += info.flops / 1e3;
+                kf_ipm += camt_solver_counters()[CAMT_CNT_FLOPS_IPM] / 1e3;
+                kf_ct += camt_solver_counters()[CAMT_CNT_FLOPS_CENTRE] / 1e3;
                 ipm += info.newton_min;
                 newton += info.newton_centre;
                 if (per)
@@ -81,8 +86,10 @@ int main(int argc, char **argv)
     if (per) return 0;
     qsort(s_t, n, sizeof(double), by_value);
     printf("%lu problems, %d passes: CPU ms median %.3f p90 %.3f p99 %.3f max %.3f; mean kflop "
-           "%.0f, IPM iterations %.2f, Newton steps %.2f\n", (unsigned long)n, passes,
+           "%.0f, IPM iterations %.2f, Newton steps %.2f; kflop per IPM iteration %.1f, per "
+           "Newton step %.1f\n", (unsigned long)n, passes,
            1e3 * s_t[n / 2], 1e3 * s_t[(size_t)(0.9 * n)], 1e3 * s_t[(size_t)(0.99 * n)],
-           1e3 * s_t[n - 1], kflop / n, ipm / n, newton / n);
+           1e3 * s_t[n - 1], kflop / n, ipm / n, newton / n, kf_ipm / (ipm > 0.0 ? ipm : 1.0),
+           kf_ct / (newton > 0.0 ? newton : 1.0));
     return 0;
 }
