@@ -21,6 +21,9 @@ from camt_mpc.online.tiebreak import (
     BLEND,
     INFEASIBLE_DAMPING,
     MAX_NEWTON,
+    WARM_DECREMENT_RATIO,
+    WARM_INFEASIBLE,
+    WARM_MIN_STEP,
     WARM_NEWTON,
     AnalyticCentre,
     minimum_tolerances,
@@ -112,6 +115,9 @@ def ipm_export(probs: list[OnlineProblem], tol: Tolerances, tie_break: float | N
         "CAMT_CT_TOL": float(tol.newton_tol), "CAMT_CT_MAX_NEWTON": int(MAX_NEWTON),
         "CAMT_CT_WARM_NEWTON": int(WARM_NEWTON), "CAMT_CT_BLEND": float(BLEND),
         "CAMT_CT_DAMPING": float(INFEASIBLE_DAMPING),
+        "CAMT_CT_WARM_MIN_STEP": float(WARM_MIN_STEP),
+        "CAMT_CT_WARM_INFEASIBLE": int(WARM_INFEASIBLE),
+        "CAMT_CT_WARM_DECREMENT_RATIO": float(WARM_DECREMENT_RATIO),
     }
     arrays = [
         ("int", "camt_ipm_bsz", (int(st.nb),), st.bsz), ("int", "camt_ipm_o1", (int(st.nb) + 1,),

@@ -69,11 +69,27 @@ to rounding)."""
 MAX_NEWTON = 80
 """Newton iteration limit of one start."""
 
-WARM_NEWTON = 8
+WARM_NEWTON = 12
 """Iteration limit of the warm start from the previous centre: it converges in 2-5 iterations
 while the data change slowly; when they jump (a reference step, the first transient) the
 previous centre can be far from the new one and the damped phase slow, so the next start is
-tried instead."""
+tried instead. (8 until the early stops below; with them a warm start that is still running
+at step 8 is one that converges, in 9-12 steps in scenarios 1 and 2.)"""
+
+WARM_MIN_STEP = 0.5
+"""Early stop of the warm start (infeasible phase): a backtracked step shorter than this (the
+slacks S_b + t dS_b were not positive definite at t = 1 and 1/2) gives the start up. In the
+transients of scenarios 1 and 2 such warm starts took 11-80 steps, the blend 8-11."""
+
+WARM_INFEASIBLE = 4
+"""Early stop of the warm start: still infeasible (no full step yet) after this many steps
+gives it up (the warm starts that converge become feasible within 4 steps in scenarios 1 and
+2)."""
+
+WARM_DECREMENT_RATIO = 0.9
+"""Early stop of the warm start (feasible phase): a Newton decrement above 1/4 that has fallen
+by less than this factor since the previous (feasible) step gives it up: the damped phase is
+crawling (the previous centre is far from the new one) and the blend start is cheaper."""
 
 BLEND = 0.7
 """Second start: ``BLEND * previous centre + (1 - BLEND) * minimum-gamma point``. The
@@ -351,12 +367,15 @@ def _set_slacks_to_blocks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A):
 
 @jit
 def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_iter, tol,
-                   z_out):
+                   z_out, min_step=0.0, max_infeasible=-1, decrement_ratio=np.inf):
     """Analytic centre of {z : G_b(z) >= 0}; returns (code, iterations, lambda).
 
     code 0 converged (the decrement measured <= tol), 4 converged (the self-concordance bound
     of the last full step <= tol; lambda is that bound), 1 iteration limit, 2 singular Newton
-    system, 3 no admissible step.
+    system, 3 no admissible step, 6 given up early (the warm start's stops: an infeasible-phase
+    step shorter than ``min_step``, still infeasible after ``max_infeasible`` steps (< 0: no
+    limit), or a feasible-phase decrement above 1/4 that fell by less than
+    ``decrement_ratio`` since the previous feasible step).
     """
     nb = bsz.shape[0]
     smax = 1
@@ -378,6 +397,7 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
         z[i] = z0[i]
     feasible = _initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L)
     lam = np.inf
+    lam_prev = np.inf       # the decrement of the previous step if it was a feasible-phase one
     it = 0
     code = 1
     for it in range(max_iter):
@@ -403,6 +423,9 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
         if feasible and lam <= tol:
             code = 0
             break
+        if feasible and lam > 0.25 and lam > decrement_ratio * lam_prev:
+            return 6, it + 1, lam
+        lam_prev = lam if feasible else np.inf
         _slack_step(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, dz, S, dS, A)
         bound = (lam / (1.0 - lam)) ** 2 if lam < 1.0 else np.inf
         if feasible and bound <= tol and _slacks_pd(S, dS, 1.0, o2, bsz, A, L):
@@ -421,6 +444,8 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
             t *= 0.5
         if not ok:
             return 3, it, lam
+        if not feasible and t < min_step:
+            return 6, it + 1, lam
         for i in range(N):
             z[i] += t * dz[i]
         if feasible or t == 1.0:
@@ -429,6 +454,8 @@ def _centre_kernel(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, H0, z0, max_
         else:
             for i in range(T2n):
                 S[i] += t * dS[i]
+            if 0 <= max_infeasible <= it + 1:
+                return 6, it + 1, lam
     return code, it + 1, lam
 
 
@@ -499,7 +526,9 @@ class AnalyticCentre:
         """The analytic centre for data ``(xs, Fs_prev)`` given a minimum-gamma point ``z_star``.
 
         Starts (each until Newton converges): the previous centre (at most
-        :data:`WARM_NEWTON` iterations), its :data:`BLEND` with ``z_star``, then ``z_star``;
+        :data:`WARM_NEWTON` iterations, given up early by the stops :data:`WARM_MIN_STEP`,
+        :data:`WARM_INFEASIBLE` and :data:`WARM_DECREMENT_RATIO`), its :data:`BLEND` with
+        ``z_star``, then ``z_star``;
         ``hint`` (e.g. the centre another rung of the controller's alpha ladder applied last)
         stands in for the previous centre when there is none, and :attr:`home` when there is
         neither.
@@ -514,20 +543,24 @@ class AnalyticCentre:
         gamma_max = (1.0 + self.rel_gap) * float(z_star[-2])
         H0 = self._h0(xs, Fs_prev, gamma_max)
         warm = next((w for w in (self._prev, hint, self.home) if w is not None), None)
-        starts: list[tuple[str, int]] = [("star", MAX_NEWTON)]
+        # (kind, iteration limit, the early stops: min step, max infeasible steps, ratio)
+        starts: list[tuple[str, int, float, int, float]] = [
+            ("star", MAX_NEWTON, 0.0, -1, math.inf)]
         if self.warm_start and warm is not None:
             warm = np.asarray(warm, dtype=float)
-            starts = [("warm", WARM_NEWTON), ("blend", MAX_NEWTON), *starts]
+            starts = [("warm", WARM_NEWTON, WARM_MIN_STEP, WARM_INFEASIBLE,
+                       WARM_DECREMENT_RATIO), ("blend", MAX_NEWTON, 0.0, -1, math.inf),
+                      *starts]
         total = 0
         code, lam = -1, math.nan
         try:
-            for kind, cap in starts:
+            for kind, cap, min_step, max_infeasible, ratio in starts:
                 z0 = (warm if kind == "warm" else z_star if kind == "star"
                       else BLEND * warm + (1.0 - BLEND) * z_star)
                 code, iters, lam = _centre_kernel(
                     self._N, self._bsz, self._o2, self._kptr, self._kvar, self._eptr, self._er,
                     self._ec, self._ev, self._dense, H0, np.ascontiguousarray(z0, dtype=float),
-                    cap, self.newton_tol, self._z_out)
+                    cap, self.newton_tol, self._z_out, min_step, max_infeasible, ratio)
                 total += int(iters)
                 if code in (0, 4):
                     break

@@ -1687,13 +1687,19 @@ static void set_slacks_to_blocks(const lmi_t *L, const double *H0, const double 
     for (b = 0; b < L->nb; ++b) assemble_block(L, H0, b, z, c_S + L->o2[b]);
 }
 
+/* the early stops of a start (tiebreak._centre_kernel's min_step, max_infeasible,
+ * decrement_ratio): the warm start's CAMT_CT_WARM_*, none for the other starts */
+typedef struct { double min_step; int max_infeasible; double ratio; } centre_stops_t;
+
 /* tiebreak._centre_kernel: 0 / 4 converged (decrement / self-concordance bound), 1 iteration
- * limit, 2 singular Newton system, 3 no admissible step, 5 the sample's budget is spent. */
+ * limit, 2 singular Newton system, 3 no admissible step, 5 the sample's budget is spent,
+ * 6 given up early by the start's stops. */
 static int centre_kernel(const lmi_t *L, const int *dense, const double *H0, const double *z0,
-                         int max_iter, double tol, double *z, int *iters)
+                         int max_iter, double tol, const centre_stops_t *stop, double *z,
+                         int *iters)
 {
     int feasible, it, code = 1, i, n;
-    double lam = INFINITY;
+    double lam = INFINITY, lam_prev = INFINITY;
     memcpy(z, z0, sizeof(double) * NV);
     feasible = initial_slacks(L, H0, z);
     *iters = 0;
@@ -1720,6 +1726,11 @@ static int centre_kernel(const lmi_t *L, const int *dense, const double *H0, con
             code = 0;
             break;
         }
+        if (feasible && lam > 0.25 && lam > stop->ratio * lam_prev) {
+            *iters = it + 1;
+            return 6;
+        }
+        lam_prev = feasible ? lam : INFINITY;
         slack_step(L, H0, z);
         bound = (lam < 1.0) ? (lam / (1.0 - lam)) * (lam / (1.0 - lam)) : INFINITY;
         if (feasible && bound <= tol && slacks_pd(L, 1.0)) {
@@ -1733,12 +1744,17 @@ static int centre_kernel(const lmi_t *L, const int *dense, const double *H0, con
             t *= 0.5;
         }
         if (!ok) { *iters = it; return 3; }
+        if (!feasible && t < stop->min_step) { *iters = it + 1; return 6; }
         for (i = 0; i < NV; ++i) z[i] += t * c_dz[i];
         if (feasible || t == 1.0) {
             feasible = 1;
             set_slacks_to_blocks(L, H0, z);
         } else {
             for (i = 0; i < CT2N; ++i) c_S[i] += t * c_dS[i];
+            if (stop->max_infeasible >= 0 && stop->max_infeasible <= it + 1) {
+                *iters = it + 1;
+                return 6;
+            }
         }
     }
     *iters = (it < max_iter) ? it + 1 : max_iter;
@@ -1749,7 +1765,8 @@ typedef struct { double prev[NV], home[NV]; int have_prev, have_home; } centre_s
 static centre_state_t s_ct[CAMT_NA];
 
 /* AnalyticCentre.solve: starts warm (the previous centre, else hint, else home; at most
- * CAMT_CT_WARM_NEWTON steps), blend, then the minimum-gamma point. */
+ * CAMT_CT_WARM_NEWTON steps and the early stops CAMT_CT_WARM_MIN_STEP, _INFEASIBLE,
+ * _DECREMENT_RATIO), blend, then the minimum-gamma point. */
 static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
                         double *z, int *iters);
 int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
@@ -1767,6 +1784,9 @@ static int centre_solve(int a, const double *H0, const double *z_star, const dou
     lmi_t L;
     centre_state_t *cs = &s_ct[a];
     const double *warm = cs->have_prev ? cs->prev : hint ? hint : cs->have_home ? cs->home : NULL;
+    static const centre_stops_t warm_stops = {CAMT_CT_WARM_MIN_STEP, CAMT_CT_WARM_INFEASIBLE,
+                                              CAMT_CT_WARM_DECREMENT_RATIO};
+    static const centre_stops_t no_stops = {0.0, -1, INFINITY};
     double z0[NV];
     int kind, code = -1, i, it;
     if (s_budget_ct < 0) return 0;   /* MCU option: no tie-break (the minimum-gamma point) */
@@ -1778,7 +1798,8 @@ static int centre_solve(int a, const double *H0, const double *z_star, const dou
         for (i = 0; i < NV; ++i)
             z0[i] = (kind == 0) ? warm[i] : (kind == 2) ? z_star[i]
                     : CAMT_CT_BLEND * warm[i] + (1.0 - CAMT_CT_BLEND) * z_star[i];
-        code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL, c_z, &it);
+        code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL,
+                             (kind == 0) ? &warm_stops : &no_stops, c_z, &it);
         s_cnt[CAMT_CNT_CENTRE_RUNS] += 1.0;
         *iters += it;
         if (code == 0 || code == 4 || code == 5) break;
