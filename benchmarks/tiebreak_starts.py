@@ -7,9 +7,11 @@ stop) with a per-step trace (phase, Newton decrement, step length), and counts t
 per call that start policies would have taken (a start's steps do not depend on what ran before
 it in the sample, and the next sample's warm start is the same centre to the Newton tolerance):
 
-* ``old``: the warm start capped at 8 steps, then the blend (the policy before issue 24's stops);
+* ``old``: the warm start capped at 8 steps, then the blend, then the minimum-gamma point (the
+  policy before issue 24's stops);
 * ``current``: the warm start with the stops of :mod:`camt_mpc.online.tiebreak` (cap
-  ``WARM_NEWTON``, ``WARM_MIN_STEP``, ``WARM_INFEASIBLE``, ``WARM_DECREMENT_RATIO``);
+  ``WARM_NEWTON``, ``WARM_MIN_STEP``, ``WARM_INFEASIBLE``, ``WARM_DECREMENT_RATIO``), the blend
+  with ``BLEND_INFEASIBLE``, then the minimum-gamma point;
 * ``skip``: the blend alone whenever the warm start is infeasible (not taken: it loses steps on
   samples where the infeasible warm start converges quickly).
 
@@ -18,7 +20,7 @@ Prints per policy the mean steps per call, the mean over the tail (the calls at 
 take more steps than with ``old``. ``current`` must equal the recorded counts of the loop
 (checked). Usage::
 
-    python benchmarks/tiebreak_starts.py scenario2 [--t-end T]
+    python benchmarks/tiebreak_starts.py scenario2 [--t-end T] [--vehicle m_v=1500,J_w=6]
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from camt_mpc.sim.closed_loop import build, simulate
 from camt_mpc.sim.config import load_scenario
 
 
-def record(name: str, t_end: float | None):
+def record(name: str, t_end: float | None, vehicle: str = ""):
     """Run ``proposed`` and return its centres by alpha and the logged solve calls."""
     calls = []
     orig = tb.AnalyticCentre.solve
@@ -49,6 +51,9 @@ def record(name: str, t_end: float | None):
         return sol
 
     cfg = load_scenario(name)
+    if vehicle:
+        kw = {k: float(v) for k, v in (p.split("=") for p in vehicle.split(","))}
+        cfg = replace(cfg, vehicle=replace(cfg.vehicle, **kw))
     if t_end is not None:
         cfg = replace(cfg, simulation=replace(cfg.simulation, t_end_s=t_end))
     setup = build(cfg)
@@ -137,8 +142,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("scenario")
     ap.add_argument("--t-end", type=float, default=None)
+    ap.add_argument("--vehicle", default="", help="vehicle overrides, e.g. k_f=4500,c_f=60")
     a = ap.parse_args()
-    calls = record(a.scenario, a.t_end)
+    calls = record(a.scenario, a.t_end, a.vehicle)
     rec = np.array([c["iters"] for c in calls])
     policies = {"old": (8, 0.0, -1, math.inf),
                 "current": (tb.WARM_NEWTON, tb.WARM_MIN_STEP, tb.WARM_INFEASIBLE,
@@ -152,12 +158,16 @@ def main() -> None:
         ac, zs = c["ac"], c["z_star"]
         H0 = ac._h0(c["xs"], c["Fs"], (1.0 + ac.rel_gap) * zs[-2])
         warm = trace(ac, H0, c["warm"])
-        bconv, bsteps, _ = trace(ac, H0, tb.BLEND * c["warm"] + (1.0 - tb.BLEND) * zs)
-        blend = bsteps if bconv else np.nan     # the minimum-gamma start not replayed
+        btr = trace(ac, H0, tb.BLEND * c["warm"] + (1.0 - tb.BLEND) * zs)
+        s, ok = warm_steps(btr, tb.MAX_NEWTON, 0.0, tb.BLEND_INFEASIBLE, math.inf)
+        star = trace(ac, H0, zs) if not (btr[0] and ok) else (True, 0, [])
+        st = star[1] if star[0] else np.nan     # the minimum-gamma start, when needed
+        blend = {"old": btr[1] if btr[0] else btr[1] + st, "current": s if ok else s + st}
         for k, p in policies.items():
             s, ok = warm_steps(warm, *p)
-            counts[k].append(s if ok else s + blend)
-        counts["skip"].append(blend if warm[2] and not warm[2][0][0] else counts["old"][-1])
+            counts[k].append(s if ok else s + blend[k])
+        counts["skip"].append(blend["old"] if warm[2] and not warm[2][0][0]
+                              else counts["old"][-1])
     old = np.asarray(counts["old"], dtype=float)
     tail = old >= np.nanquantile(old, 0.95)
     print(f"{a.scenario}: {len(calls)} calls, recorded {rec.mean():.3f} steps per call, "

@@ -98,7 +98,8 @@ def test_c_package_carries_the_stops_of_the_python_tie_break():
     text = package_files(build(load_scenario("scenario1")))["camt_data.h"]
     for name, want in (("WARM_NEWTON", tb.WARM_NEWTON), ("WARM_MIN_STEP", tb.WARM_MIN_STEP),
                        ("WARM_INFEASIBLE", tb.WARM_INFEASIBLE),
-                       ("WARM_DECREMENT_RATIO", tb.WARM_DECREMENT_RATIO)):
+                       ("WARM_DECREMENT_RATIO", tb.WARM_DECREMENT_RATIO),
+                       ("BLEND_INFEASIBLE", tb.BLEND_INFEASIBLE)):
         got = re.search(rf"#define CAMT_CT_{name}\s+\(?([-+0-9.eE]+)", text)
         assert got is not None, name
         assert float(got.group(1)) == want, name

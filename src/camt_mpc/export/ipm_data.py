@@ -19,6 +19,7 @@ from camt_mpc.online.problem import OnlineProblem
 from camt_mpc.online.solvers.ipm import InteriorPointSolver
 from camt_mpc.online.tiebreak import (
     BLEND,
+    BLEND_INFEASIBLE,
     INFEASIBLE_DAMPING,
     MAX_NEWTON,
     WARM_DECREMENT_RATIO,
@@ -118,6 +119,7 @@ def ipm_export(probs: list[OnlineProblem], tol: Tolerances, tie_break: float | N
         "CAMT_CT_WARM_MIN_STEP": float(WARM_MIN_STEP),
         "CAMT_CT_WARM_INFEASIBLE": int(WARM_INFEASIBLE),
         "CAMT_CT_WARM_DECREMENT_RATIO": float(WARM_DECREMENT_RATIO),
+        "CAMT_CT_BLEND_INFEASIBLE": int(BLEND_INFEASIBLE),
     }
     arrays = [
         ("int", "camt_ipm_bsz", (int(st.nb),), st.bsz), ("int", "camt_ipm_o1", (int(st.nb) + 1,),

@@ -98,6 +98,14 @@ interior by a multiple of I, far from the centre: ~65 iterations in scenarios 1 
 with the previous centre is an interior-ish point near the new centre (7 iterations median, 20
 at most there)."""
 
+BLEND_INFEASIBLE = 30
+"""Early stop of the blend start: still infeasible after this many steps gives it up (the
+minimum-gamma start follows). The blends that converge became feasible within 14 steps in
+scenarios 1 and 2, udds and the vehicles of ``benchmarks/sil_sweep.py`` looked at
+(``benchmarks/tiebreak_starts.py``); the ones that did not (an ill-conditioned infeasible phase:
+scenario 2 at k = 4 with m_v 1500 kg or with r_w 0.3 m, the first sample of udds) ran into
+:data:`MAX_NEWTON` without ever becoming feasible."""
+
 
 INFEASIBLE_DAMPING = 1e-10
 """Levenberg-Marquardt damping mu of the infeasible-start phase: while the slacks are not yet
@@ -528,7 +536,8 @@ class AnalyticCentre:
         Starts (each until Newton converges): the previous centre (at most
         :data:`WARM_NEWTON` iterations, given up early by the stops :data:`WARM_MIN_STEP`,
         :data:`WARM_INFEASIBLE` and :data:`WARM_DECREMENT_RATIO`), its :data:`BLEND` with
-        ``z_star``, then ``z_star``;
+        ``z_star`` (given up when still infeasible after :data:`BLEND_INFEASIBLE` steps), then
+        ``z_star``;
         ``hint`` (e.g. the centre another rung of the controller's alpha ladder applied last)
         stands in for the previous centre when there is none, and :attr:`home` when there is
         neither.
@@ -549,8 +558,8 @@ class AnalyticCentre:
         if self.warm_start and warm is not None:
             warm = np.asarray(warm, dtype=float)
             starts = [("warm", WARM_NEWTON, WARM_MIN_STEP, WARM_INFEASIBLE,
-                       WARM_DECREMENT_RATIO), ("blend", MAX_NEWTON, 0.0, -1, math.inf),
-                      *starts]
+                       WARM_DECREMENT_RATIO),
+                      ("blend", MAX_NEWTON, 0.0, BLEND_INFEASIBLE, math.inf), *starts]
         total = 0
         code, lam = -1, math.nan
         try:

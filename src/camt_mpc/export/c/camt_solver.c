@@ -1766,7 +1766,8 @@ static centre_state_t s_ct[CAMT_NA];
 
 /* AnalyticCentre.solve: starts warm (the previous centre, else hint, else home; at most
  * CAMT_CT_WARM_NEWTON steps and the early stops CAMT_CT_WARM_MIN_STEP, _INFEASIBLE,
- * _DECREMENT_RATIO), blend, then the minimum-gamma point. */
+ * _DECREMENT_RATIO), blend (given up when still infeasible after CAMT_CT_BLEND_INFEASIBLE
+ * steps), then the minimum-gamma point. */
 static int centre_solve(int a, const double *H0, const double *z_star, const double *hint,
                         double *z, int *iters);
 int camt_centre_solve(int a, const double *H0, const double *z_star, const double *hint,
@@ -1786,6 +1787,7 @@ static int centre_solve(int a, const double *H0, const double *z_star, const dou
     const double *warm = cs->have_prev ? cs->prev : hint ? hint : cs->have_home ? cs->home : NULL;
     static const centre_stops_t warm_stops = {CAMT_CT_WARM_MIN_STEP, CAMT_CT_WARM_INFEASIBLE,
                                               CAMT_CT_WARM_DECREMENT_RATIO};
+    static const centre_stops_t blend_stops = {0.0, CAMT_CT_BLEND_INFEASIBLE, INFINITY};
     static const centre_stops_t no_stops = {0.0, -1, INFINITY};
     double z0[NV];
     int kind, code = -1, i, it;
@@ -1799,7 +1801,8 @@ static int centre_solve(int a, const double *H0, const double *z_star, const dou
             z0[i] = (kind == 0) ? warm[i] : (kind == 2) ? z_star[i]
                     : CAMT_CT_BLEND * warm[i] + (1.0 - CAMT_CT_BLEND) * z_star[i];
         code = centre_kernel(&L, camt_ct_dense[a], c_H0, z0, cap, CAMT_CT_TOL,
-                             (kind == 0) ? &warm_stops : &no_stops, c_z, &it);
+                             (kind == 0) ? &warm_stops : (kind == 1) ? &blend_stops
+                             : &no_stops, c_z, &it);
         s_cnt[CAMT_CNT_CENTRE_RUNS] += 1.0;
         *iters += it;
         if (code == 0 || code == 4 || code == 5) break;
