@@ -1688,7 +1688,8 @@ static void set_slacks_to_blocks(const lmi_t *L, const double *H0, const double 
 }
 
 /* the early stops of a start (tiebreak._centre_kernel's min_step, max_infeasible,
- * decrement_ratio): the warm start's CAMT_CT_WARM_*, none for the other starts */
+ * decrement_ratio): the warm start's CAMT_CT_WARM_*, the blend's CAMT_CT_BLEND_INFEASIBLE,
+ * none for the minimum-gamma start */
 typedef struct { double min_step; int max_infeasible; double ratio; } centre_stops_t;
 
 /* tiebreak._centre_kernel: 0 / 4 converged (decrement / self-concordance bound), 1 iteration
