@@ -219,6 +219,25 @@ def test_iteration_budget_falls_back_to_the_last_verified_gain(scenario1):
     c.lib.camt_set_budget(0, 0)
 
 
+def test_centre_budget_spreads_the_centring_over_samples():
+    """The MCU option's centre budget: a centring that reaches it leaves its iterate as the next
+    sample's warm start. Scenario 2's first samples need 9-11 Newton steps from the
+    minimum-gamma point; with 8 steps a sample, a tie-break that restarted from there at every
+    sample failed at every sample (299 of 300 before); continued, it converges again after
+    the start-up and on most samples (49 failed). Every applied point is still verified (no
+    fallback: the interior-point method has no budget here)."""
+    from camt_mpc.export.sil import CMPCController
+
+    setup = _short("scenario2", 3.0)
+    ctrl = CMPCController(setup)
+    ctrl.c.lib.camt_set_budget(0, 8)
+    simulate(setup, ctrl)
+    recs = ctrl.records
+    failed = sum("failed" in r.tie_break for r in recs)
+    assert len(recs) == 300 and all(r.branch == "solved" for r in recs[1:])
+    assert failed <= len(recs) // 3, failed
+
+
 def test_bad_measurement_gives_status_and_safe_torque(scenario1):
     from camt_mpc.export.binding import CController
     from camt_mpc.export.package import build_shared, package_files

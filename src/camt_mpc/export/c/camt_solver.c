@@ -2059,6 +2059,15 @@ static int centre_solve(int a, const double *H0, const double *z_star, const dou
         *iters += it;
         if (code == 0 || code == 4 || code == 5) break;
     }
+    if (code == 5) {
+        /* MCU budget spent: the interrupted iterate is the next sample's warm start, so that a
+         * centring spreads over samples as an interrupted minimum-gamma solve does (without
+         * it, a start from the minimum-gamma point that needs more steps than the budget
+         * fails at every sample) */
+        memcpy(cs->prev, c_z, sizeof(c_z));
+        cs->have_prev = 1;
+        return 0;
+    }
     if (code != 0 && code != 4) {
         cs->have_prev = 0;
         return 0;
