@@ -23,7 +23,11 @@ IPM, the tie-break and the verification) averaged over the samples at or above t
 p99, against the same over all samples. The C library is the SIL's (CFLAGS + OPT_FLAGS, -O3;
 ``$CAMT_MPC_COPT`` replaces OPT_FLAGS). Usage::
 
-    python benchmarks/bench_export.py [--udds-seconds 60] [--json]
+    python benchmarks/bench_export.py [--udds-seconds 60] [--passes 3] [--json]
+
+``--passes N`` replays each scenario's sequence N times from reset (C and numba alike) and
+takes, per problem, the minimum time over the passes (the cost of the sample with less of the
+machine's noise; the iterations and flops of every pass must equal the first's).
 """
 
 from __future__ import annotations
@@ -97,7 +101,7 @@ def recorded_run(name: str, udds_s: float):
     return setup, ctrl
 
 
-def _scenario(name: str, udds_s: float) -> dict:
+def _scenario(name: str, udds_s: float, passes: int = 1) -> dict:
     setup, ctrl = recorded_run(name, udds_s)
     log = list(ctrl.problem_log)
     files = package_files(setup)
@@ -106,6 +110,19 @@ def _scenario(name: str, udds_s: float) -> dict:
     cc.lib.camt_solve_problem.argtypes = [dp, dp, dp, ctypes.POINTER(cc.Info)]
     cc.lib.camt_solver_counters.restype = dp
     cnt = cc.lib.camt_solver_counters()
+    passes_out = [_pass(cc, ctrl, cnt, log, setup) for _ in range(max(1, passes))]
+    d = passes_out[0]
+    for other in passes_out[1:]:       # the identical sequence again: the per-problem minimum
+        if other["it_c"] != d["it_c"] or other["it_n"] != d["it_n"]:
+            raise RuntimeError(f"{name}: a pass made other iterations than the first")
+        for key in ("t_c", "t_n", "u_c", "u_n"):
+            d[key] = [min(a, b) for a, b in zip(d[key], other[key], strict=True)]
+    return {"files": files, **d}
+
+
+def _pass(cc: CController, ctrl, cnt, log: list, setup) -> dict:
+    """One replay of ``log`` from reset, alternating C and numba per problem."""
+    dp = ctypes.POINTER(ctypes.c_double)
     cc.reset()
     ctrl.reset()
     t_c, t_n, it_c, it_n, it_all, flops = [], [], [], [], [], []
@@ -132,7 +149,7 @@ def _scenario(name: str, udds_s: float) -> dict:
         flops.append(cc.info.flops)
         work.append([cc.info.attempts, cc.info.newton_centre,
                      *(cnt[i] for i in range(len(COUNTERS)))])
-    return {"files": files, "t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
+    return {"t_c": t_c, "t_n": t_n, "it_c": it_c, "it_n": it_n,
             "it_all": it_all, "flops": flops, "u_c": u_c, "u_n": u_n, "work": work}
 
 
@@ -191,12 +208,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--udds-seconds", type=float, default=60.0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--passes", type=int, default=1,
+                    help="replays of the whole sequence (from reset); the per-problem time is "
+                    "the minimum over them (filters a shared machine's noise; iterations and "
+                    "flops are checked equal across passes)")
     a = ap.parse_args()
     out, allv = {}, {"t_c": [], "t_n": [], "it_c": [], "it_n": [], "it_all": [], "flops": [],
                      "u_c": [], "u_n": [], "work": []}
     size = None
     for name in ("scenario1", "scenario2", "udds"):
-        d = _scenario(name, a.udds_seconds)
+        d = _scenario(name, a.udds_seconds, a.passes)
         size = size or {**_size(d["files"]), "code_bytes_O3": _size(d["files"], OPT_FLAGS)[
             "code_bytes"], "opt_flags": list(OPT_FLAGS)}
         out[name] = _summary(d)
@@ -205,12 +226,13 @@ def main() -> None:
     out["all"] = _summary(allv)
     out["memory"] = size
     out["mcu"] = MCU
+    out["passes"] = a.passes
     out["versions"] = versions()
     if a.json:
         print(json.dumps(out, indent=1))
         return
     for name, s in out.items():
-        if name in ("memory", "mcu", "versions"):
+        if name in ("memory", "mcu", "versions", "passes"):
             continue
         print(f"{name:10s} n={s['problems']:5d}  C ms med/p99/max "
               f"{'/'.join(f'{x:.3f}' for x in s['C_ms'])}  numba "
@@ -226,7 +248,7 @@ def main() -> None:
               f"{'/'.join(f'{x / 1e3:.0f}' for x in s['C_flops_median_p99_max'])}  R5F ms "
               f"{'/'.join(f'{x:.1f}' for x in s['mcu_ms_median_p99_max'])}")
     for name, s in out.items():
-        if name in ("memory", "mcu", "versions"):
+        if name in ("memory", "mcu", "versions", "passes"):
             continue
         c, n = s["cpu_ms_median_p90_p99_max"]["C"], s["cpu_ms_median_p90_p99_max"]["numba"]
         t = s["tail"]
