@@ -12,7 +12,8 @@ distance to the default run is printed next to the C's. Usage::
     python benchmarks/sil_equality.py scenario1 [--t-end 30] [--vehicle k_f=4500,c_f=60] [--floor]
 
 ``--gamma-star-rel-tol R`` runs both controllers with ``Tolerances.gamma_star_rel_tol = R``
-instead of the default 1e-5 (and prints the mean interior-point iterations of ``proposed``).
+instead of the controller's default (1e-7) (and prints the mean interior-point iterations of
+``proposed``).
 """
 
 from __future__ import annotations
