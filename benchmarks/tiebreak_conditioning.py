@@ -16,6 +16,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+from tiebreak_starts import kernel_workspace  # the same work arrays as that replay
 
 import camt_mpc.online.tiebreak as tb
 from camt_mpc.online.solvers.ipm.linalg import chol, cholsolve
@@ -24,14 +25,8 @@ from camt_mpc.sim.config import load_scenario
 
 
 def _replay(ac, H0, z0, max_iter):
-    N = ac._N
-    bsz, o2, kptr, kvar = ac._bsz, ac._o2, ac._kptr, ac._kvar
-    eptr, er, ec, ev, dense = ac._eptr, ac._er, ac._ec, ac._ev, ac._dense
-    smax, T2n, kmax = int(max(bsz)), int(o2[len(bsz)]), int(max(np.diff(kptr)))
-    S, dS, Wall, Mall, Uall = (np.empty(T2n) for _ in range(5))
-    P, Ft, Hb = np.empty(kmax * smax * smax), np.empty(kmax * smax * smax), np.empty(kmax * kmax)
-    A, L, R, T1 = (np.empty((smax, smax)) for _ in range(4))
-    H, LH, a, dz = np.empty((N, N)), np.empty((N, N)), np.empty(N), np.empty(N)
+    (N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, S, dS, Wall, Mall, Uall, P, Ft, Hb, A, L,
+     R, T1, H, LH, a, dz) = kernel_workspace(ac)
     z = z0.copy()
     feas = tb._initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L)
     for it in range(max_iter):

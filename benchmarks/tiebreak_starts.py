@@ -67,9 +67,10 @@ def record(name: str, t_end: float | None, vehicle: str = ""):
     return calls
 
 
-def trace(ac, H0, z0):
-    """Replay of ``_centre_kernel`` without early stops: (converged, steps, [(feasible, lam,
-    t)])."""
+def kernel_workspace(ac) -> tuple:
+    """The structure of an ``AnalyticCentre`` and the work arrays of ``_centre_kernel``, for a
+    replay of the kernel step by step: ``(N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, S,
+    dS, Wall, Mall, Uall, P, Ft, Hb, A, L, R, T1, H, LH, a, dz)``."""
     N = ac._N
     bsz, o2, kptr, kvar = ac._bsz, ac._o2, ac._kptr, ac._kvar
     eptr, er, ec, ev, dense = ac._eptr, ac._er, ac._ec, ac._ev, ac._dense
@@ -78,6 +79,15 @@ def trace(ac, H0, z0):
     P, Ft, Hb = np.empty(kmax * smax * smax), np.empty(kmax * smax * smax), np.empty(kmax * kmax)
     A, L, R, T1 = (np.empty((smax, smax)) for _ in range(4))
     H, LH, a, dz = np.empty((N, N)), np.empty((N, N)), np.empty(N), np.empty(N)
+    return (N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, S, dS, Wall, Mall, Uall, P, Ft, Hb,
+            A, L, R, T1, H, LH, a, dz)
+
+
+def trace(ac, H0, z0):
+    """Replay of ``_centre_kernel`` without early stops: (converged, steps, [(feasible, lam,
+    t)])."""
+    (N, bsz, o2, kptr, kvar, eptr, er, ec, ev, dense, S, dS, Wall, Mall, Uall, P, Ft, Hb, A, L,
+     R, T1, H, LH, a, dz) = kernel_workspace(ac)
     z = np.array(z0, dtype=float)
     feas = tb._initial_slacks(H0, bsz, o2, kptr, kvar, eptr, er, ec, ev, z, S, A, T1, L)
     out = []
