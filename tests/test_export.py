@@ -303,6 +303,30 @@ def test_cli_export_writes_and_builds(scenario1, tmp_path):
     assert main(["export", "nosuch", "--out", str(tmp_path / "d"), "--quiet"]) == 2
 
 
+def test_cli_export_takes_a_gamma_star_tolerance(scenario1, tmp_path, capsys):
+    """--gamma-star-rel-tol (the MCU build of docs/deploy.md): the package is the one of the
+    controller with that tolerance (its CAMT_IPM_RELTOL); a value outside the allowed range is
+    refused with exit 2, one line naming the option, nothing written."""
+    from camt_mpc.cli import main
+    from camt_mpc.export.package import package_files
+
+    out = tmp_path / "c"
+    assert main(["export", "scenario1", "--out", str(out), "--no-build", "--quiet",
+                 "--gamma-star-rel-tol", "1e-5"]) == 0
+    files = package_files(scenario1, replace(DEFAULT_TOLERANCES, gamma_star_rel_tol=1e-5))
+    for name, text in files.items():
+        assert (out / name).read_text() == text, name
+    assert "#define CAMT_IPM_RELTOL 1e-05" in files["camt_data.h"]
+    assert "#define CAMT_IPM_RELTOL 1e-05" not in package_files(scenario1)["camt_data.h"]
+    for bad in ("0.5", "0", "nan", "-1e-5"):
+        dest = tmp_path / f"bad{bad}"
+        assert main(["export", "scenario1", "--out", str(dest), "--no-build",
+                     f"--gamma-star-rel-tol={bad}"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--gamma-star-rel-tol" in err[0], err
+        assert not dest.exists()
+
+
 def test_cli_export_refuses_a_shift_scenario(tmp_path, capsys):
     """A two-speed scenario's supervisor and per-gear controllers are not exported: exit 2,
     one line naming the scenario, nothing written."""
